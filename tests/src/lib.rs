@@ -1,0 +1,1 @@
+//! System tests of the sge runtime live in `tests/`.
