@@ -19,7 +19,9 @@
 use crate::config::LearnerConfig;
 
 /// One of the three learning behaviors.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 pub enum Behavior {
     /// R7.1: make a task from the latest change.
     Novelty,
@@ -121,13 +123,22 @@ mod tests {
     fn social_trigger_adds_the_boost() {
         // R7.4: weight 1 each, a social trigger adds 4.
         let cfg = LearnerConfig::default();
-        let av = Availability { novelty: true, mastery: true, explore: true, social_explore: true, ..Default::default() };
+        let av = Availability {
+            novelty: true,
+            mastery: true,
+            explore: true,
+            social_explore: true,
+            ..Default::default()
+        };
         assert_eq!(av.weights(&cfg), [1.0, 1.0, 5.0]);
         // Sampling by weight: u in [0, 1/7) → Novelty, [1/7, 2/7) → Mastery, rest → Explore.
         assert_eq!(av.choose(&cfg, 0.1), Behavior::Novelty);
         assert_eq!(av.choose(&cfg, 0.2), Behavior::Mastery);
         assert_eq!(av.choose(&cfg, 0.3), Behavior::Explore);
-        let no_boost = LearnerConfig { social_boost: 0.0, ..cfg };
+        let no_boost = LearnerConfig {
+            social_boost: 0.0,
+            ..cfg
+        };
         assert_eq!(av.weights(&no_boost), [1.0, 1.0, 1.0]);
     }
 }

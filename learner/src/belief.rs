@@ -164,7 +164,9 @@ impl BeliefStore {
                     continue;
                 }
                 done[j] = true;
-                let loc_ok = r.location_mm.is_none_or(|l| l.iter().all(|x| x.is_finite()));
+                let loc_ok = r
+                    .location_mm
+                    .is_none_or(|l| l.iter().all(|x| x.is_finite()));
                 if !r.match_value.is_finite()
                     || !(0.0..=1.0).contains(&r.match_value)
                     || !loc_ok
@@ -236,14 +238,20 @@ impl BeliefStore {
             let mut best: Option<(usize, f64)> = None;
             for (i, b) in self.beliefs.iter().enumerate() {
                 let Some(bl) = b.location_mm else { continue };
-                let d = ((bl[0] - loc[0]).powi(2) + (bl[1] - loc[1]).powi(2) + (bl[2] - loc[2]).powi(2)).sqrt();
+                let d = ((bl[0] - loc[0]).powi(2)
+                    + (bl[1] - loc[1]).powi(2)
+                    + (bl[2] - loc[2]).powi(2))
+                .sqrt();
                 if d > self.merge_radius_mm {
                     continue;
                 }
                 let agrees = self.identity_percepts.iter().all(|p| {
                     let Some(k) = vocab.get(p) else { return true };
                     let mine = b.features.get(k);
-                    let theirs = fired.iter().find(|r| r.percept == p).map(|r| vocab.get(r.value));
+                    let theirs = fired
+                        .iter()
+                        .find(|r| r.percept == p)
+                        .map(|r| vocab.get(r.value));
                     match (mine, theirs) {
                         (Some(m), Some(t)) => Some(m) == t,
                         _ => true,
@@ -295,7 +303,12 @@ impl BeliefStore {
 mod tests {
     use super::*;
 
-    fn reading<'a>(source: &'a str, loc: [f64; 3], percept: &'a str, value: &'a str) -> PerceptReading<'a> {
+    fn reading<'a>(
+        source: &'a str,
+        loc: [f64; 3],
+        percept: &'a str,
+        value: &'a str,
+    ) -> PerceptReading<'a> {
         PerceptReading {
             source,
             location_mm: Some(loc),
@@ -311,7 +324,11 @@ mod tests {
         let cfg = LearnerConfig::default();
         let mut v = Vocabulary::default();
         let mut s = BeliefStore::new(&cfg);
-        s.update(&mut v, 0.0, &[reading("vicon:led", [0.0, 0.0, 0.0], "type", "light")]);
+        s.update(
+            &mut v,
+            0.0,
+            &[reading("vicon:led", [0.0, 0.0, 0.0], "type", "light")],
+        );
         s.update(
             &mut v,
             0.1,
@@ -328,7 +345,11 @@ mod tests {
         let b = st.belief(led).unwrap();
         assert_eq!(b.features.get(v.get("color").unwrap()), v.get("red"));
         // A different type at the same place is not merged.
-        s.update(&mut v, 0.2, &[reading("camera:hand", [10.0, 0.0, 0.0], "type", "hand")]);
+        s.update(
+            &mut v,
+            0.2,
+            &[reading("camera:hand", [10.0, 0.0, 0.0], "type", "hand")],
+        );
         assert_eq!(s.beliefs().len(), 3);
     }
 
@@ -340,9 +361,16 @@ mod tests {
         let mut s = BeliefStore::new(&cfg);
         s.update(&mut v, 0.0, &[reading("a", [101.0, 0.0, 0.0], "type", "x")]);
         let f1 = s.snapshot(0.0).beliefs()[0].features.clone();
-        s.update(&mut v, 0.1, &[reading("a", [109.0, 4.0, -3.0], "type", "x")]);
+        s.update(
+            &mut v,
+            0.1,
+            &[reading("a", [109.0, 4.0, -3.0], "type", "x")],
+        );
         assert_eq!(s.snapshot(0.1).beliefs()[0].features, f1);
-        assert_eq!(v.name(f1.get(v.get("location").unwrap()).unwrap()), "(2,0,0)");
+        assert_eq!(
+            v.name(f1.get(v.get("location").unwrap()).unwrap()),
+            "(2,0,0)"
+        );
     }
 
     #[test]
@@ -368,7 +396,14 @@ mod tests {
         let cfg = LearnerConfig::default();
         let mut v = Vocabulary::default();
         let mut s = BeliefStore::new(&cfg);
-        s.update(&mut v, 0.0, &[reading("a", [0.0; 3], "type", "x"), reading("b", [900.0, 0.0, 0.0], "type", "y")]);
+        s.update(
+            &mut v,
+            0.0,
+            &[
+                reading("a", [0.0; 3], "type", "x"),
+                reading("b", [900.0, 0.0, 0.0], "type", "y"),
+            ],
+        );
         s.update(&mut v, 0.9, &[reading("b", [900.0, 0.0, 0.0], "type", "y")]);
         assert_eq!(s.snapshot(0.95).beliefs().len(), 2);
         let st = s.snapshot(1.5);

@@ -52,7 +52,8 @@ pub struct LearnerConfig {
     pub drive_drift: f64,
     /// R5.2 paper: t_max, the longest Novelty activation after an event (s).
     pub novelty_t_max_s: f64,
-    /// R7.1 decision: the Novelty behavior is available when the drive is at least this (and rising).
+    /// R7.1 decision: the Novelty behavior is available when the drive is at least this and
+    /// rising: inside an event's active period (R5.2), climbing or held at 1.0.
     pub novelty_available_threshold: f64,
     /// R7.3 decision: the Explore behavior is available when Novelty is below this.
     pub novelty_low_threshold: f64,

@@ -31,7 +31,9 @@ pub struct Drive {
 impl Drive {
     /// A drive at `initial`.
     pub fn new(initial: f64) -> Self {
-        Self { value: initial.clamp(0.0, 1.0) }
+        Self {
+            value: initial.clamp(0.0, 1.0),
+        }
     }
 
     /// The drive's value.
@@ -122,7 +124,8 @@ impl Motivation {
             let target = if t < self.active_until { 1.0 } else { 0.0 };
             self.novelty.step_toward(target, cfg.drive_drift);
             // R5.3: toward the mean relevant confidence, else drift to 0.
-            self.mastery.step_toward(mastery_target.unwrap_or(0.0), cfg.drive_drift);
+            self.mastery
+                .step_toward(mastery_target.unwrap_or(0.0), cfg.drive_drift);
             n += 1;
             self.steps += 1;
             t = next + f64::from(n) * cfg.tick_s;

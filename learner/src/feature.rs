@@ -16,7 +16,18 @@ use crate::vocab::{Symbol, Vocabulary};
 pub type Feature = (Symbol, Symbol);
 
 /// A map from percept name to value, kept sorted by name, at most one value per name.
-#[derive(Debug, Clone, Default, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Default,
+    PartialEq,
+    Eq,
+    Hash,
+    PartialOrd,
+    Ord,
+    serde::Serialize,
+    serde::Deserialize,
+)]
 pub struct FeatureMap(Vec<Feature>);
 
 impl FeatureMap {

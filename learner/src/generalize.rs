@@ -8,6 +8,9 @@
 //! element-wise max of the Q rows (Fig. 5a); otherwise it keeps both tasks'
 //! patterns and rows as they are (Fig. 5b) (R6.3). Labels are kept and
 //! attempt counts summed; this repeats until no similar pair is left (R6.4).
+//! **Decision**: a generalization that would lose a known goal state of
+//! either task (a state where `G1` or `G2` is true but `G_gen` is not) is not
+//! made, so generalization never loses a goal state.
 //!
 //! # Examples
 //! ```
@@ -95,7 +98,13 @@ pub fn similar_goals(g1: &Goal, g2: &Goal, max_diff: usize) -> Option<SimilarGoa
             .collect::<std::collections::BTreeSet<_>>()
             .into_iter()
             .collect();
-        dropped.push((GoalBelief { criteria: crit, expectation: x1.expectation.clone() }, keys));
+        dropped.push((
+            GoalBelief {
+                criteria: crit,
+                expectation: x1.expectation.clone(),
+            },
+            keys,
+        ));
     }
     Some(SimilarGoals {
         goal: Goal::new(dropped.iter().map(|d| d.0.clone()).collect()),
@@ -126,7 +135,14 @@ fn search(
         }
         used[j] = true;
         perm.push(j);
-        search(a, b, used, perm, diff + a[i].criteria.difference_count(&b[j].criteria), best);
+        search(
+            a,
+            b,
+            used,
+            perm,
+            diff + a[i].criteria.difference_count(&b[j].criteria),
+            best,
+        );
         perm.pop();
         used[j] = false;
     }
@@ -149,7 +165,11 @@ fn max_into(acc: &mut [f64], row: &[f64]) {
 }
 
 /// Patterns of a task mapped through `f`, rows of equal results maxed.
-fn rows_by_pattern(t: &Task, n: usize, f: impl Fn(&StatePattern) -> StatePattern) -> BTreeMap<StatePattern, Vec<f64>> {
+fn rows_by_pattern(
+    t: &Task,
+    n: usize,
+    f: impl Fn(&StatePattern) -> StatePattern,
+) -> BTreeMap<StatePattern, Vec<f64>> {
     let mut out: BTreeMap<StatePattern, Vec<f64>> = BTreeMap::new();
     for (r, p) in t.initiation.iter().enumerate() {
         let row = t.q_row(n, r);
@@ -164,7 +184,14 @@ fn rows_by_pattern(t: &Task, n: usize, f: impl Fn(&StatePattern) -> StatePattern
 }
 
 /// R6.2/R6.3: builds the general task of `t1` and `t2` (not inserted).
-pub fn generalize_pair(t1: &Task, t2: &Task, sim: Option<&SimilarGoals>, n: usize, id: TaskId, now: f64) -> (Task, PolicyCase) {
+pub fn generalize_pair(
+    t1: &Task,
+    t2: &Task,
+    sim: Option<&SimilarGoals>,
+    n: usize,
+    id: TaskId,
+    now: f64,
+) -> (Task, PolicyCase) {
     let reduce = |p: &StatePattern| match sim {
         Some(sim) => {
             let mut p = p.clone();
@@ -185,7 +212,11 @@ pub fn generalize_pair(t1: &Task, t2: &Task, sim: Option<&SimilarGoals>, n: usiz
         (Some(_), true) => (PolicyCase::Similar, r1),
         (Some(_), false) => (PolicyCase::Different, rows_by_pattern(t1, n, Clone::clone)),
     };
-    let other = if case == PolicyCase::Similar { r2 } else { rows_by_pattern(t2, n, Clone::clone) };
+    let other = if case == PolicyCase::Similar {
+        r2
+    } else {
+        rows_by_pattern(t2, n, Clone::clone)
+    };
     for (p, row) in other {
         match rows.get_mut(&p) {
             Some(acc) => max_into(acc, &row),
@@ -222,9 +253,26 @@ pub fn generalize_pair(t1: &Task, t2: &Task, sim: Option<&SimilarGoals>, n: usiz
     (t, case)
 }
 
+/// R6 decision: a generalization is made only if `G_gen` is true in every
+/// known state where `G1` or `G2` is true. Without this guard, goals about
+/// different kinds of object (a slider and a switch both moved left) would
+/// generalize to a goal that no state achieves ("every part of the box is
+/// left"), because R2.2 asks every belief matching the criteria to match the
+/// expectation.
+fn keeps_goal_states(g: &Goal, tasks: &TaskSet, t1: TaskId, t2: TaskId, states: &StateTable) -> bool {
+    states
+        .iter()
+        .all(|(id, s)| !(tasks.goal_true(t1, id) || tasks.goal_true(t2, id)) || g.is_true(s))
+}
+
 /// R6.4: replaces similar (or equal-goal) pairs by their generalization until
 /// none is left; returns the steps taken in order.
-pub fn generalize_all(tasks: &mut TaskSet, cfg: &LearnerConfig, states: &StateTable, now: f64) -> Vec<Generalization> {
+pub fn generalize_all(
+    tasks: &mut TaskSet,
+    cfg: &LearnerConfig,
+    states: &StateTable,
+    now: f64,
+) -> Vec<Generalization> {
     let mut steps = Vec::new();
     if !cfg.generalization_enabled {
         return steps;
@@ -240,8 +288,10 @@ pub fn generalize_all(tasks: &mut TaskSet, cfg: &LearnerConfig, states: &StateTa
                     break 'search;
                 }
                 if let Some(sim) = similar_goals(&a.goal, &b.goal, cfg.generalization_max_diff) {
-                    found = Some((a.id, b.id, Some(sim)));
-                    break 'search;
+                    if keeps_goal_states(&sim.goal, tasks, a.id, b.id, states) {
+                        found = Some((a.id, b.id, Some(sim)));
+                        break 'search;
+                    }
                 }
             }
         }
@@ -249,13 +299,19 @@ pub fn generalize_all(tasks: &mut TaskSet, cfg: &LearnerConfig, states: &StateTa
         let id = tasks.fresh_id();
         let n = tasks.n_actions();
         let (t, case) = {
-            let (Some(t1), Some(t2)) = (tasks.get(id1), tasks.get(id2)) else { break };
+            let (Some(t1), Some(t2)) = (tasks.get(id1), tasks.get(id2)) else {
+                break;
+            };
             generalize_pair(t1, t2, sim.as_ref(), n, id, now)
         };
         tasks.remove(id1);
         tasks.remove(id2);
         tasks.insert(t, states);
-        steps.push(Generalization { from: [id1, id2], into: id, case });
+        steps.push(Generalization {
+            from: [id1, id2],
+            into: id,
+            case,
+        });
     }
     steps
 }
@@ -278,13 +334,26 @@ mod tests {
 
     impl Fig5 {
         fn new() -> Self {
-            Self { v: Vocabulary::default(), table: StateTable::default(), tasks: TaskSet::new(2), cfg: LearnerConfig::default() }
+            Self {
+                v: Vocabulary::default(),
+                table: StateTable::default(),
+                tasks: TaskSet::new(2),
+                cfg: LearnerConfig::default(),
+            }
         }
         fn state(&mut self, loc: &str, on: &str) -> crate::state::StateId {
-            let f = [("object", "object"), ("color", "red"), ("type", "button"), ("location", loc), ("state", on)];
+            let f = [
+                ("object", "object"),
+                ("color", "red"),
+                ("type", "button"),
+                ("location", loc),
+                ("state", on),
+            ];
             let s = State::new(vec![StateBelief {
                 id: BeliefId(1),
-                features: FeatureMap::from_pairs(f.iter().map(|(k, x)| (self.v.intern(k), self.v.intern(x)))),
+                features: FeatureMap::from_pairs(
+                    f.iter().map(|(k, x)| (self.v.intern(k), self.v.intern(x))),
+                ),
             }]);
             let (id, new) = self.table.intern(&s);
             if new {
@@ -315,16 +384,19 @@ mod tests {
         assert_eq!(f.tasks.len(), 1);
         let g = &f.tasks.tasks()[0];
         let loc = f.v.get("location").unwrap();
-        assert!(g.goal.beliefs()[0].criteria.get(loc).is_none(), "G_gen drops the location");
+        assert!(
+            g.goal.beliefs()[0].criteria.get(loc).is_none(),
+            "G_gen drops the location"
+        );
         assert_eq!(g.initiation.len(), 1, "one reduced pattern");
         assert!(g.initiation[0].beliefs()[0].get(loc).is_none());
         assert!((g.q_row(2, 0)[0] - 0.55).abs() < 1e-12);
         // The general task initiates with a red button anywhere, and any red button ON achieves it.
         let s_new = f.state("(7,8,9)", "off");
         let s_new_on = f.state("(7,8,9)", "on");
-        let g = &f.tasks.tasks()[0];
-        assert!(g.relevant(s_new));
-        assert!(g.goal_true(s_new_on));
+        let g = f.tasks.tasks()[0].id;
+        assert!(f.tasks.relevant(g, s_new));
+        assert!(f.tasks.goal_true(g, s_new_on));
     }
 
     #[test]
@@ -342,10 +414,13 @@ mod tests {
         assert_eq!(g.initiation.len(), 2, "S_task,gen = S_task,1 ∪ S_task,2");
         let s1 = f.state("(1,2,3)", "off");
         let s2 = f.state("(4,5,6)", "off");
-        let g = &f.tasks.tasks()[0];
-        let q1 = g.q(&f.tasks, s1).unwrap();
-        let q2 = g.q(&f.tasks, s2).unwrap();
-        assert!(q1[0] > q1[1] && q2[1] > q2[0], "in loc 1 press, in loc 2 flip");
+        let g = f.tasks.tasks()[0].id;
+        let q1 = f.tasks.q(g, s1).unwrap();
+        let q2 = f.tasks.q(g, s2).unwrap();
+        assert!(
+            q1[0] > q1[1] && q2[1] > q2[0],
+            "in loc 1 press, in loc 2 flip"
+        );
     }
 
     #[test]
@@ -382,13 +457,24 @@ mod tests {
         };
         let g = |c: &[(u32, u32)], e| Goal::new(vec![x(c, e)]);
         assert!(similar_goals(&g(&[(1, 1)], 5), &g(&[(1, 2)], 6), 4).is_none());
-        assert!(similar_goals(&g(&[(1, 1)], 5), &g(&[(1, 1)], 5), 4).is_none(), "equal is not similar");
+        assert!(
+            similar_goals(&g(&[(1, 1)], 5), &g(&[(1, 1)], 5), 4).is_none(),
+            "equal is not similar"
+        );
         let many1 = [(1, 1), (2, 1), (3, 1), (4, 1), (5, 1)];
         let many2 = [(1, 2), (2, 2), (3, 2), (4, 2), (5, 1)];
-        assert_eq!(similar_goals(&g(&many1, 5), &g(&many2, 5), 4).unwrap().difference, 4);
+        assert_eq!(
+            similar_goals(&g(&many1, 5), &g(&many2, 5), 4)
+                .unwrap()
+                .difference,
+            4
+        );
         let many3 = [(1, 2), (2, 2), (3, 2), (4, 2), (5, 2)];
         assert!(similar_goals(&g(&many1, 5), &g(&many3, 5), 4).is_none());
-        assert!(similar_goals(&g(&many1, 5), &g(&many3, 5), 5).is_some(), "the 4 is configurable");
+        assert!(
+            similar_goals(&g(&many1, 5), &g(&many3, 5), 5).is_some(),
+            "the 4 is configurable"
+        );
     }
 
     fn arb_goal_pair() -> impl Strategy<Value = (Vec<(u32, u32)>, Vec<(u32, u32)>, u32)> {
@@ -421,9 +507,21 @@ mod tests {
                     prop_assert!(sim.goal.is_true(&s));
                 }
             }
-            // Patterns: generalize two tasks built on these goals and check coverage.
+            // Through the task set: generalize two tasks built on these goals,
+            // with the random states known, and check that no goal state and no
+            // initiation state is lost.
             let mut table = StateTable::default();
+            for raw in &states {
+                let s = State::new(vec![StateBelief {
+                    id: BeliefId(1),
+                    features: FeatureMap::from_pairs(raw.iter().map(|&(k, v)| (Symbol(k), Symbol(10 + v)))),
+                }]);
+                table.intern(&s);
+            }
             let mut tasks = TaskSet::new(2);
+            for (id, _) in table.iter() {
+                tasks.on_new_state(&table, id);
+            }
             let cfg = LearnerConfig::default();
             let mut ids = vec![];
             for (g, raw) in [(&g1, &c1), (&g2, &c2)] {
@@ -433,10 +531,17 @@ mod tests {
                 ids.push(sid);
                 tasks.create(&cfg, &table, g.clone(), sid, 0.0);
             }
-            generalize_all(&mut tasks, &cfg, &table, 0.0);
-            prop_assert_eq!(tasks.len(), 1);
-            for sid in ids {
-                prop_assert!(tasks.tasks()[0].relevant(sid) || tasks.tasks()[0].goal_true(sid));
+            let goal_states: Vec<_> = table.iter().filter(|(id, _)| tasks.tasks().iter().any(|t| tasks.goal_true(t.id, *id))).map(|(id, _)| id).collect();
+            let steps = generalize_all(&mut tasks, &cfg, &table, 0.0);
+            if !steps.is_empty() {
+                prop_assert_eq!(tasks.len(), 1);
+                for sid in ids {
+                    let t0 = tasks.tasks()[0].id;
+                    prop_assert!(tasks.relevant(t0, sid) || tasks.goal_true(t0, sid));
+                }
+            }
+            for sid in goal_states {
+                prop_assert!(tasks.tasks().iter().any(|t| tasks.goal_true(t.id, sid)), "goal state lost");
             }
         }
     }

@@ -27,7 +27,9 @@ use crate::state::State;
 use crate::vocab::Vocabulary;
 
 /// One goal belief `x`: criteria and expectation percepts (R2.1).
-#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 pub struct GoalBelief {
     /// `crit(x)`: which beliefs the expectation applies to.
     pub criteria: FeatureMap,
@@ -43,7 +45,9 @@ impl GoalBelief {
 }
 
 /// A goal: a set of goal beliefs (R2.3: equality is set equality).
-#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 pub struct Goal {
     beliefs: Vec<GoalBelief>,
 }
@@ -92,7 +96,10 @@ impl Goal {
                 }
             }
             if !expt.is_empty() {
-                out.push(GoalBelief { criteria: crit, expectation: expt });
+                out.push(GoalBelief {
+                    criteria: crit,
+                    expectation: expt,
+                });
             }
         }
         if out.is_empty() {
@@ -121,10 +128,32 @@ impl Goal {
             })
     }
 
+    /// True when this goal is `other` or a generalization of it (R6.2): the
+    /// goal beliefs pair up one to one with equal expectations, and each of
+    /// this goal's criteria is among the paired criteria of `other`.
+    pub fn generalizes(&self, other: &Goal) -> bool {
+        fn assign(a: &[GoalBelief], b: &[GoalBelief], used: &mut [bool]) -> bool {
+            let Some((x, rest)) = a.split_first() else { return true };
+            for (j, y) in b.iter().enumerate() {
+                if !used[j] && x.expectation == y.expectation && y.criteria.contains_all(&x.criteria) {
+                    used[j] = true;
+                    if assign(rest, b, used) {
+                        return true;
+                    }
+                    used[j] = false;
+                }
+            }
+            false
+        }
+        self.beliefs.len() == other.beliefs.len() && assign(&self.beliefs, &other.beliefs, &mut vec![false; other.beliefs.len()])
+    }
+
     /// True when some expectation of the goal has percept `key` = `value`
     /// (R10.4: a task is related to a goal whose feature is in its `expt`).
     pub fn expects(&self, key: crate::vocab::Symbol, value: crate::vocab::Symbol) -> bool {
-        self.beliefs.iter().any(|x| x.expectation.get(key) == Some(value))
+        self.beliefs
+            .iter()
+            .any(|x| x.expectation.get(key) == Some(value))
     }
 
     /// Renders the goal as `{crit: …; expt: …}` per goal belief.
@@ -157,7 +186,9 @@ mod tests {
                 .iter()
                 .map(|(id, f)| StateBelief {
                     id: BeliefId(*id),
-                    features: FeatureMap::from_pairs(f.iter().map(|(k, x)| (v.intern(k), v.intern(x)))),
+                    features: FeatureMap::from_pairs(
+                        f.iter().map(|(k, x)| (v.intern(k), v.intern(x))),
+                    ),
                 })
                 .collect(),
         )
@@ -167,14 +198,55 @@ mod tests {
     fn fig3_two_beliefs_one_changed_give_one_goal_belief() {
         // R2.1, paper Fig. 3.
         let mut v = Vocabulary::default();
-        let slide: &[(&str, &str)] = &[("location", "10"), ("toy", "box"), ("type", "slide"), ("state", "on")];
-        let s1 = st(&mut v, &[(1, slide), (2, &[("location", "5"), ("toy", "box"), ("type", "push"), ("state", "off")])]);
-        let s2 = st(&mut v, &[(1, slide), (2, &[("location", "5"), ("toy", "box"), ("type", "push"), ("state", "on")])]);
+        let slide: &[(&str, &str)] = &[
+            ("location", "10"),
+            ("toy", "box"),
+            ("type", "slide"),
+            ("state", "on"),
+        ];
+        let s1 = st(
+            &mut v,
+            &[
+                (1, slide),
+                (
+                    2,
+                    &[
+                        ("location", "5"),
+                        ("toy", "box"),
+                        ("type", "push"),
+                        ("state", "off"),
+                    ],
+                ),
+            ],
+        );
+        let s2 = st(
+            &mut v,
+            &[
+                (1, slide),
+                (
+                    2,
+                    &[
+                        ("location", "5"),
+                        ("toy", "box"),
+                        ("type", "push"),
+                        ("state", "on"),
+                    ],
+                ),
+            ],
+        );
         let g = Goal::infer(&s1, &s2).unwrap();
         assert_eq!(g.beliefs().len(), 1);
         let x = &g.beliefs()[0];
-        let f = |v: &mut Vocabulary, p: &[(&str, &str)]| FeatureMap::from_pairs(p.iter().map(|(k, x)| (v.intern(k), v.intern(x))));
-        assert_eq!(x.criteria, f(&mut v, &[("location", "5"), ("toy", "box"), ("type", "push")]));
+        let f = |v: &mut Vocabulary, p: &[(&str, &str)]| {
+            FeatureMap::from_pairs(p.iter().map(|(k, x)| (v.intern(k), v.intern(x))))
+        };
+        assert_eq!(
+            x.criteria,
+            f(
+                &mut v,
+                &[("location", "5"), ("toy", "box"), ("type", "push")]
+            )
+        );
         assert_eq!(x.expectation, f(&mut v, &[("state", "on")]));
         assert!(g.is_true(&s2)); // R2.2
         assert!(!g.is_true(&s1));
@@ -202,7 +274,13 @@ mod tests {
         let empty = st(&mut v, &[(7, &[("type", "button")])]);
         assert!(!g.is_true(&empty));
         // Every matching belief must match the expectation.
-        let two = st(&mut v, &[(1, &[("type", "lid"), ("state", "open")]), (2, &[("type", "lid"), ("state", "closed")])]);
+        let two = st(
+            &mut v,
+            &[
+                (1, &[("type", "lid"), ("state", "open")]),
+                (2, &[("type", "lid"), ("state", "closed")]),
+            ],
+        );
         assert!(!g.is_true(&two));
     }
 
@@ -213,7 +291,10 @@ mod tests {
             criteria: FeatureMap::from_pairs([(Symbol(0), Symbol(a))]),
             expectation: FeatureMap::from_pairs([(Symbol(1), Symbol(b))]),
         };
-        assert_eq!(Goal::new(vec![x(1, 2), x(3, 4)]), Goal::new(vec![x(3, 4), x(1, 2), x(1, 2)]));
+        assert_eq!(
+            Goal::new(vec![x(1, 2), x(3, 4)]),
+            Goal::new(vec![x(3, 4), x(1, 2), x(1, 2)])
+        );
         assert_ne!(Goal::new(vec![x(1, 2)]), Goal::new(vec![x(1, 3)]));
     }
 
@@ -228,7 +309,9 @@ mod tests {
                 .enumerate()
                 .map(|(i, f)| StateBelief {
                     id: BeliefId(i as u32),
-                    features: FeatureMap::from_pairs(f.iter().map(|&(k, x)| (Symbol(k), Symbol(100 + x)))),
+                    features: FeatureMap::from_pairs(
+                        f.iter().map(|&(k, x)| (Symbol(k), Symbol(100 + x))),
+                    ),
                 })
                 .collect(),
         )

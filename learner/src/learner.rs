@@ -43,6 +43,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::behavior::{Availability, Behavior};
 use crate::belief::{BeliefStore, PerceptReading, PerceptionReport};
 use crate::config::LearnerConfig;
+use crate::drives::Motivation;
 use crate::event::{EventKind, LearnerEvent, ScaffoldProblem};
 use crate::generalize::generalize_all;
 use crate::goal::{Goal, GoalBelief};
@@ -51,7 +52,9 @@ use crate::state::{State, StateId, StateTable};
 use crate::task::{Task, TaskId, TaskSet};
 use crate::transparency::{CueKind, TransparencyCue};
 use crate::vocab::{Symbol, Vocabulary};
-use crate::drives::Motivation;
+
+/// Stands for "any value" in the label evidence table (R9.3).
+const ANY_VALUE: Symbol = Symbol(u32::MAX);
 
 /// One of the robot's primitive actions, as the learner knows it: a name and
 /// the object it acts on (for the "look at the object acted on" cue).
@@ -66,7 +69,10 @@ pub struct ActionSpec {
 impl ActionSpec {
     /// An action named `name` acting on `object`.
     pub fn new(name: &str, object: Option<&str>) -> Self {
-        Self { name: name.to_owned(), object: object.map(str::to_owned) }
+        Self {
+            name: name.to_owned(),
+            object: object.map(str::to_owned),
+        }
     }
 }
 
@@ -186,7 +192,11 @@ pub struct Learner {
 
 impl Learner {
     /// A learner for a robot with `actions`, seeded with `seed`.
-    pub fn new(cfg: LearnerConfig, actions: Vec<ActionSpec>, seed: u64) -> Result<Self, LearnerNewError> {
+    pub fn new(
+        cfg: LearnerConfig,
+        actions: Vec<ActionSpec>,
+        seed: u64,
+    ) -> Result<Self, LearnerNewError> {
         cfg.validate()?;
         if actions.is_empty() {
             return Err(LearnerNewError::NoActions);
@@ -311,7 +321,7 @@ impl Learner {
 
     /// The greedy action of a task in a state (ties: lowest index), if relevant.
     pub fn greedy_action(&self, task: TaskId, s: StateId) -> Option<usize> {
-        let q = self.tasks.get(task)?.q(&self.tasks, s)?;
+        let q = self.tasks.q(task, s)?;
         let mut best = 0;
         for (i, v) in q.iter().enumerate() {
             if *v > q[best] {
@@ -339,8 +349,17 @@ impl Learner {
     }
 
     fn cue(&mut self, kind: CueKind, target: Option<String>) {
-        let duration_s = if kind.is_expression() { self.cfg.expression_seconds } else { 0.0 };
-        let cue = TransparencyCue { kind, target, at: self.now, duration_s };
+        let duration_s = if kind.is_expression() {
+            self.cfg.expression_seconds
+        } else {
+            0.0
+        };
+        let cue = TransparencyCue {
+            kind,
+            target,
+            at: self.now,
+            duration_s,
+        };
         self.emit(EventKind::Cue(cue));
     }
 
@@ -397,10 +416,16 @@ impl Learner {
             return;
         }
         self.transition_seq += 1;
-        let t = Transition { s1, action, s2, seq: self.transition_seq };
+        let t = Transition {
+            s1,
+            action,
+            s2,
+            seq: self.transition_seq,
+        };
         self.last_transition = Some(t);
         // R5.2: every state change counts toward its frequency.
-        self.motivation.on_transition(self.now, (s1.0, s2.0), self.cfg.novelty_t_max_s);
+        self.motivation
+            .on_transition(self.now, (s1.0, s2.0), self.cfg.novelty_t_max_s);
         self.novelty_at_transition = self.motivation.novelty();
     }
 
@@ -446,15 +471,21 @@ impl Learner {
 
     fn availability(&self) -> Availability {
         let (novelty, mastery) = self.drives();
-        let unconsumed = self.last_transition.is_some_and(|t| t.seq > self.novelty_done_seq);
-        let relevant = self.tasks.tasks().iter().any(|t| t.relevant(self.current));
+        let unconsumed = self
+            .last_transition
+            .is_some_and(|t| t.seq > self.novelty_done_seq);
+        let relevant = self.tasks.relevant_in(self.current).next().is_some();
         Availability {
+            // "Rising": the drive is in an event's active period (R5.2), climbing
+            // or held at 1.0, and at or above its value at the last transition.
             novelty: self.cfg.novelty_enabled
                 && unconsumed
                 && novelty >= self.cfg.novelty_available_threshold
-                && novelty > self.novelty_at_transition,
+                && self.now < self.motivation.novelty_active_until()
+                && novelty >= self.novelty_at_transition,
             mastery: mastery < self.cfg.mastery_low_threshold && relevant,
-            explore: novelty < self.cfg.novelty_low_threshold || mastery >= self.cfg.mastery_high_threshold,
+            explore: novelty < self.cfg.novelty_low_threshold
+                || mastery >= self.cfg.mastery_high_threshold,
             social_novelty: self.pending_label.is_some(),
             social_mastery: self.pending_test.is_some(),
             social_explore: self.pending_suggestion.is_some(),
@@ -467,29 +498,51 @@ impl Learner {
         if let Some((a, at)) = self.pending_suggestion {
             if now - at > limit {
                 self.pending_suggestion = None;
-                let act = Scaffold::SuggestAction { action: self.actions[a].name.clone() };
-                self.emit(EventKind::ScaffoldRejected { act, problem: ScaffoldProblem::Expired });
+                let act = Scaffold::SuggestAction {
+                    action: self.actions[a].name.clone(),
+                };
+                self.emit(EventKind::ScaffoldRejected {
+                    act,
+                    problem: ScaffoldProblem::Expired,
+                });
             }
         }
         if let Some((t, at)) = self.pending_test {
             if now - at > limit {
                 self.pending_test = None;
-                let label = self.tasks.get(self.resolve(t)).and_then(|t| t.labels.first().cloned()).unwrap_or_default();
-                self.emit(EventKind::ScaffoldRejected { act: Scaffold::Test { label }, problem: ScaffoldProblem::Expired });
+                let label = self
+                    .tasks
+                    .get(self.resolve(t))
+                    .and_then(|t| t.labels.first().cloned())
+                    .unwrap_or_default();
+                self.emit(EventKind::ScaffoldRejected {
+                    act: Scaffold::Test { label },
+                    problem: ScaffoldProblem::Expired,
+                });
             }
         }
         if let Some(l) = &self.pending_label {
             if now - l.at > limit {
-                let act = Scaffold::Label { labels: l.labels.clone() };
+                let act = Scaffold::Label {
+                    labels: l.labels.clone(),
+                };
                 self.pending_label = None;
-                self.emit(EventKind::ScaffoldRejected { act, problem: ScaffoldProblem::Expired });
+                self.emit(EventKind::ScaffoldRejected {
+                    act,
+                    problem: ScaffoldProblem::Expired,
+                });
             }
         }
         if let Some((label, at, _)) = &self.pending_pre_label {
             if now - at > self.cfg.pre_label_timeout_s {
-                let act = Scaffold::PreLabel { label: label.clone() };
+                let act = Scaffold::PreLabel {
+                    label: label.clone(),
+                };
                 self.pending_pre_label = None;
-                self.emit(EventKind::ScaffoldRejected { act, problem: ScaffoldProblem::Expired });
+                self.emit(EventKind::ScaffoldRejected {
+                    act,
+                    problem: ScaffoldProblem::Expired,
+                });
             }
         }
     }
@@ -500,22 +553,57 @@ impl Learner {
         }
         while self.now >= self.next_idle_cue_at {
             let at = self.next_idle_cue_at;
-            let kind = [CueKind::Blink, CueKind::GazeShift, CueKind::BodyMotion][self.cue_rng.gen_range(0..3)];
-            let cue = TransparencyCue { kind, target: None, at, duration_s: 0.0 };
-            self.events.push(LearnerEvent { at, kind: EventKind::Cue(cue) });
-            self.next_idle_cue_at += self.cfg.idle_cue_interval_s * (0.5 + self.cue_rng.gen::<f64>());
+            let kind = [CueKind::Blink, CueKind::GazeShift, CueKind::BodyMotion]
+                [self.cue_rng.gen_range(0..3)];
+            let cue = TransparencyCue {
+                kind,
+                target: None,
+                at,
+                duration_s: 0.0,
+            };
+            self.events.push(LearnerEvent {
+                at,
+                kind: EventKind::Cue(cue),
+            });
+            self.next_idle_cue_at +=
+                self.cfg.idle_cue_interval_s * (0.5 + self.cue_rng.gen::<f64>());
         }
     }
 
-    fn start_action(&mut self, action: usize, behavior: Behavior, task: Option<TaskId>, suggested: bool) -> Decision {
+    fn start_action(
+        &mut self,
+        action: usize,
+        behavior: Behavior,
+        task: Option<TaskId>,
+        suggested: bool,
+    ) -> Decision {
         self.executed[action] += 1;
-        self.acting = Some(Acting { action, s1: self.current, task, suggested, shaping: 0.0, labels_heard: Vec::new() });
+        self.acting = Some(Acting {
+            action,
+            s1: self.current,
+            task,
+            suggested,
+            shaping: 0.0,
+            labels_heard: Vec::new(),
+        });
         let name = self.actions[action].name.clone();
-        self.emit(EventKind::ActionStarted { action, name, behavior, task, suggested });
+        self.emit(EventKind::ActionStarted {
+            action,
+            name,
+            behavior,
+            task,
+            suggested,
+        });
         // R8: executing an action → look at the object acted on.
         let object = self.actions[action].object.clone();
         self.cue(CueKind::LookAtObject, object);
-        Decision { action, behavior, task, suggested, started_at: self.now }
+        Decision {
+            action,
+            behavior,
+            task,
+            suggested,
+            started_at: self.now,
+        }
     }
 
     /// R7.3: a pending suggestion first, else uniformly among the least executed actions.
@@ -524,7 +612,9 @@ impl Learner {
             return self.start_action(a, Behavior::Explore, None, true);
         }
         let min = self.executed.iter().copied().min().unwrap_or(0);
-        let least: Vec<usize> = (0..self.executed.len()).filter(|&i| self.executed[i] == min).collect();
+        let least: Vec<usize> = (0..self.executed.len())
+            .filter(|&i| self.executed[i] == min)
+            .collect();
         let a = least[self.rng.gen_range(0..least.len())];
         self.start_action(a, Behavior::Explore, None, false)
     }
@@ -534,7 +624,13 @@ impl Learner {
         let (task, test) = match self.pending_test.take() {
             Some((t, _)) => (self.resolve(t), true),
             None => {
-                let relevant: Vec<TaskId> = self.tasks.tasks().iter().filter(|t| t.relevant(self.current)).map(|t| t.id).collect();
+                let relevant: Vec<TaskId> = self
+                    .tasks
+                    .tasks()
+                    .iter()
+                    .filter(|t| self.tasks.relevant(t.id, self.current))
+                    .map(|t| t.id)
+                    .collect();
                 if relevant.is_empty() {
                     return None;
                 }
@@ -546,12 +642,11 @@ impl Learner {
         // R8: Mastery triggers a task execution → concentration.
         self.cue(CueKind::Concentration, None);
         self.execution = Some(Execution { task, steps: 0 });
-        let t = self.tasks.get(task)?;
-        if t.goal_true(self.current) {
+        if self.tasks.goal_true(task, self.current) {
             self.end_attempt(true);
             return None;
         }
-        if !t.relevant(self.current) {
+        if !self.tasks.relevant(task, self.current) {
             // A tested task with no policy here: it cannot be executed (R3.3).
             self.end_attempt(false);
             return None;
@@ -563,7 +658,11 @@ impl Learner {
     fn continue_execution(&mut self) -> Option<Decision> {
         let exec = self.execution.as_ref()?;
         let task = self.resolve(exec.task);
-        let Some(q) = self.tasks.get(task).and_then(|t| t.q(&self.tasks, self.current)) else {
+        let Some(q) = self
+            .tasks
+            .get(task)
+            .and_then(|t| self.tasks.q(t.id, self.current))
+        else {
             self.end_attempt(false);
             return None;
         };
@@ -574,17 +673,38 @@ impl Learner {
     }
 
     fn end_attempt(&mut self, success: bool) {
-        let Some(exec) = self.execution.take() else { return };
+        let Some(exec) = self.execution.take() else {
+            return;
+        };
         let task = self.resolve(exec.task);
-        let Some(t) = self.tasks.get_mut(task) else { return };
+        let Some(t) = self.tasks.get_mut(task) else {
+            return;
+        };
         t.attempts += 1;
         if success {
             t.successes += 1;
         }
         let confidence = t.confidence();
-        self.emit(EventKind::AttemptResult { task, success, steps: exec.steps, confidence });
-        self.cue(if success { CueKind::Happy } else { CueKind::Sad }, None);
-        self.last_attempt = Some(LastAttempt { task, at: self.now, success, judged: false });
+        self.emit(EventKind::AttemptResult {
+            task,
+            success,
+            steps: exec.steps,
+            confidence,
+        });
+        self.cue(
+            if success {
+                CueKind::Happy
+            } else {
+                CueKind::Sad
+            },
+            None,
+        );
+        self.last_attempt = Some(LastAttempt {
+            task,
+            at: self.now,
+            success,
+            judged: false,
+        });
     }
 
     // ----- experience (R4) -----
@@ -595,16 +715,34 @@ impl Learner {
     pub fn action_completed(&mut self, now: f64) {
         self.set_now(now);
         self.refresh_state();
-        let Some(acting) = self.acting.take() else { return };
+        let Some(acting) = self.acting.take() else {
+            return;
+        };
         let (s1, a, s2) = (acting.s1, acting.action, self.current);
         self.record_transition(s1, Some(a), s2);
-        let shaping = acting.task.filter(|_| acting.shaping != 0.0).map(|t| (t, acting.shaping));
+        let shaping = acting
+            .task
+            .filter(|_| acting.shaping != 0.0)
+            .map(|t| (t, acting.shaping));
         if let Some((task, term)) = shaping {
             self.emit(EventKind::Shaped { task, term });
         }
-        let rep = self.tasks.learn(&self.cfg, &self.states, s1, a, s2, shaping);
-        self.emit(EventKind::ActionCompleted { action: a, changed: s1 != s2, updated: rep.updated, extended: rep.extended });
-        self.last_experience = Some(LastExperience { s1, action: a, task: acting.task, at: self.now, shaped: shaping.is_some() });
+        let rep = self
+            .tasks
+            .learn(&self.cfg, &self.states, s1, a, s2, shaping);
+        self.emit(EventKind::ActionCompleted {
+            action: a,
+            changed: s1 != s2,
+            updated: rep.updated,
+            extended: rep.extended,
+        });
+        self.last_experience = Some(LastExperience {
+            s1,
+            action: a,
+            task: acting.task,
+            at: self.now,
+            shaped: shaping.is_some(),
+        });
         if !acting.labels_heard.is_empty() {
             self.bind_label(acting.labels_heard);
         }
@@ -613,12 +751,15 @@ impl Learner {
             let (steps, task) = (exec.steps, exec.task);
             let task = self.resolve(task);
             let (goal, relevant, confidence) = match self.tasks.get(task) {
-                Some(t) => (t.goal_true(s2), t.relevant(s2), t.confidence()),
+                Some(t) => (self.tasks.goal_true(task, s2), self.tasks.relevant(task, s2), t.confidence()),
                 None => (false, false, 0.0),
             };
             if goal {
                 self.end_attempt(true);
-            } else if !relevant || steps >= self.cfg.max_steps || self.rng.gen::<f64>() < self.cfg.p_terminate {
+            } else if !relevant
+                || steps >= self.cfg.max_steps
+                || self.rng.gen::<f64>() < self.cfg.p_terminate
+            {
                 self.end_attempt(false);
             } else if confidence < self.cfg.unconfident_threshold {
                 // R8: unconfident execution → glance to the human more often.
@@ -659,7 +800,9 @@ impl Learner {
             }
         }
         let (s1, s2) = (t.s1, t.s2);
-        let Some(goal) = Goal::infer(self.states.get(s1), self.states.get(s2)) else { return };
+        let Some(goal) = Goal::infer(self.states.get(s1), self.states.get(s2)) else {
+            return;
+        };
         if labels.len() > 1 && goal.beliefs().len() > 1 {
             // R9.3: several labels attach to the goal beliefs they match.
             let mut whole = Vec::new();
@@ -690,7 +833,14 @@ impl Learner {
     /// The goal belief a label co-occurred with most in earlier labels (R9.3).
     fn best_goal_belief(&self, label: &str, goal: &Goal) -> Option<GoalBelief> {
         let ev = self.label_evidence.get(label)?;
-        let score = |x: &GoalBelief| x.expectation.iter().map(|f| ev.get(f).copied().unwrap_or(0)).sum::<u32>();
+        // Exact feature matches count double; the percept name alone counts once.
+        let get = |f: &(Symbol, Symbol)| ev.get(f).copied().unwrap_or(0);
+        let score = |x: &GoalBelief| {
+            x.expectation
+                .iter()
+                .map(|f| 2 * get(f) + get(&(f.0, ANY_VALUE)))
+                .sum::<u32>()
+        };
         let mut best: Option<(&GoalBelief, u32)> = None;
         let mut tie = false;
         for x in goal.beliefs() {
@@ -711,16 +861,27 @@ impl Learner {
     }
 
     fn find_or_create(&mut self, goal: Goal, t: Transition) -> TaskId {
-        if let Some(id) = self.tasks.find_goal(&goal) {
+        if let Some(id) = self.tasks.find_covering_goal(&goal) {
             return id;
         }
         // R3.2: S_task = {s1}, Q(s1,·) = 0.1, then the experience is applied.
-        let id = self.tasks.create(&self.cfg, &self.states, goal, t.s1, self.now);
+        let id = self
+            .tasks
+            .create(&self.cfg, &self.states, goal, t.s1, self.now);
         if let Some(a) = t.action {
-            self.tasks.learn_one(&self.cfg, &self.states, id, t.s1, a, t.s2);
+            self.tasks
+                .learn_one(&self.cfg, &self.states, id, t.s1, a, t.s2);
         }
-        let goal_text = self.tasks.get(id).map(|t| self.describe_goal(&t.goal)).unwrap_or_default();
-        self.emit(EventKind::TaskCreated { task: id, goal: goal_text, label: None });
+        let goal_text = self
+            .tasks
+            .get(id)
+            .map(|t| self.describe_goal(&t.goal))
+            .unwrap_or_default();
+        self.emit(EventKind::TaskCreated {
+            task: id,
+            goal: goal_text,
+            label: None,
+        });
         // R8: novel event → surprise.
         self.cue(CueKind::Surprise, None);
         self.generalize();
@@ -732,23 +893,43 @@ impl Learner {
         for g in generalize_all(&mut self.tasks, &self.cfg, &self.states, self.now) {
             self.redirect.insert(g.from[0], g.into);
             self.redirect.insert(g.from[1], g.into);
-            let goal = self.tasks.get(g.into).map(|t| self.describe_goal(&t.goal)).unwrap_or_default();
-            self.emit(EventKind::TaskGeneralized { from: g.from, into: g.into, case: g.case, goal });
+            let goal = self
+                .tasks
+                .get(g.into)
+                .map(|t| self.describe_goal(&t.goal))
+                .unwrap_or_default();
+            self.emit(EventKind::TaskGeneralized {
+                from: g.from,
+                into: g.into,
+                case: g.case,
+                goal,
+            });
         }
     }
 
     fn attach_label(&mut self, id: TaskId, label: &str) {
         let id = self.resolve(id);
-        let Some(t) = self.tasks.get_mut(id) else { return };
+        let Some(t) = self.tasks.get_mut(id) else {
+            return;
+        };
         if !t.labels.iter().any(|l| l == label) {
             t.labels.push(label.to_owned());
         }
-        let features: Vec<(Symbol, Symbol)> = t.goal.beliefs().iter().flat_map(|x| x.expectation.iter().copied()).collect();
+        let features: Vec<(Symbol, Symbol)> = t
+            .goal
+            .beliefs()
+            .iter()
+            .flat_map(|x| x.expectation.iter().copied())
+            .collect();
         let ev = self.label_evidence.entry(label.to_owned()).or_default();
         for f in features {
             *ev.entry(f).or_insert(0) += 1;
+            *ev.entry((f.0, ANY_VALUE)).or_insert(0) += 1;
         }
-        self.emit(EventKind::TaskLabelled { task: id, label: label.to_owned() });
+        self.emit(EventKind::TaskLabelled {
+            task: id,
+            label: label.to_owned(),
+        });
     }
 
     /// Binds labels to the latest completed change (R7.1), making the Novelty
@@ -756,7 +937,11 @@ impl Learner {
     fn bind_label(&mut self, labels: Vec<String>) {
         match self.last_transition {
             Some(t) => {
-                self.pending_label = Some(BoundLabel { labels, transition: t, at: self.now });
+                self.pending_label = Some(BoundLabel {
+                    labels,
+                    transition: t,
+                    at: self.now,
+                });
                 // R8: "Look Leo, it's X" → subtle nod + happy expression.
                 self.cue(CueKind::NodHappy, None);
             }
@@ -784,10 +969,12 @@ impl Learner {
         self.emit(EventKind::ScaffoldReceived(act.clone()));
         match act {
             Scaffold::DidNotParse { .. } => self.reject(act, ScaffoldProblem::DidNotParse),
-            Scaffold::SuggestAction { ref action } => match self.actions.iter().position(|a| a.name == *action) {
-                Some(i) => self.pending_suggestion = Some((i, self.now)),
-                None => self.reject(act, ScaffoldProblem::UnknownAction),
-            },
+            Scaffold::SuggestAction { ref action } => {
+                match self.actions.iter().position(|a| a.name == *action) {
+                    Some(i) => self.pending_suggestion = Some((i, self.now)),
+                    None => self.reject(act, ScaffoldProblem::UnknownAction),
+                }
+            }
             Scaffold::Label { ref labels } => {
                 if labels.is_empty() {
                     self.reject(act, ScaffoldProblem::UnknownLabel);
@@ -807,16 +994,22 @@ impl Learner {
                 self.cue(CueKind::NodHappy, None);
             }
             Scaffold::Feedback(p) => self.feedback(p),
-            Scaffold::Point { ref object } => match self.beliefs.belief_of_source(&self.vocab, object) {
-                Some(_) => self.cue(CueKind::LookAtObject, Some(object.clone())),
-                None => self.reject(act, ScaffoldProblem::UnknownObject),
-            },
+            Scaffold::Point { ref object } => {
+                match self.beliefs.belief_of_source(&self.vocab, object) {
+                    Some(_) => self.cue(CueKind::LookAtObject, Some(object.clone())),
+                    None => self.reject(act, ScaffoldProblem::UnknownObject),
+                }
+            }
             Scaffold::Query { ref label } => {
                 let tasks = self.labelled_tasks(label);
                 if tasks.is_empty() {
                     self.reject(act, ScaffoldProblem::UnknownLabel);
                 } else {
-                    let yes = tasks.iter().any(|t| self.tasks.get(*t).is_some_and(|t| t.goal_true(self.current)));
+                    let yes = tasks.iter().any(|t| {
+                        self.tasks
+                            .get(*t)
+                            .is_some_and(|t| self.tasks.goal_true(t.id, self.current))
+                    });
                     self.cue(if yes { CueKind::Nod } else { CueKind::Shake }, None);
                 }
             }
@@ -859,7 +1052,10 @@ impl Learner {
                         }
                     }
                 }
-                self.emit(EventKind::AttemptVerdict { task, success: verdict });
+                self.emit(EventKind::AttemptVerdict {
+                    task,
+                    success: verdict,
+                });
                 nod = verdict;
                 if let Some(la) = self.last_attempt.as_mut() {
                     la.judged = true;
@@ -871,7 +1067,14 @@ impl Learner {
             self.cue(CueKind::Nod, None);
         }
         // R8: feedback from the human → happy / sad.
-        self.cue(if p == Polarity::Positive { CueKind::Happy } else { CueKind::Sad }, None);
+        self.cue(
+            if p == Polarity::Positive {
+                CueKind::Happy
+            } else {
+                CueKind::Sad
+            },
+            None,
+        );
         if p == Polarity::Positive {
             self.confirm_pre_label();
         }
@@ -880,12 +1083,19 @@ impl Learner {
     /// R9.3: a pre-label binds to the next change that achieves a task already
     /// carrying that label, or that the teacher confirms with positive feedback.
     fn check_pre_label(&mut self) {
-        let Some((label, _, seq)) = self.pending_pre_label.clone() else { return };
-        let Some(t) = self.last_transition else { return };
+        let Some((label, _, seq)) = self.pending_pre_label.clone() else {
+            return;
+        };
+        let Some(t) = self.last_transition else {
+            return;
+        };
         if t.seq <= seq {
             return;
         }
-        let achieved = self.labelled_tasks(&label).iter().any(|id| self.tasks.get(*id).is_some_and(|x| x.goal_true(t.s2)));
+        let achieved = self
+            .labelled_tasks(&label)
+            .iter()
+            .any(|id| self.tasks.goal_true(*id, t.s2));
         if achieved {
             self.pending_pre_label = None;
             self.bind_label(vec![label]);
@@ -893,7 +1103,9 @@ impl Learner {
     }
 
     fn confirm_pre_label(&mut self) {
-        let Some((label, _, seq)) = self.pending_pre_label.clone() else { return };
+        let Some((label, _, seq)) = self.pending_pre_label.clone() else {
+            return;
+        };
         if self.last_transition.is_some_and(|t| t.seq > seq) {
             self.pending_pre_label = None;
             self.bind_label(vec![label]);

@@ -36,6 +36,7 @@ pub mod learner;
 pub mod scaffold;
 pub mod state;
 pub mod task;
+pub mod testing;
 pub mod transparency;
 pub mod vocab;
 

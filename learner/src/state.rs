@@ -30,7 +30,9 @@ use crate::feature::FeatureMap;
 use crate::vocab::Vocabulary;
 
 /// One belief inside a state.
-#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 pub struct StateBelief {
     /// The belief's stable id.
     pub id: BeliefId,
@@ -39,7 +41,18 @@ pub struct StateBelief {
 }
 
 /// A snapshot of the belief set (R1.4); beliefs sorted by id.
-#[derive(Debug, Clone, Default, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Default,
+    PartialEq,
+    Eq,
+    Hash,
+    PartialOrd,
+    Ord,
+    serde::Serialize,
+    serde::Deserialize,
+)]
 pub struct State {
     beliefs: Vec<StateBelief>,
 }
@@ -81,7 +94,9 @@ impl State {
 }
 
 /// A state with some features removed (R3.5); pattern beliefs carry no ids.
-#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 pub struct StatePattern {
     beliefs: Vec<FeatureMap>,
 }
@@ -131,7 +146,11 @@ impl StatePattern {
     }
 
     /// Removes features from the pattern beliefs selected by `select` (R6.3).
-    pub fn without(&self, select: impl Fn(&FeatureMap) -> bool, keys: &[crate::vocab::Symbol]) -> StatePattern {
+    pub fn without(
+        &self,
+        select: impl Fn(&FeatureMap) -> bool,
+        keys: &[crate::vocab::Symbol],
+    ) -> StatePattern {
         StatePattern::new(
             self.beliefs
                 .iter()
@@ -159,7 +178,9 @@ impl StatePattern {
 }
 
 /// Dense id of an interned concrete state.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 pub struct StateId(pub u32);
 
 /// Interns concrete states (R1.4): equal states get equal ids.
@@ -203,7 +224,10 @@ impl StateTable {
 
     /// All interned states in id order.
     pub fn iter(&self) -> impl Iterator<Item = (StateId, &State)> {
-        self.states.iter().enumerate().map(|(i, s)| (StateId(i as u32), s))
+        self.states
+            .iter()
+            .enumerate()
+            .map(|(i, s)| (StateId(i as u32), s))
     }
 }
 
@@ -221,8 +245,14 @@ mod tests {
         // R3.5: every pattern feature equals the state's feature; two pattern
         // beliefs cannot both use the same state belief.
         let s = State::new(vec![
-            StateBelief { id: BeliefId(1), features: fm(&[(0, 1), (1, 5)]) },
-            StateBelief { id: BeliefId(2), features: fm(&[(0, 2), (1, 5)]) },
+            StateBelief {
+                id: BeliefId(1),
+                features: fm(&[(0, 1), (1, 5)]),
+            },
+            StateBelief {
+                id: BeliefId(2),
+                features: fm(&[(0, 2), (1, 5)]),
+            },
         ]);
         assert!(StatePattern::new(vec![fm(&[(1, 5)]), fm(&[(1, 5)])]).matches(&s));
         assert!(!StatePattern::new(vec![fm(&[(0, 1)]), fm(&[(0, 1)])]).matches(&s));
@@ -238,12 +268,24 @@ mod tests {
     fn states_are_compared_by_value_not_order() {
         // R1.4
         let a = State::new(vec![
-            StateBelief { id: BeliefId(2), features: fm(&[(0, 2)]) },
-            StateBelief { id: BeliefId(1), features: fm(&[(0, 1)]) },
+            StateBelief {
+                id: BeliefId(2),
+                features: fm(&[(0, 2)]),
+            },
+            StateBelief {
+                id: BeliefId(1),
+                features: fm(&[(0, 1)]),
+            },
         ]);
         let b = State::new(vec![
-            StateBelief { id: BeliefId(1), features: fm(&[(0, 1)]) },
-            StateBelief { id: BeliefId(2), features: fm(&[(0, 2)]) },
+            StateBelief {
+                id: BeliefId(1),
+                features: fm(&[(0, 1)]),
+            },
+            StateBelief {
+                id: BeliefId(2),
+                features: fm(&[(0, 2)]),
+            },
         ]);
         let mut t = StateTable::default();
         assert_eq!(t.intern(&a).0, t.intern(&b).0);

@@ -13,7 +13,9 @@
 //! ```
 
 /// The cues of R8's table.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 pub enum CueKind {
     /// Look at an object (the human points to it, or the robot acts on it).
     LookAtObject,
@@ -74,7 +76,12 @@ impl CueKind {
     pub fn is_expression(self) -> bool {
         matches!(
             self,
-            CueKind::NodHappy | CueKind::Confusion | CueKind::Surprise | CueKind::Concentration | CueKind::Happy | CueKind::Sad
+            CueKind::NodHappy
+                | CueKind::Confusion
+                | CueKind::Surprise
+                | CueKind::Concentration
+                | CueKind::Happy
+                | CueKind::Sad
         )
     }
 

@@ -17,7 +17,9 @@
 use std::collections::HashMap;
 
 /// An interned string (a percept name or a percept value).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 pub struct Symbol(pub u32);
 
 /// A two-way table between strings and [`Symbol`]s.
@@ -47,7 +49,10 @@ impl Vocabulary {
 
     /// Returns the string of a symbol (`"?"` for a symbol of another vocabulary).
     pub fn name(&self, s: Symbol) -> &str {
-        self.names.get(s.0 as usize).map(String::as_str).unwrap_or("?")
+        self.names
+            .get(s.0 as usize)
+            .map(String::as_str)
+            .unwrap_or("?")
     }
 
     /// Number of interned strings.

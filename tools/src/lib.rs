@@ -1,0 +1,18 @@
+//! # sge-tools
+//!
+//! The `sge` command's library: in-process sessions of the learner on the
+//! simulated puzzle box ([`session`]), the glue between the box's
+//! observations, the speech grammar and the learner ([`glue`]), and the
+//! readable session trace ([`trace`]).
+//!
+//! # Examples
+//! ```
+//! use sge_tools::session::{run_session, SessionSpec};
+//! let spec = SessionSpec { minutes: 1.0, ..SessionSpec::default() };
+//! let out = run_session(&spec, None, |_| {}).unwrap();
+//! assert!(out.log.actions.len() >= 15); // 60 s at 3 s per action
+//! ```
+
+pub mod glue;
+pub mod session;
+pub mod trace;
