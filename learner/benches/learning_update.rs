@@ -17,7 +17,9 @@ fn bench(c: &mut Criterion) {
     for &n in &SIZES {
         let mut s = SyntheticTasks::new(n, 64, 7);
         g.throughput(Throughput::Elements(n as u64));
-        g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| b.iter(|| black_box(s.one())));
+        g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
+            b.iter(|| black_box(s.one()))
+        });
     }
     g.finish();
 }
@@ -26,7 +28,10 @@ criterion_group!(benches, bench);
 
 fn side_by_side() {
     println!("\nlearning update (R4), one experience, all sizes in this run:");
-    println!("{:>8} {:>14} {:>20} {:>16}", "tasks", "ns/experience", "task-updates/s", "cost/task vs 10");
+    println!(
+        "{:>8} {:>14} {:>20} {:>16}",
+        "tasks", "ns/experience", "task-updates/s", "cost/task vs 10"
+    );
     let mut base = None;
     for &n in &SIZES {
         let mut s = SyntheticTasks::new(n, 64, 7);
@@ -38,7 +43,11 @@ fn side_by_side() {
         let ns = t.elapsed().as_nanos() as f64 / reps as f64;
         let per_task = ns / n as f64;
         let b = *base.get_or_insert(per_task);
-        println!("{n:>8} {ns:>14.1} {:>20.3e} {:>16.2}", 1e9 / per_task, per_task / b);
+        println!(
+            "{n:>8} {ns:>14.1} {:>20.3e} {:>16.2}",
+            1e9 / per_task,
+            per_task / b
+        );
     }
 }
 

@@ -75,6 +75,9 @@ pub struct LearnerConfig {
     pub generalization_max_diff: usize,
     /// R7.5 decision: duration of one primitive action on the learner's clock (s).
     pub action_seconds: f64,
+    /// R7.5/R8 decision: after an action the robot makes eye contact and waits
+    /// this long for the human's input before deciding again (s).
+    pub ready_pause_s: f64,
     /// R8 paper: how long a facial expression is held before returning to neutral (s, 2–3).
     pub expression_seconds: f64,
     /// R8 decision: a task execution with confidence below this glances to the human after each step.
@@ -119,6 +122,7 @@ impl Default for LearnerConfig {
             generalization_enabled: true,
             generalization_max_diff: 4,
             action_seconds: 3.0,
+            ready_pause_s: 1.5,
             expression_seconds: 2.5,
             unconfident_threshold: 0.5,
             idle_cue_interval_s: 4.0,
@@ -184,7 +188,7 @@ impl LearnerConfig {
         if !(self.action_seconds > 0.0 && self.action_seconds.is_finite()) {
             return bad("action_seconds must be positive");
         }
-        if !(self.location_grid_mm > 0.0) {
+        if self.location_grid_mm.is_nan() || self.location_grid_mm <= 0.0 {
             return bad("location_grid_mm must be positive");
         }
         for (name, v) in [
@@ -200,6 +204,7 @@ impl LearnerConfig {
             ("social_trigger_timeout_s", self.social_trigger_timeout_s),
             ("pre_label_timeout_s", self.pre_label_timeout_s),
             ("expression_seconds", self.expression_seconds),
+            ("ready_pause_s", self.ready_pause_s),
         ] {
             if !(v >= 0.0 && v.is_finite()) {
                 return Err(ConfigLoadError::Invalid(format!(

@@ -248,7 +248,6 @@ pub fn generalize_pair(
         successes: t1.successes + t2.successes,
         created_at: now,
         generalized_from: vec![t1.id, t2.id],
-        ..Task::empty(id)
     };
     (t, case)
 }
@@ -259,7 +258,13 @@ pub fn generalize_pair(
 /// generalize to a goal that no state achieves ("every part of the box is
 /// left"), because R2.2 asks every belief matching the criteria to match the
 /// expectation.
-fn keeps_goal_states(g: &Goal, tasks: &TaskSet, t1: TaskId, t2: TaskId, states: &StateTable) -> bool {
+fn keeps_goal_states(
+    g: &Goal,
+    tasks: &TaskSet,
+    t1: TaskId,
+    t2: TaskId,
+    states: &StateTable,
+) -> bool {
     states
         .iter()
         .all(|(id, s)| !(tasks.goal_true(t1, id) || tasks.goal_true(t2, id)) || g.is_true(s))
@@ -477,7 +482,9 @@ mod tests {
         );
     }
 
-    fn arb_goal_pair() -> impl Strategy<Value = (Vec<(u32, u32)>, Vec<(u32, u32)>, u32)> {
+    type Criteria = Vec<(u32, u32)>;
+
+    fn arb_goal_pair() -> impl Strategy<Value = (Criteria, Criteria, u32)> {
         (
             prop::collection::vec((0u32..5, 0u32..3), 1..5),
             prop::collection::vec((0u32..5, 0u32..3), 1..5),

@@ -133,9 +133,14 @@ impl Goal {
     /// this goal's criteria is among the paired criteria of `other`.
     pub fn generalizes(&self, other: &Goal) -> bool {
         fn assign(a: &[GoalBelief], b: &[GoalBelief], used: &mut [bool]) -> bool {
-            let Some((x, rest)) = a.split_first() else { return true };
+            let Some((x, rest)) = a.split_first() else {
+                return true;
+            };
             for (j, y) in b.iter().enumerate() {
-                if !used[j] && x.expectation == y.expectation && y.criteria.contains_all(&x.criteria) {
+                if !used[j]
+                    && x.expectation == y.expectation
+                    && y.criteria.contains_all(&x.criteria)
+                {
                     used[j] = true;
                     if assign(rest, b, used) {
                         return true;
@@ -145,7 +150,12 @@ impl Goal {
             }
             false
         }
-        self.beliefs.len() == other.beliefs.len() && assign(&self.beliefs, &other.beliefs, &mut vec![false; other.beliefs.len()])
+        self.beliefs.len() == other.beliefs.len()
+            && assign(
+                &self.beliefs,
+                &other.beliefs,
+                &mut vec![false; other.beliefs.len()],
+            )
     }
 
     /// True when some expectation of the goal has percept `key` = `value`

@@ -129,6 +129,8 @@ struct Transition {
 struct Execution {
     task: TaskId,
     steps: u32,
+    /// A human task test: outside `S_task` the robot tries actions instead of giving up.
+    test: bool,
 }
 
 #[derive(Debug, Clone)]
@@ -187,6 +189,7 @@ pub struct Learner {
     redirect: BTreeMap<TaskId, TaskId>,
     label_evidence: BTreeMap<String, BTreeMap<(Symbol, Symbol), u32>>,
     next_idle_cue_at: f64,
+    ready_at: f64,
     events: Vec<LearnerEvent>,
 }
 
@@ -239,6 +242,7 @@ impl Learner {
             redirect: BTreeMap::new(),
             label_evidence: BTreeMap::new(),
             next_idle_cue_at: cfg.idle_cue_interval_s,
+            ready_at: f64::NEG_INFINITY,
             events: Vec::new(),
             cfg,
         })
@@ -441,7 +445,7 @@ impl Learner {
         self.motivation.advance(&self.cfg, self.now, target);
         self.expire_pending();
         self.idle_cues();
-        if self.acting.is_some() {
+        if self.acting.is_some() || self.now < self.ready_at {
             return None;
         }
         if let Some(d) = self.continue_execution() {
@@ -641,13 +645,16 @@ impl Learner {
         self.emit(EventKind::AttemptStarted { task, test });
         // R8: Mastery triggers a task execution → concentration.
         self.cue(CueKind::Concentration, None);
-        self.execution = Some(Execution { task, steps: 0 });
+        self.execution = Some(Execution {
+            task,
+            steps: 0,
+            test,
+        });
         if self.tasks.goal_true(task, self.current) {
             self.end_attempt(true);
             return None;
         }
-        if !self.tasks.relevant(task, self.current) {
-            // A tested task with no policy here: it cannot be executed (R3.3).
+        if !test && !self.tasks.relevant(task, self.current) {
             self.end_attempt(false);
             return None;
         }
@@ -657,12 +664,24 @@ impl Learner {
     /// R3.3: the next greedy action of the task being executed (ties at random).
     fn continue_execution(&mut self) -> Option<Decision> {
         let exec = self.execution.as_ref()?;
-        let task = self.resolve(exec.task);
+        let (task, test) = (self.resolve(exec.task), exec.test);
         let Some(q) = self
             .tasks
             .get(task)
             .and_then(|t| self.tasks.q(t.id, self.current))
         else {
+            if test && self.tasks.get(task).is_some() {
+                // Decision (R3.3, R9): asked to "make it X" from a state the
+                // task has no policy for, the robot tries the least executed
+                // action rather than giving up; intra-option learning (R4)
+                // then learns from wherever that leads.
+                let min = self.executed.iter().copied().min().unwrap_or(0);
+                let least: Vec<usize> = (0..self.executed.len())
+                    .filter(|&i| self.executed[i] == min)
+                    .collect();
+                let a = least[self.rng.gen_range(0..least.len())];
+                return Some(self.start_action(a, Behavior::Mastery, Some(task), false));
+            }
             self.end_attempt(false);
             return None;
         };
@@ -748,15 +767,19 @@ impl Learner {
         }
         if let Some(exec) = self.execution.as_mut() {
             exec.steps += 1;
-            let (steps, task) = (exec.steps, exec.task);
+            let (steps, task, test) = (exec.steps, exec.task, exec.test);
             let task = self.resolve(task);
             let (goal, relevant, confidence) = match self.tasks.get(task) {
-                Some(t) => (self.tasks.goal_true(task, s2), self.tasks.relevant(task, s2), t.confidence()),
+                Some(t) => (
+                    self.tasks.goal_true(task, s2),
+                    self.tasks.relevant(task, s2),
+                    t.confidence(),
+                ),
                 None => (false, false, 0.0),
             };
             if goal {
                 self.end_attempt(true);
-            } else if !relevant
+            } else if (!relevant && !test)
                 || steps >= self.cfg.max_steps
                 || self.rng.gen::<f64>() < self.cfg.p_terminate
             {
@@ -770,8 +793,9 @@ impl Learner {
             // R8: a suggested action taken → look to the human after it.
             self.cue(CueKind::LookToHuman, None);
         }
-        // R8: ready for input.
+        // R8: ready for input: eye contact, and a pause for the human.
         self.cue(CueKind::EyeContact, None);
+        self.ready_at = self.now + self.cfg.ready_pause_s;
         self.check_pre_label();
     }
 

@@ -35,7 +35,9 @@ use crate::goal::Goal;
 use crate::state::{State, StateId, StatePattern, StateTable};
 
 /// A task's id, unique within one learner.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 pub struct TaskId(pub u32);
 
 /// Marker for "no pattern row covers this state".
@@ -141,7 +143,12 @@ pub struct TaskSet {
 impl TaskSet {
     /// An empty set for a robot with `n_actions` actions.
     pub fn new(n_actions: usize) -> Self {
-        Self { tasks: Vec::new(), cache: Vec::new(), n_actions, next_id: 1 }
+        Self {
+            tasks: Vec::new(),
+            cache: Vec::new(),
+            n_actions,
+            next_id: 1,
+        }
     }
 
     /// Number of actions per Q row.
@@ -190,7 +197,11 @@ impl TaskSet {
 
     /// [`TaskSet::goal_true`] by task index (the order of [`TaskSet::tasks`]).
     pub fn goal_true_at(&self, index: usize, s: StateId) -> bool {
-        self.cache.get(s.0 as usize).and_then(|c| c.goal.get(index)).copied().unwrap_or(false)
+        self.cache
+            .get(s.0 as usize)
+            .and_then(|c| c.goal.get(index))
+            .copied()
+            .unwrap_or(false)
     }
 
     /// [`TaskSet::relevant`] by task index.
@@ -221,12 +232,19 @@ impl TaskSet {
     /// with this goal exists"; decision: a general task covers its specific
     /// instances, so they are not created again only to be generalized away).
     pub fn find_covering_goal(&self, g: &Goal) -> Option<TaskId> {
-        self.find_goal(g).or_else(|| self.tasks.iter().find(|t| t.goal.generalizes(g)).map(|t| t.id))
+        self.find_goal(g).or_else(|| {
+            self.tasks
+                .iter()
+                .find(|t| t.goal.generalizes(g))
+                .map(|t| t.id)
+        })
     }
 
     /// The tasks carrying `label`.
     pub fn with_label<'a>(&'a self, label: &'a str) -> impl Iterator<Item = &'a Task> + 'a {
-        self.tasks.iter().filter(move |t| t.labels.iter().any(|l| l == label))
+        self.tasks
+            .iter()
+            .filter(move |t| t.labels.iter().any(|l| l == label))
     }
 
     /// Adds the caches of one newly interned state (ids are dense, in order).
@@ -241,9 +259,23 @@ impl TaskSet {
 
     /// R3.2: a new task for the change `s1 → s2` with goal `g`: `S_task = {s1}`,
     /// `Q(s1, ·) = initial_q`. The caller then applies the experience (R4).
-    pub fn create(&mut self, cfg: &LearnerConfig, states: &StateTable, goal: Goal, s1: StateId, now: f64) -> TaskId {
+    pub fn create(
+        &mut self,
+        cfg: &LearnerConfig,
+        states: &StateTable,
+        goal: Goal,
+        s1: StateId,
+        now: f64,
+    ) -> TaskId {
         let id = self.fresh_id();
-        self.insert(Task { goal, created_at: now, ..Task::empty(id) }, states);
+        self.insert(
+            Task {
+                goal,
+                created_at: now,
+                ..Task::empty(id)
+            },
+            states,
+        );
         let i = self.tasks.len() - 1;
         self.add_pattern(i, cfg.initial_q, states.get(s1).to_pattern(), states);
         id
@@ -279,7 +311,13 @@ impl TaskSet {
 
     /// Adds an initiation pattern to task `i` with every action at
     /// `initial_q` (or finds an equal one) and updates the row caches (R4.2).
-    fn add_pattern(&mut self, i: usize, initial_q: f64, p: StatePattern, states: &StateTable) -> u32 {
+    fn add_pattern(
+        &mut self,
+        i: usize,
+        initial_q: f64,
+        p: StatePattern,
+        states: &StateTable,
+    ) -> u32 {
         let t = &mut self.tasks[i];
         if let Some(r) = t.initiation.iter().position(|x| *x == p) {
             return r as u32;
@@ -332,7 +370,11 @@ impl TaskSet {
         }
         // R4.1 reward, R4.3 update.
         let shaped = shaping.and_then(|(id, w)| self.index(id).map(|i| (i, w)));
-        let (rows1, rows2, goals2) = (&self.cache[i1].row, &self.cache[i2].row, &self.cache[i2].goal);
+        let (rows1, rows2, goals2) = (
+            &self.cache[i1].row,
+            &self.cache[i2].row,
+            &self.cache[i2].goal,
+        );
         let (alpha, gamma) = (cfg.alpha, cfg.gamma);
         for (i, t) in self.tasks.iter_mut().enumerate() {
             let row1 = rows1[i];
@@ -351,7 +393,10 @@ impl TaskSet {
                 0.0
             } else {
                 let b = row2 as usize * n;
-                t.q[b..b + n].iter().copied().fold(f64::NEG_INFINITY, f64::max)
+                t.q[b..b + n]
+                    .iter()
+                    .copied()
+                    .fold(f64::NEG_INFINITY, f64::max)
             };
             let q = &mut t.q[row1 as usize * n + a];
             *q += alpha * (r + gamma * next - *q);
@@ -362,14 +407,28 @@ impl TaskSet {
 
     /// R3.2: applies one experience to one task only (a task just created
     /// from that experience). Returns whether it was updated.
-    pub fn learn_one(&mut self, cfg: &LearnerConfig, states: &StateTable, id: TaskId, s1: StateId, a: usize, s2: StateId) -> bool {
-        let Some(i) = self.index(id) else { return false };
+    pub fn learn_one(
+        &mut self,
+        cfg: &LearnerConfig,
+        states: &StateTable,
+        id: TaskId,
+        s1: StateId,
+        a: usize,
+        s2: StateId,
+    ) -> bool {
+        let Some(i) = self.index(id) else {
+            return false;
+        };
         let (i1, i2) = (s1.0 as usize, s2.0 as usize);
         let n = self.n_actions;
         if a >= n || i1 >= self.cache.len() || i2 >= self.cache.len() {
             return false;
         }
-        let (g1, g2, row2) = (self.cache[i1].goal[i], self.cache[i2].goal[i], self.cache[i2].row[i]);
+        let (g1, g2, row2) = (
+            self.cache[i1].goal[i],
+            self.cache[i2].goal[i],
+            self.cache[i2].row[i],
+        );
         let mut row1 = self.cache[i1].row[i];
         if row1 == NO_ROW && (g2 || row2 != NO_ROW) && !g1 {
             row1 = self.add_pattern(i, cfg.initial_q, states.get(s1).to_pattern(), states);
@@ -382,7 +441,10 @@ impl TaskSet {
         let next = if g2 || row2 == NO_ROW {
             0.0
         } else {
-            t.q_row(n, row2 as usize).iter().copied().fold(f64::NEG_INFINITY, f64::max)
+            t.q_row(n, row2 as usize)
+                .iter()
+                .copied()
+                .fold(f64::NEG_INFINITY, f64::max)
         };
         let q = &mut t.q[row1 as usize * n + a];
         *q += cfg.alpha * (r + cfg.gamma * next - *q);
@@ -392,9 +454,18 @@ impl TaskSet {
     /// R9.2 after the fact: adds `α · term` to `Q[s1, a]` of one task (feedback
     /// that arrives right after the action it refers to). Returns whether the
     /// task had a row for `s1`.
-    pub fn shape(&mut self, cfg: &LearnerConfig, id: TaskId, s1: StateId, a: usize, term: f64) -> bool {
+    pub fn shape(
+        &mut self,
+        cfg: &LearnerConfig,
+        id: TaskId,
+        s1: StateId,
+        a: usize,
+        term: f64,
+    ) -> bool {
         let n = self.n_actions;
-        let Some(i) = self.index(id) else { return false };
+        let Some(i) = self.index(id) else {
+            return false;
+        };
         match self.row_at(i, s1) {
             Some(r) if a < n => {
                 self.tasks[i].q[r * n + a] += cfg.alpha * term;
@@ -418,7 +489,11 @@ impl TaskSet {
 
     /// The tasks relevant in `s`, in task order.
     pub fn relevant_in(&self, s: StateId) -> impl Iterator<Item = &Task> + '_ {
-        self.tasks.iter().enumerate().filter(move |(i, _)| self.relevant_at(*i, s)).map(|(_, t)| t)
+        self.tasks
+            .iter()
+            .enumerate()
+            .filter(move |(i, _)| self.relevant_at(*i, s))
+            .map(|(_, t)| t)
     }
 
     /// Rebuilds every cache from the tasks and the state table (after a restore).

@@ -68,7 +68,13 @@ impl SyntheticTasks {
             }
         }
         let experiences: Vec<_> = (0..4096)
-            .map(|_| (ids[rng.gen_range(0..ids.len())], rng.gen_range(0..n_actions), ids[rng.gen_range(0..ids.len())]))
+            .map(|_| {
+                (
+                    ids[rng.gen_range(0..ids.len())],
+                    rng.gen_range(0..n_actions),
+                    ids[rng.gen_range(0..ids.len())],
+                )
+            })
             .collect();
         let mut made = 0;
         for &(s1, _, s2) in experiences.iter().cycle() {
@@ -80,7 +86,13 @@ impl SyntheticTasks {
                 made += 1;
             }
         }
-        let mut me = Self { cfg, states, tasks, experiences, next: 0 };
+        let mut me = Self {
+            cfg,
+            states,
+            tasks,
+            experiences,
+            next: 0,
+        };
         me.warm_up();
         me
     }
@@ -91,7 +103,10 @@ impl SyntheticTasks {
             let mut extended = 0;
             for i in 0..self.experiences.len() {
                 let (s1, a, s2) = self.experiences[i];
-                extended += self.tasks.learn(&self.cfg, &self.states, s1, a, s2, None).extended;
+                extended += self
+                    .tasks
+                    .learn(&self.cfg, &self.states, s1, a, s2, None)
+                    .extended;
             }
             if extended == 0 {
                 break;
@@ -105,7 +120,11 @@ impl SyntheticTasks {
         for _ in 0..n {
             let (s1, a, s2) = self.experiences[self.next];
             self.next = (self.next + 1) % self.experiences.len();
-            updated += u64::from(self.tasks.learn(&self.cfg, &self.states, s1, a, s2, None).updated);
+            updated += u64::from(
+                self.tasks
+                    .learn(&self.cfg, &self.states, s1, a, s2, None)
+                    .updated,
+            );
         }
         updated
     }

@@ -35,7 +35,11 @@ fn steady_state_learning_allocates_nothing() {
         let updated = s.replay(5_000);
         let after = ALLOCS.load(Ordering::Relaxed);
         assert!(updated > 0, "the experiences updated tasks");
-        assert_eq!(after - before, 0, "{n} tasks: allocations during 5000 experiences");
+        assert_eq!(
+            after - before,
+            0,
+            "{n} tasks: allocations during 5000 experiences"
+        );
     }
 }
 

@@ -16,6 +16,8 @@ fn explore_only() -> LearnerConfig {
     LearnerConfig {
         novelty_enabled: false,
         mastery_low_threshold: 0.0,
+        // No pause after actions: these tests step the learner by hand.
+        ready_pause_s: 0.0,
         ..LearnerConfig::default()
     }
 }
@@ -275,6 +277,7 @@ fn social_boost_changes_selection_frequencies() {
         // often available, and a suggestion (Wave) is pending before every decision.
         let cfg = LearnerConfig {
             social_boost: boost,
+            ready_pause_s: 0.0,
             novelty_enabled: false,
             mastery_high_threshold: 2.0,
             ..LearnerConfig::default()
@@ -482,9 +485,7 @@ fn feedback_during_an_action_shapes_the_executed_task() {
             .find(|(_, st)| st.display(s.leo.vocab()).contains("state=off"))
             .unwrap()
             .0;
-        s.leo
-            .task_set().q(t, off)
-            .unwrap()[0]
+        s.leo.task_set().q(t, off).unwrap()[0]
     }
     let base = run(None);
     // Drive the shaping through a decision directly: hear during action.
@@ -541,10 +542,7 @@ fn feedback_during_an_action_shapes_the_executed_task() {
         .find(|(_, st)| st.display(s.leo.vocab()).contains("state=off"))
         .unwrap()
         .0;
-    let shaped = s
-        .leo
-        .task_set().q(t, off)
-        .unwrap()[0];
+    let shaped = s.leo.task_set().q(t, off).unwrap()[0];
     // Same experience with r = 1 − 0.5: the value is lower by α·w = 0.25 at this step.
     assert!(
         (base - shaped - 0.25).abs() < 1e-9,
@@ -661,7 +659,7 @@ fn same_seed_same_inputs_same_session() {
     let run = |seed| {
         let mut s = Session::new(LearnerConfig::default(), seed);
         s.actions(80, |leo, now, _| {
-            if (now * 10.0) as u64 % 97 == 0 {
+            if ((now * 10.0) as u64).is_multiple_of(97) {
                 leo.hear(
                     now,
                     Scaffold::SuggestAction {

@@ -25,7 +25,10 @@ use sge_learner::{ActionSpec, Learner, PerceptReading, Polarity, Scaffold, Task}
 
 /// The learner's view of the box's actions: names and the objects acted on.
 pub fn actions(spec: &BoxSpec) -> Vec<ActionSpec> {
-    spec.actions().iter().map(|a| ActionSpec::new(&a.name, Some(&a.object))).collect()
+    spec.actions()
+        .iter()
+        .map(|a| ActionSpec::new(&a.name, Some(&a.object)))
+        .collect()
 }
 
 /// Percept readings of a set of observations (match value 1: the simulator
@@ -58,7 +61,9 @@ pub fn scaffold(parsed: Result<Utterance, ParseError>, text: &str) -> Scaffold {
         Ok(Utterance::Feedback(Feedback::Positive)) => Scaffold::Feedback(Polarity::Positive),
         Ok(Utterance::Feedback(Feedback::Negative)) => Scaffold::Feedback(Polarity::Negative),
         Ok(Utterance::Point { object }) => Scaffold::Point { object },
-        Err(_) => Scaffold::DidNotParse { text: text.to_owned() },
+        Err(_) => Scaffold::DidNotParse {
+            text: text.to_owned(),
+        },
     }
 }
 
@@ -66,7 +71,9 @@ pub fn scaffold(parsed: Result<Utterance, ParseError>, text: &str) -> Scaffold {
 /// for each variable binding of the label, every object percept that reports
 /// that variable.
 pub fn label_percepts(spec: &BoxSpec, label: &str) -> Vec<(String, String)> {
-    let Some(l) = spec.labels().iter().find(|l| l.name == label) else { return Vec::new() };
+    let Some(l) = spec.labels().iter().find(|l| l.name == label) else {
+        return Vec::new();
+    };
     let mut out = Vec::new();
     for b in &l.when {
         let value = &spec.variables()[b.variable].values[b.value as usize];
@@ -84,5 +91,8 @@ pub fn label_percepts(spec: &BoxSpec, label: &str) -> Vec<(String, String)> {
 /// R10.4: a task is related to a goal when the goal's feature is in its expectation.
 pub fn related(spec: &BoxSpec, learner: &Learner, task: &Task, label: &str) -> bool {
     let percepts = label_percepts(spec, label);
-    !percepts.is_empty() && percepts.iter().all(|(p, v)| learner.task_expects(task, p, v))
+    !percepts.is_empty()
+        && percepts
+            .iter()
+            .all(|(p, v)| learner.task_expects(task, p, v))
 }

@@ -10,9 +10,15 @@
 //! use sge_tools::session::{run_session, SessionSpec};
 //! let spec = SessionSpec { minutes: 1.0, ..SessionSpec::default() };
 //! let out = run_session(&spec, None, |_| {}).unwrap();
-//! assert!(out.log.actions.len() >= 15); // 60 s at 3 s per action
+//! assert!(out.log.actions.len() >= 13); // 60 s at 3 s per action + 1.5 s pause
 //! ```
 
+pub mod evaluation;
+pub mod experiment;
 pub mod glue;
+pub mod report;
 pub mod session;
+pub mod stats;
+pub mod summary;
+pub mod teacher;
 pub mod trace;

@@ -11,7 +11,11 @@ use sge_tools::session::{run_session, SessionSpec};
 use sge_tools::trace::Trace;
 
 #[derive(Parser)]
-#[command(name = "sge", version, about = "Socially Guided Exploration: a robot learning runtime")]
+#[command(
+    name = "sge",
+    version,
+    about = "Socially Guided Exploration: a robot learning runtime"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -26,6 +30,45 @@ enum Condition {
 
 #[derive(Subcommand)]
 enum Command {
+    /// The paper's experiment: N SELF and N GUIDE sessions, post-evaluation, Table 2.
+    Experiment {
+        /// Sessions per condition.
+        #[arg(long, default_value_t = 10)]
+        sessions: usize,
+        /// The experiment's seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Minutes of simulated time per session.
+        #[arg(long, default_value_t = 25.0)]
+        minutes: f64,
+        /// The GUIDE condition's teacher.
+        #[arg(long, value_enum, default_value = "paper")]
+        teacher: sge_tools::teacher::TeacherStyle,
+        /// A puzzle box file (default: the paper's box).
+        #[arg(long = "box")]
+        box_file: Option<PathBuf>,
+        /// A learner configuration file.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// The goals taught and measured (box labels; the first two are the measures' T_Blue and T_Open).
+        #[arg(long, value_delimiter = ',')]
+        goals: Option<Vec<String>>,
+        /// Write the results as JSON here.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Write a Markdown report with SVG charts into this folder.
+        #[arg(long)]
+        report: Option<PathBuf>,
+        /// Ablation: no task generalization (R6).
+        #[arg(long)]
+        no_generalization: bool,
+        /// Ablation: the Novelty behavior never runs on its own (R7.1).
+        #[arg(long)]
+        no_novelty: bool,
+        /// Ablation: social triggers add no weight (R7.4).
+        #[arg(long)]
+        no_social_boost: bool,
+    },
     /// One in-process session on the simulated puzzle box at simulated-time speed.
     Session {
         /// Who is in the room.
@@ -58,18 +101,55 @@ enum Command {
 fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
-        Command::Session { condition, seed, minutes, box_file, config, json, quiet, idle_cues } => {
+        Command::Experiment {
+            sessions,
+            seed,
+            minutes,
+            teacher,
+            box_file,
+            config,
+            goals,
+            json,
+            report,
+            no_generalization,
+            no_novelty,
+            no_social_boost,
+        } => {
+            let spec = load_box(box_file.as_deref())?;
+            let mut learner = load_config(config.as_deref())?;
+            learner.generalization_enabled &= !no_generalization;
+            learner.novelty_enabled &= !no_novelty;
+            if no_social_boost {
+                learner.social_boost = 0.0;
+            }
+            let goals = goals.unwrap_or_else(|| default_goals(&spec));
+            let ex = sge_tools::experiment::ExperimentSpec {
+                sessions,
+                seed,
+                minutes,
+                teacher,
+                spec,
+                learner,
+                goals,
+                ..Default::default()
+            };
+            cmd_experiment(&ex, json.as_deref(), report.as_deref())?;
+        }
+        Command::Session {
+            condition,
+            seed,
+            minutes,
+            box_file,
+            config,
+            json,
+            quiet,
+            idle_cues,
+        } => {
             if !(minutes > 0.0 && minutes.is_finite()) {
                 bail!("--minutes must be a positive number, got {minutes}");
             }
-            let spec = match &box_file {
-                Some(p) => BoxSpec::load(p).with_context(|| format!("loading the box file {}", p.display()))?,
-                None => BoxSpec::paper(),
-            };
-            let learner = match &config {
-                Some(p) => LearnerConfig::load(p).with_context(|| format!("loading the learner config {}", p.display()))?,
-                None => LearnerConfig::default(),
-            };
+            let spec = load_box(box_file.as_deref())?;
+            let learner = load_config(config.as_deref())?;
             let goals = default_goals(&spec);
             let session = SessionSpec {
                 seed,
@@ -106,10 +186,159 @@ fn main() -> Result<()> {
     Ok(())
 }
 
+fn load_box(path: Option<&std::path::Path>) -> Result<BoxSpec> {
+    match path {
+        Some(p) => {
+            BoxSpec::load(p).with_context(|| format!("loading the box file {}", p.display()))
+        }
+        None => Ok(BoxSpec::paper()),
+    }
+}
+
+fn load_config(path: Option<&std::path::Path>) -> Result<LearnerConfig> {
+    match path {
+        Some(p) => LearnerConfig::load(p)
+            .with_context(|| format!("loading the learner config {}", p.display())),
+        None => Ok(LearnerConfig::default()),
+    }
+}
+
+fn cmd_experiment(
+    ex: &sge_tools::experiment::ExperimentSpec,
+    json: Option<&std::path::Path>,
+    report: Option<&std::path::Path>,
+) -> Result<()> {
+    if ex.sessions == 0 {
+        bail!("--sessions must be at least 1");
+    }
+    let bar = indicatif::ProgressBar::new(2 * ex.sessions as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} sessions",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let t0 = std::time::Instant::now();
+    let out = sge_tools::experiment::run_experiment(ex, |_| bar.inc(1))?;
+    bar.finish_and_clear();
+    let elapsed = t0.elapsed();
+    println!(
+        "{} SELF and {} GUIDE sessions of {} min in {:.1} s",
+        ex.sessions,
+        ex.sessions,
+        ex.minutes,
+        elapsed.as_secs_f64()
+    );
+    for (name, _title, s, g, ps, pg, _) in out.measures() {
+        let m = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+        println!(
+            "{name:<28} SELF {:>7.2}  GUIDE {:>7.2}   paper {ps:>6.2} {pg:>6.2}",
+            m(&s),
+            m(&g)
+        );
+    }
+    if let Some(p) = json {
+        let j = sge_tools::summary::to_json(ex, &out, elapsed.as_secs_f64());
+        std::fs::write(p, serde_json::to_string_pretty(&j)?)
+            .with_context(|| format!("writing {}", p.display()))?;
+        println!("results written to {}", p.display());
+    }
+    if let Some(dir) = report {
+        let tables = comparisons(ex)?;
+        let notes = vec![format!(
+            "Generated by `sge experiment --sessions {} --seed {} --minutes {} --teacher {}` in {:.1} s (all comparisons included). \
+             p is one-sided in the paper's direction (Welch's t-test).",
+            ex.sessions,
+            ex.seed,
+            ex.minutes,
+            ex.teacher.name(),
+            t0.elapsed().as_secs_f64()
+        )];
+        let data = sge_tools::summary::report_data(ex, &out, tables, notes);
+        let files = sge_tools::report::write_report(dir, &data)?;
+        for f in files {
+            println!("report: {}", f.display());
+        }
+    }
+    Ok(())
+}
+
+/// Beyond the paper: teacher styles and ablations, each run with the same seeds.
+fn comparisons(
+    ex: &sge_tools::experiment::ExperimentSpec,
+) -> Result<Vec<sge_tools::report::Table>> {
+    use sge_tools::experiment::{run_condition, suites};
+    use sge_tools::summary::{condition_header, condition_row};
+    use sge_tools::teacher::TeacherStyle;
+    let suites = suites(ex)?;
+    let none = || {};
+    let mut styles = Vec::new();
+    for style in TeacherStyle::ALL {
+        let r = run_condition(ex, &suites, true, style, &none)?;
+        let first = |g: &str| {
+            let v: Vec<f64> = r
+                .iter()
+                .map(|s| {
+                    s.log
+                        .goal_entries
+                        .iter()
+                        .find(|e| e.goal == g)
+                        .map_or(s.log.actions.len() as f64 + 1.0, |e| e.actions as f64)
+                })
+                .collect();
+            v.iter().sum::<f64>() / v.len().max(1) as f64
+        };
+        let mut row = condition_row(style.name(), &r, &ex.goals);
+        row.push(format!("{:.1}", first(&ex.goals[0])));
+        row.push(format!("{:.1}", first(&ex.goals[1])));
+        styles.push(row);
+    }
+    let mut header = condition_header();
+    header.push(format!("actions to first {}", ex.goals[0]));
+    header.push(format!("actions to first {}", ex.goals[1]));
+    let mut ablations = Vec::new();
+    type Ablation = (&'static str, fn(&mut LearnerConfig));
+    let variants: [Ablation; 4] = [
+        ("full system", |_| {}),
+        ("--no-generalization", |c| c.generalization_enabled = false),
+        ("--no-novelty", |c| c.novelty_enabled = false),
+        ("--no-social-boost", |c| c.social_boost = 0.0),
+    ];
+    for (name, f) in variants {
+        let mut spec = ex.clone();
+        f(&mut spec.learner);
+        for guided in [false, true] {
+            let r = run_condition(&spec, &suites, guided, ex.teacher, &none)?;
+            ablations.push(condition_row(
+                &format!("{name}, {}", if guided { "GUIDE" } else { "SELF" }),
+                &r,
+                &ex.goals,
+            ));
+        }
+    }
+    Ok(vec![
+        sge_tools::report::Table {
+            title: "Teacher styles (GUIDE), same learner seeds".into(),
+            header,
+            rows: styles,
+            note: Some("Fastest teaching: the smallest actions to the first T_Blue / T_Open; most accurate set: the smallest task set with the most suite states reached.".into()),
+        },
+        sge_tools::report::Table {
+            title: "Ablations: what each mechanism contributes".into(),
+            header: condition_header(),
+            rows: ablations,
+            note: Some("Each row runs the same seeds with one mechanism switched off.".into()),
+        },
+    ])
+}
+
 /// The goals logged for a box: the paper's three if the box has those labels, else all its labels.
 fn default_goals(spec: &BoxSpec) -> Vec<String> {
     let names: Vec<String> = spec.labels().iter().map(|l| l.name.clone()).collect();
-    let paper: Vec<String> = ["blue", "open", "song"].iter().map(|s| s.to_string()).collect();
+    let paper: Vec<String> = ["blue", "open", "song"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
     if paper.iter().all(|g| names.contains(g)) {
         paper
     } else {
@@ -135,23 +364,45 @@ fn print_summary(session: &SessionSpec, o: &sge_tools::session::SessionOutcome) 
     );
     let created = log.tasks.iter().filter(|t| t.kind == "created").count();
     let generalized = log.tasks.len() - created;
-    println!("tasks: {created} created, {generalized} generalizations, {} in the final set", log.final_tasks.len());
+    println!(
+        "tasks: {created} created, {generalized} generalizations, {} in the final set",
+        log.final_tasks.len()
+    );
     match log.actions_to_first_goal() {
-        Some(n) => println!("first goal state ({}) after {n} actions", log.goal_entries[0].goal),
+        Some(n) => println!(
+            "first goal state ({}) after {n} actions",
+            log.goal_entries[0].goal
+        ),
         None => println!("no goal state of {:?} reached", session.goals),
     }
-    let cues: Vec<String> = log.cue_counts.iter().map(|(k, v)| format!("{k} {v}")).collect();
+    let cues: Vec<String> = log
+        .cue_counts
+        .iter()
+        .map(|(k, v)| format!("{k} {v}"))
+        .collect();
     println!("cues: {}", cues.join(", "));
     let (n, m) = o.learner.drives();
     println!("final drives: novelty {n:.3}, mastery {m:.3}");
     println!("final task set:");
     for t in &log.final_tasks {
-        let related = if t.related.is_empty() { String::new() } else { format!("  [related: {}]", t.related.join(", ")) };
-        let labels = if t.labels.is_empty() { String::new() } else { format!("  labels {:?}", t.labels) };
+        let related = if t.related.is_empty() {
+            String::new()
+        } else {
+            format!("  [related: {}]", t.related.join(", "))
+        };
+        let labels = if t.labels.is_empty() {
+            String::new()
+        } else {
+            format!("  labels {:?}", t.labels)
+        };
         println!(
             "  #{:<3} C={:.2} ({}/{})  {} initiation patterns  {}{}{}",
             t.id,
-            if t.attempts == 0 { 0.0 } else { f64::from(t.successes) / f64::from(t.attempts) },
+            if t.attempts == 0 {
+                0.0
+            } else {
+                f64::from(t.successes) / f64::from(t.attempts)
+            },
             t.successes,
             t.attempts,
             t.initiation,

@@ -63,7 +63,11 @@ pub struct Nudge {
 
 impl Default for Nudge {
     fn default() -> Self {
-        Self { probability: 0.006, sigma_mm: 50.0, limit_mm: 100.0 }
+        Self {
+            probability: 0.006,
+            sigma_mm: 50.0,
+            limit_mm: 100.0,
+        }
     }
 }
 
@@ -242,6 +246,8 @@ pub struct SessionLog {
     pub attempts: (u32, u32),
     /// The final task set.
     pub final_tasks: Vec<TaskSummary>,
+    /// Where the box stood on the table at the end (mm).
+    pub final_placement_mm: [f64; 3],
 }
 
 impl SessionLog {
@@ -291,7 +297,8 @@ pub fn run_session(
     let mut leo = Learner::new(cfg.clone(), glue::actions(&spec.spec), spec.seed)?;
     let grammar = Grammar::from_box(&spec.spec, "Leo")?;
     let mut world = PuzzleBox::new(spec.spec.clone());
-    let mut table_rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(spec.seed ^ 0x7AB1E);
+    let mut table_rng =
+        <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(spec.seed ^ 0x7AB1E);
     let mut log = SessionLog {
         condition: spec.condition.clone(),
         seed: spec.seed,
@@ -324,25 +331,57 @@ pub fn run_session(
                     behavior: d.behavior,
                     task: d.task.map(|t| t.0),
                     suggested: d.suggested,
-                    changed: spec.spec.changed_names(out.changed).into_iter().map(str::to_owned).collect(),
+                    changed: spec
+                        .spec
+                        .changed_names(out.changed)
+                        .into_iter()
+                        .map(str::to_owned)
+                        .collect(),
                 });
                 let after = world.state();
                 let name = &spec.spec.actions()[d.action].name;
-                observer(TraceItem::Box { at: now, action: name, before: &before, after: &after });
+                observer(TraceItem::Box {
+                    at: now,
+                    action: name,
+                    before: &before,
+                    after: &after,
+                });
                 for g in &spec.goals {
                     let holds = |s: &BoxState| spec.spec.label_holds(g, s).unwrap_or(false);
                     if holds(&after) && !holds(&before) {
-                        log.goal_entries.push(GoalEntry { at: now, goal: g.clone(), actions: log.actions.len() });
+                        log.goal_entries.push(GoalEntry {
+                            at: now,
+                            goal: g.clone(),
+                            actions: log.actions.len(),
+                        });
                         if let Some(e) = log.goal_entries.last() {
                             observer(TraceItem::Goal(e));
                         }
                     }
                 }
                 if let Some(t) = teacher.as_deref_mut() {
-                    t.see(now, &spec.spec, Seen::ActionEnded { action: d.action, before, after });
+                    t.see(
+                        now,
+                        &spec.spec,
+                        Seen::ActionEnded {
+                            action: d.action,
+                            before,
+                            after,
+                        },
+                    );
                 }
                 acting = None;
             }
+        }
+        // What the completion showed (eye contact, expressions) is seen before the next decision.
+        events.clear();
+        events.extend(leo.drain_events());
+        for e in &events {
+            record(&mut log, e);
+            if let (Some(t), EventKind::Cue(c)) = (teacher.as_deref_mut(), &e.kind) {
+                t.see(e.at, &spec.spec, Seen::Cue(c));
+            }
+            observer(TraceItem::Learner(e));
         }
         if i % sense_every == 0 {
             world.observe_into(&mut obs);
@@ -353,7 +392,11 @@ pub fn run_session(
             t.speak(now, &spec.spec, &world.state(), &mut said);
             for text in &said {
                 let act = glue::scaffold(grammar.parse(text), text);
-                log.utterances.push(UtteranceRecord { at: now, text: text.clone(), act: act.kind_name().to_owned() });
+                log.utterances.push(UtteranceRecord {
+                    at: now,
+                    text: text.clone(),
+                    act: act.kind_name().to_owned(),
+                });
                 if let Some(u) = log.utterances.last() {
                     observer(TraceItem::Said(u));
                 }
@@ -390,16 +433,25 @@ pub fn run_session(
             attempts: t.attempts,
             successes: t.successes,
             initiation: t.initiation.len(),
-            related: spec.goals.iter().filter(|g| glue::related(&spec.spec, &leo, t, g)).cloned().collect(),
+            related: spec
+                .goals
+                .iter()
+                .filter(|g| glue::related(&spec.spec, &leo, t, g))
+                .cloned()
+                .collect(),
         })
         .collect();
+    log.final_placement_mm = world.placement_mm();
     Ok(SessionOutcome { log, learner: leo })
 }
 
 fn record(log: &mut SessionLog, e: &LearnerEvent) {
     match &e.kind {
         EventKind::BehaviorSelected { behavior, .. } => {
-            let i = Behavior::ALL.iter().position(|b| b == behavior).unwrap_or(2);
+            let i = Behavior::ALL
+                .iter()
+                .position(|b| b == behavior)
+                .unwrap_or(2);
             log.behavior_counts[i] += 1;
         }
         EventKind::TaskCreated { task, goal, .. } => log.tasks.push(TaskRecord {
@@ -409,7 +461,9 @@ fn record(log: &mut SessionLog, e: &LearnerEvent) {
             from: Vec::new(),
             goal: goal.clone(),
         }),
-        EventKind::TaskGeneralized { from, into, goal, .. } => log.tasks.push(TaskRecord {
+        EventKind::TaskGeneralized {
+            from, into, goal, ..
+        } => log.tasks.push(TaskRecord {
             at: e.at,
             kind: "generalized".into(),
             task: into.0,

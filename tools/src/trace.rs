@@ -27,7 +27,11 @@ pub struct Trace {
 impl Trace {
     /// A trace of a session on `spec`; `idle_cues` also shows blinks and gaze shifts.
     pub fn new(spec: &BoxSpec, idle_cues: bool) -> Self {
-        Self { spec: spec.clone(), drives: (0.5, 0.5), idle_cues }
+        Self {
+            spec: spec.clone(),
+            drives: (0.5, 0.5),
+            idle_cues,
+        }
     }
 
     /// Appends the lines for one item to `out`.
@@ -83,7 +87,9 @@ impl Trace {
                     _ => {}
                 }
             }
-            TraceItem::Box { at, before, after, .. } => {
+            TraceItem::Box {
+                at, before, after, ..
+            } => {
                 let changes: Vec<String> = self
                     .spec
                     .variables()
@@ -91,15 +97,32 @@ impl Trace {
                     .enumerate()
                     .filter(|(i, _)| before.get(*i) != after.get(*i))
                     .map(|(i, v)| {
-                        let val = |s: &sge_hal::puzzle_box::BoxState| s.get(i).and_then(|x| v.values.get(x as usize)).cloned().unwrap_or_default();
+                        let val = |s: &sge_hal::puzzle_box::BoxState| {
+                            s.get(i)
+                                .and_then(|x| v.values.get(x as usize))
+                                .cloned()
+                                .unwrap_or_default()
+                        };
                         format!("{}: {} -> {}", v.name, val(before), val(after))
                     })
                     .collect();
-                let text = if changes.is_empty() { "nothing changed".to_owned() } else { changes.join(", ") };
+                let text = if changes.is_empty() {
+                    "nothing changed".to_owned()
+                } else {
+                    changes.join(", ")
+                };
                 out.push(format!("[{at:7.1}s]   box: {text}"));
             }
-            TraceItem::Said(u) => out.push(format!("[{:7.1}s]   teacher: \"{}\" ({})", u.at, u.text, u.act)),
-            TraceItem::Goal(g) => out.push(format!("[{:7.1}s]   ** goal state {} reached after {} actions", g.at, g.goal.to_uppercase(), g.actions)),
+            TraceItem::Said(u) => out.push(format!(
+                "[{:7.1}s]   teacher: \"{}\" ({})",
+                u.at, u.text, u.act
+            )),
+            TraceItem::Goal(g) => out.push(format!(
+                "[{:7.1}s]   ** goal state {} reached after {} actions",
+                g.at,
+                g.goal.to_uppercase(),
+                g.actions
+            )),
         }
     }
 }

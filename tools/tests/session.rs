@@ -6,13 +6,25 @@ use sge_tools::session::{run_session, Nudge, SessionSpec};
 #[test]
 fn a_self_session_creates_practises_and_generalizes_tasks() {
     // R3.2, R6, R7: a 25-minute SELF session on the paper's box.
-    let spec = SessionSpec { seed: 1, ..SessionSpec::default() };
+    let spec = SessionSpec {
+        seed: 1,
+        ..SessionSpec::default()
+    };
     let out = run_session(&spec, None, |_| {}).unwrap();
     let log = &out.log;
-    assert_eq!(log.actions.len(), 500, "25 min at 3 s per action");
+    // 25 min at 3 s per action plus the 1.5 s pause for input after each.
+    assert!((330..=334).contains(&log.actions.len()), "{}", log.actions.len());
     assert!(log.tasks.iter().any(|t| t.kind == "created"));
-    assert!(log.tasks.iter().any(|t| t.kind == "generalized"), "{:?}", log.tasks);
-    assert!(log.attempts.0 > 0 && log.attempts.1 > 0, "practised: {:?}", log.attempts);
+    assert!(
+        log.tasks.iter().any(|t| t.kind == "generalized"),
+        "{:?}",
+        log.tasks
+    );
+    assert!(
+        log.attempts.0 > 0 && log.attempts.1 > 0,
+        "practised: {:?}",
+        log.attempts
+    );
     assert!(!log.final_tasks.is_empty());
     assert!(log.actions_to_first_goal().is_some());
     // Every action of the paper's box was tried (R7.3).
@@ -27,19 +39,35 @@ fn a_different_box_from_a_file_runs_unchanged() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../hal/boxes/lever.toml");
     let b = BoxSpec::load(path).unwrap();
     let goals = b.labels().iter().map(|l| l.name.clone()).collect();
-    let spec = SessionSpec { spec: b.clone(), goals, minutes: 10.0, ..SessionSpec::default() };
+    let spec = SessionSpec {
+        spec: b.clone(),
+        goals,
+        minutes: 10.0,
+        ..SessionSpec::default()
+    };
     let out = run_session(&spec, None, |_| {}).unwrap();
     assert_eq!(out.log.box_name, b.name());
     assert!(!out.log.final_tasks.is_empty());
     let names: Vec<&str> = b.actions().iter().map(|a| a.name.as_str()).collect();
-    assert!(out.log.actions.iter().all(|a| names.contains(&a.action.as_str())));
-    assert!(!out.log.goal_entries.is_empty(), "reached some labelled state of the lever box");
+    assert!(out
+        .log
+        .actions
+        .iter()
+        .all(|a| names.contains(&a.action.as_str())));
+    assert!(
+        !out.log.goal_entries.is_empty(),
+        "reached some labelled state of the lever box"
+    );
 }
 
 #[test]
 fn a_session_replays_bit_for_bit() {
     // Determinism: the seed and the spec determine the whole log.
-    let spec = SessionSpec { seed: 9, minutes: 5.0, ..SessionSpec::default() };
+    let spec = SessionSpec {
+        seed: 9,
+        minutes: 5.0,
+        ..SessionSpec::default()
+    };
     let a = serde_json::to_string(&run_session(&spec, None, |_| {}).unwrap().log).unwrap();
     let b = serde_json::to_string(&run_session(&spec, None, |_| {}).unwrap().log).unwrap();
     assert_eq!(a, b);
@@ -52,7 +80,14 @@ fn a_session_replays_bit_for_bit() {
 fn a_box_that_never_moves_gives_no_location_generalization() {
     // The generalizations of the default session come from the box's moves
     // (R1.3 locations, paper §3.5); without moves the criteria never differ.
-    let spec = SessionSpec { seed: 1, nudge: Nudge { probability: 0.0, ..Nudge::default() }, ..SessionSpec::default() };
+    let spec = SessionSpec {
+        seed: 1,
+        nudge: Nudge {
+            probability: 0.0,
+            ..Nudge::default()
+        },
+        ..SessionSpec::default()
+    };
     let out = run_session(&spec, None, |_| {}).unwrap();
     assert!(out.log.tasks.iter().all(|t| t.kind == "created"));
 }

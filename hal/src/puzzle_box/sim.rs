@@ -367,7 +367,11 @@ impl PuzzleBox {
         }
         for (obs, obj) in out.iter_mut().zip(&self.spec.objects) {
             assign(&mut obs.object, &obj.name);
-            for (l, (o, p)) in obs.location_mm.iter_mut().zip(obj.location_mm.iter().zip(self.placement_mm)) {
+            for (l, (o, p)) in obs
+                .location_mm
+                .iter_mut()
+                .zip(obj.location_mm.iter().zip(self.placement_mm))
+            {
                 *l = o + p;
             }
             obs.percepts.truncate(obj.percepts.len());

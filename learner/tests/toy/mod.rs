@@ -8,6 +8,7 @@ use sge_learner::{
     ActionSpec, Decision, EventKind, Learner, LearnerConfig, LearnerEvent, PerceptReading,
 };
 
+#[derive(Default)]
 pub struct Toy {
     pub lamp: bool,
     pub dial: u8,

@@ -1,0 +1,577 @@
+//! Simulated teachers (SGE-SPEC R9, R10.5; paper §4.2, §5.2, Tables 3–4).
+//!
+//! A simulated teacher sees what a person in the room sees — the box, the
+//! robot's actions and its transparency cues — never the learner's internals.
+//! It teaches its goals in order (T_Blue, then T_Open, optionally T_Song) by
+//! planning on its own model of the box: it suggests the next useful action,
+//! labels a goal state when it is reached, tests what it has labelled, and
+//! gives feedback by whether the robot's action moved the box toward the goal.
+//! Its sentences are text in the R9 grammar, parsed by the same parser as the
+//! speech service's.
+//!
+//! **Rates** (Table 3): each kind of utterance has a rate per robot action;
+//! a token bucket per kind fills by its rate at every robot action and an
+//! utterance of that kind is made when the bucket holds a whole token and the
+//! moment has something to say (a useful action to suggest, a state to label,
+//! a labelled goal to test, progress to praise). **Timing** (Table 4): each
+//! utterance is placed in one of the paper's contexts, drawn with the
+//! table's proportions — after the robot's eye contact (the action finished),
+//! after a facial expression, or during the action (the teacher then predicts
+//! the action's result from its box model).
+//!
+//! # Examples
+//! ```
+//! use sge_tools::session::{run_session, SessionSpec};
+//! use sge_tools::teacher::{SimulatedTeacher, TeacherConfig, TeacherStyle};
+//! let spec = SessionSpec { minutes: 5.0, condition: "guide".into(), ..SessionSpec::default() };
+//! let mut teacher = SimulatedTeacher::new(TeacherConfig::style(TeacherStyle::Paper), &spec.spec, 3).unwrap();
+//! let out = run_session(&spec, Some(&mut teacher), |_| {}).unwrap();
+//! assert!(out.log.utterances.iter().any(|u| u.act == "suggestion"));
+//! assert!(out.log.utterances.iter().all(|u| u.act != "did-not-parse"));
+//! ```
+
+use std::collections::VecDeque;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use sge_hal::puzzle_box::{BoxSpec, BoxState};
+use sge_hal::speech::grammar::{Feedback, Grammar, GrammarBuildError, Utterance};
+use sge_learner::CueKind;
+
+use crate::session::{Seen, SessionTeacher};
+
+/// The named teacher styles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum TeacherStyle {
+    /// The paper's averages (Tables 3 and 4).
+    Paper,
+    /// Only positive feedback (3 of the paper's 11 people).
+    PositiveOnly,
+    /// As much negative as positive feedback.
+    Balanced,
+    /// Names the goal before working toward it ("Leo, let's make it Blue", R9.3).
+    PreLabeler,
+    /// Names several aspects of a state at once ("it's open, and it's green", R9.3).
+    MultiLabeler,
+}
+
+impl TeacherStyle {
+    /// Every style.
+    pub const ALL: [TeacherStyle; 5] = [
+        TeacherStyle::Paper,
+        TeacherStyle::PositiveOnly,
+        TeacherStyle::Balanced,
+        TeacherStyle::PreLabeler,
+        TeacherStyle::MultiLabeler,
+    ];
+
+    /// The style's command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            TeacherStyle::Paper => "paper",
+            TeacherStyle::PositiveOnly => "positive-only",
+            TeacherStyle::Balanced => "balanced",
+            TeacherStyle::PreLabeler => "pre-labeler",
+            TeacherStyle::MultiLabeler => "multi-labeler",
+        }
+    }
+}
+
+/// Per robot action rates of each kind of scaffolding (Table 3).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Rates {
+    /// Action suggestions.
+    pub suggestion: f64,
+    /// Task labels.
+    pub label: f64,
+    /// Task tests.
+    pub test: f64,
+    /// Positive feedback.
+    pub positive: f64,
+    /// Negative feedback.
+    pub negative: f64,
+}
+
+/// Context proportions of one kind of utterance (Table 4): after eye
+/// contact, after an expression, during the action. Normalised when drawn.
+pub type Contexts = [f64; 3];
+
+/// Everything that makes a teacher.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TeacherConfig {
+    /// The style's name (for logs).
+    pub style: TeacherStyle,
+    /// The goals taught, in order, as box labels.
+    pub curriculum: Vec<String>,
+    /// Rates per robot action (Table 3).
+    pub rates: Rates,
+    /// Contexts of suggestions, labels, tests, positive and negative feedback (Table 4).
+    pub contexts: [Contexts; 5],
+    /// Probability that a suggestion is a wrong (random other) action.
+    pub wrong_suggestion_p: f64,
+    /// Probability that a label comes one robot action late.
+    pub late_label_p: f64,
+    /// Name the goal before working toward it (R9.3 pre-labels).
+    pub pre_label: bool,
+    /// Name every label that holds, not only the one that changed (R9.3).
+    pub multi_label: bool,
+    /// Reaction time after eye contact or an expression (s, uniform range).
+    pub reaction_s: (f64, f64),
+    /// A goal counts as taught after this many successful tests of it.
+    pub tests_to_move_on: u32,
+    /// …or after this many robot actions spent on it.
+    pub actions_per_goal: u32,
+}
+
+impl TeacherConfig {
+    /// The configuration of a named style.
+    pub fn style(style: TeacherStyle) -> Self {
+        let paper = Self {
+            style,
+            curriculum: vec!["blue".into(), "open".into()],
+            rates: Rates {
+                suggestion: 0.85,
+                label: 0.36,
+                test: 0.17,
+                positive: 0.31,
+                negative: 0.11,
+            },
+            contexts: [
+                [0.892, 0.084, 0.075],
+                [0.879, 0.051, 0.136],
+                [0.971, 0.049, 0.000],
+                [0.469, 0.050, 0.582],
+                [0.538, 0.000, 0.631],
+            ],
+            wrong_suggestion_p: 0.05,
+            late_label_p: 0.05,
+            pre_label: false,
+            multi_label: false,
+            reaction_s: (0.3, 1.0),
+            tests_to_move_on: 2,
+            actions_per_goal: 40,
+        };
+        match style {
+            TeacherStyle::Paper => paper,
+            TeacherStyle::PositiveOnly => Self {
+                rates: Rates {
+                    positive: 0.42,
+                    negative: 0.0,
+                    ..paper.rates
+                },
+                ..paper
+            },
+            TeacherStyle::Balanced => Self {
+                rates: Rates {
+                    positive: 0.21,
+                    negative: 0.21,
+                    ..paper.rates
+                },
+                ..paper
+            },
+            TeacherStyle::PreLabeler => Self {
+                pre_label: true,
+                ..paper
+            },
+            TeacherStyle::MultiLabeler => Self {
+                multi_label: true,
+                ..paper
+            },
+        }
+    }
+}
+
+/// Why a teacher could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum TeacherNewError {
+    /// A curriculum goal is not a label of the box.
+    #[error("the box has no label {0:?} to teach")]
+    UnknownGoal(String),
+    /// The box's phrases do not make a grammar.
+    #[error(transparent)]
+    Grammar(#[from] GrammarBuildError),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Suggestion = 0,
+    Label = 1,
+    Test = 2,
+    Positive = 3,
+    Negative = 4,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Context {
+    EyeContact,
+    Expression,
+    During,
+}
+
+#[derive(Debug, Clone)]
+struct Planned {
+    kind: Kind,
+    context: Context,
+    /// Fixed time (during the action), or a delay after the context's cue.
+    at: Option<f64>,
+    delay: f64,
+    text: String,
+}
+
+/// A teacher that plans on its own model of the box.
+pub struct SimulatedTeacher {
+    cfg: TeacherConfig,
+    grammar: Grammar,
+    rng: ChaCha8Rng,
+    buckets: [f64; 5],
+    state: Option<BoxState>,
+    acting: Option<(usize, f64, BoxState)>,
+    planned: Vec<Planned>,
+    due: VecDeque<(f64, String)>,
+    goal: usize,
+    goal_actions: u32,
+    goal_tests_passed: u32,
+    labelled: Vec<String>,
+    testing: Option<String>,
+    late_label: Option<String>,
+    pre_labelled: bool,
+    /// Utterances made per kind.
+    pub said: [u32; 5],
+    /// Robot actions seen.
+    pub actions_seen: u32,
+}
+
+impl SimulatedTeacher {
+    /// A teacher for `spec` with its own seed.
+    pub fn new(cfg: TeacherConfig, spec: &BoxSpec, seed: u64) -> Result<Self, TeacherNewError> {
+        for g in &cfg.curriculum {
+            if spec.label_holds(g, &spec.initial_state()).is_none() {
+                return Err(TeacherNewError::UnknownGoal(g.clone()));
+            }
+        }
+        Ok(Self {
+            grammar: Grammar::from_box(spec, "Leo")?,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            buckets: [0.0; 5],
+            state: None,
+            acting: None,
+            planned: Vec::new(),
+            due: VecDeque::new(),
+            goal: 0,
+            goal_actions: 0,
+            goal_tests_passed: 0,
+            labelled: Vec::new(),
+            testing: None,
+            late_label: None,
+            pre_labelled: false,
+            said: [0; 5],
+            actions_seen: 0,
+            cfg,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &TeacherConfig {
+        &self.cfg
+    }
+
+    /// The goal being taught now. Once every goal is taught the teacher goes
+    /// round the curriculum again (the paper's teachers kept teaching and
+    /// testing T_Blue and T_Open for the whole session).
+    pub fn current_goal(&self) -> Option<&str> {
+        let n = self.cfg.curriculum.len();
+        (n > 0).then(|| self.cfg.curriculum[self.goal % n].as_str())
+    }
+
+    fn say(&self, u: &Utterance) -> Option<String> {
+        self.grammar.render(u)
+    }
+
+    fn distance(&self, spec: &BoxSpec, s: &BoxState, goal: &str) -> Option<usize> {
+        let path = spec
+            .shortest_path(s, |sp, st| sp.label_holds(goal, st).unwrap_or(false), 12)
+            .ok()??;
+        Some(path.len())
+    }
+
+    fn draw_context(&mut self, kind: Kind) -> Context {
+        let c = self.cfg.contexts[kind as usize];
+        let total: f64 = c.iter().sum();
+        let mut u = self.rng.gen::<f64>() * total;
+        for (i, w) in c.iter().enumerate() {
+            if u < *w {
+                return [Context::EyeContact, Context::Expression, Context::During][i];
+            }
+            u -= w;
+        }
+        Context::EyeContact
+    }
+
+    fn take(&mut self, kind: Kind) -> bool {
+        if self.buckets[kind as usize] >= 1.0 {
+            self.buckets[kind as usize] -= 1.0;
+            true
+        } else {
+            false
+        }
+    }
+
+    fn plan(&mut self, kind: Kind, start: f64, action_s: f64, text: String) {
+        let context = self.draw_context(kind);
+        let (lo, hi) = self.cfg.reaction_s;
+        let delay = lo + (hi - lo) * self.rng.gen::<f64>();
+        let at = (context == Context::During)
+            .then(|| start + action_s * (0.2 + 0.6 * self.rng.gen::<f64>()));
+        self.planned.push(Planned {
+            kind,
+            context,
+            at,
+            delay,
+            text,
+        });
+    }
+
+    /// Decides what to say about the action `a` from `s` (result `s2`, predicted).
+    fn on_action(&mut self, spec: &BoxSpec, now: f64, a: usize, s: BoxState) {
+        self.actions_seen += 1;
+        self.goal_actions += 1;
+        for (b, r) in self.buckets.iter_mut().zip([
+            self.cfg.rates.suggestion,
+            self.cfg.rates.label,
+            self.cfg.rates.test,
+            self.cfg.rates.positive,
+            self.cfg.rates.negative,
+        ]) {
+            *b = (*b + r).min(2.0);
+        }
+        let Ok((s2, changed)) = spec.step(&s, a) else {
+            return;
+        };
+        let action_s = 3.0;
+        let goal = self.current_goal().map(str::to_owned);
+        // Labels: a goal just reached first, else a labellable change.
+        let reached: Vec<String> = self
+            .cfg
+            .curriculum
+            .iter()
+            .filter(|g| {
+                spec.label_holds(g, &s2) == Some(true) && spec.label_holds(g, &s) != Some(true)
+            })
+            .cloned()
+            .collect();
+        let changed_labels: Vec<String> = spec
+            .labels_holding(&s2)
+            .into_iter()
+            .filter(|l| spec.label_holds(l, &s) != Some(true))
+            .map(str::to_owned)
+            .collect();
+        if let Some(l) = self.late_label.take() {
+            if let Some(t) = self.say(&Utterance::TaskLabel {
+                labels: vec![l.clone()],
+            }) {
+                self.plan(Kind::Label, now, action_s, t);
+                self.labelled.push(l);
+            }
+        }
+        let label_now = if !reached.is_empty() {
+            Some(reached[0].clone())
+        } else {
+            changed_labels.first().cloned()
+        };
+        if let Some(l) = label_now {
+            let is_goal = reached.contains(&l);
+            if is_goal || self.take(Kind::Label) {
+                if self.rng.gen::<f64>() < self.cfg.late_label_p {
+                    self.late_label = Some(l);
+                } else {
+                    let mut labels = vec![l.clone()];
+                    if self.cfg.multi_label {
+                        for other in spec.labels_holding(&s2) {
+                            if other != l
+                                && labels.len() < 3
+                                && changed_labels.iter().any(|c| c == other)
+                            {
+                                labels.push(other.to_owned());
+                            }
+                        }
+                        if labels.len() == 1 {
+                            if let Some(other) =
+                                spec.labels_holding(&s2).into_iter().find(|o| *o != l)
+                            {
+                                labels.push(other.to_owned());
+                            }
+                        }
+                    }
+                    if let Some(t) = self.say(&Utterance::TaskLabel {
+                        labels: labels.clone(),
+                    }) {
+                        self.plan(Kind::Label, now, action_s, t);
+                        self.labelled.extend(labels);
+                    }
+                }
+            }
+        }
+        // Feedback: by progress toward the goal being taught.
+        if let Some(g) = &goal {
+            let d1 = self.distance(spec, &s, g);
+            let d2 = if reached.contains(g) {
+                Some(0)
+            } else {
+                self.distance(spec, &s2, g)
+            };
+            let polarity = match (d1, d2) {
+                (Some(d1), Some(d2)) if d2 < d1 => Some((Kind::Positive, Feedback::Positive)),
+                (Some(d1), Some(d2))
+                    if d2 > d1 || (d2 == d1 && changed.is_empty() && self.testing.is_some()) =>
+                {
+                    Some((Kind::Negative, Feedback::Negative))
+                }
+                _ => None,
+            };
+            if let Some((kind, f)) = polarity {
+                if self.take(kind) {
+                    if let Some(t) = self.say(&Utterance::Feedback(f)) {
+                        self.plan(kind, now, action_s, t);
+                    }
+                }
+            }
+            // A test that reached its goal counts toward moving on.
+            if self.testing.as_deref() == Some(g.as_str()) && reached.contains(g) {
+                self.goal_tests_passed += 1;
+                self.testing = None;
+            }
+        }
+        // Move on once the goal is taught.
+        if goal.is_some()
+            && (self.goal_tests_passed >= self.cfg.tests_to_move_on
+                || self.goal_actions >= self.cfg.actions_per_goal)
+        {
+            self.goal += 1;
+            self.goal_actions = 0;
+            self.goal_tests_passed = 0;
+            self.pre_labelled = false;
+        }
+        // At a goal that has been named, work toward the next one.
+        if let Some(g) = self.current_goal() {
+            if spec.label_holds(g, &s2) == Some(true)
+                && self.labelled.iter().any(|l| l == g)
+                && self.cfg.curriculum.len() > 1
+            {
+                self.goal += 1;
+                self.goal_actions = 0;
+                self.goal_tests_passed = 0;
+                self.pre_labelled = false;
+            }
+        }
+        let goal = self.current_goal().map(str::to_owned);
+        let Some(g) = goal else { return };
+        let at_goal = spec.label_holds(&g, &s2) == Some(true);
+        // Pre-label (R9.3): name the goal before working toward it.
+        if self.cfg.pre_label && !self.pre_labelled && !at_goal {
+            if let Some(t) = self.say(&Utterance::PreLabel { label: g.clone() }) {
+                self.plan(Kind::Label, now, action_s, t);
+                self.pre_labelled = true;
+            }
+        }
+        // Test a goal once it has been labelled, from a state where it is not true.
+        if self.labelled.contains(&g) && !at_goal && self.take(Kind::Test) {
+            if let Some(t) = self.say(&Utterance::TaskTest { label: g.clone() }) {
+                self.plan(Kind::Test, now, action_s, t);
+                self.testing = Some(g.clone());
+                return;
+            }
+        }
+        // Suggest the next action toward the goal (or, at the goal, leave it be).
+        if !at_goal && self.take(Kind::Suggestion) {
+            let path = spec
+                .shortest_path(&s2, |sp, st| sp.label_holds(&g, st).unwrap_or(false), 12)
+                .ok()
+                .flatten();
+            if let Some(next) = path.and_then(|p| p.first().copied()) {
+                let n = spec.actions().len();
+                let a = if self.rng.gen::<f64>() < self.cfg.wrong_suggestion_p && n > 1 {
+                    (next + 1 + self.rng.gen_range(0..n - 1)) % n
+                } else {
+                    next
+                };
+                let name = spec.actions()[a].name.clone();
+                if let Some(t) = self.say(&Utterance::ActionSuggestion { action: name }) {
+                    self.plan(Kind::Suggestion, now, action_s, t);
+                }
+            }
+        }
+    }
+
+    fn release(&mut self, context: Context, now: f64) {
+        let mut keep = Vec::new();
+        for p in self.planned.drain(..) {
+            if p.context == context && p.at.is_none() {
+                self.due.push_back((now + p.delay, p.text));
+                self.said[p.kind as usize] += 1;
+            } else {
+                keep.push(p);
+            }
+        }
+        self.planned = keep;
+    }
+}
+
+impl SessionTeacher for SimulatedTeacher {
+    fn see(&mut self, now: f64, spec: &BoxSpec, seen: Seen<'_>) {
+        match seen {
+            Seen::ActionStarted { action } => {
+                // Whatever was planned for the last action and not yet said is dropped:
+                // the moment has passed.
+                self.planned.clear();
+                if let Some(s) = self.state {
+                    self.acting = Some((action, now, s));
+                    self.on_action(spec, now, action, s);
+                    // During-action utterances go out at their own time.
+                    let mut keep = Vec::new();
+                    for p in self.planned.drain(..) {
+                        match p.at {
+                            Some(at) => {
+                                self.due.push_back((at, p.text));
+                                self.said[p.kind as usize] += 1;
+                            }
+                            None => keep.push(p),
+                        }
+                    }
+                    self.planned = keep;
+                }
+            }
+            Seen::ActionEnded { after, .. } => {
+                self.state = Some(after);
+                self.acting = None;
+            }
+            Seen::Cue(c) => match c.kind {
+                CueKind::EyeContact => self.release(Context::EyeContact, now),
+                k if k.is_expression() => {
+                    self.release(Context::Expression, now);
+                }
+                _ => {}
+            },
+        }
+        // An expression context with no expression this time falls back to eye contact.
+        if matches!(seen, Seen::Cue(c) if c.kind == CueKind::EyeContact) {
+            self.release(Context::Expression, now);
+        }
+    }
+
+    fn speak(&mut self, now: f64, _spec: &BoxSpec, state: &BoxState, out: &mut Vec<String>) {
+        if self.acting.is_none() {
+            self.state = Some(*state);
+        }
+        let mut due: Vec<(f64, String)> = self.due.drain(..).collect();
+        due.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (at, text) in due {
+            if at <= now {
+                out.push(text);
+            } else {
+                self.due.push_back((at, text));
+            }
+        }
+    }
+}
