@@ -122,7 +122,9 @@ fn main() -> Result<()> {
             if no_social_boost {
                 learner.social_boost = 0.0;
             }
-            let goals = goals.unwrap_or_else(|| default_goals(&spec));
+            let goals = goals.unwrap_or_else(|| {
+                default_goals(&spec).into_iter().filter(|g| sge_tools::evaluation::test_suite(&spec, g).is_ok()).take(3).collect()
+            });
             let ex = sge_tools::experiment::ExperimentSpec {
                 sessions,
                 seed,

@@ -13,7 +13,11 @@ fn a_self_session_creates_practises_and_generalizes_tasks() {
     let out = run_session(&spec, None, |_| {}).unwrap();
     let log = &out.log;
     // 25 min at 3 s per action plus the 1.5 s pause for input after each.
-    assert!((330..=334).contains(&log.actions.len()), "{}", log.actions.len());
+    assert!(
+        (330..=334).contains(&log.actions.len()),
+        "{}",
+        log.actions.len()
+    );
     assert!(log.tasks.iter().any(|t| t.kind == "created"));
     assert!(
         log.tasks.iter().any(|t| t.kind == "generalized"),
