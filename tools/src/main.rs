@@ -123,7 +123,11 @@ fn main() -> Result<()> {
                 learner.social_boost = 0.0;
             }
             let goals = goals.unwrap_or_else(|| {
-                default_goals(&spec).into_iter().filter(|g| sge_tools::evaluation::test_suite(&spec, g).is_ok()).take(3).collect()
+                default_goals(&spec)
+                    .into_iter()
+                    .filter(|g| sge_tools::evaluation::test_suite(&spec, g).is_ok())
+                    .take(3)
+                    .collect()
             });
             let ex = sge_tools::experiment::ExperimentSpec {
                 sessions,
