@@ -160,6 +160,20 @@ impl LearnerConfig {
         Ok(cfg)
     }
 
+    /// Parses a TOML document over `self`: the fields it names replace those
+    /// of `self`, the others keep `self`'s values (not the spec defaults).
+    pub fn overlay_toml_str(&self, s: &str) -> Result<Self, ConfigLoadError> {
+        let patch: toml::Table = toml::from_str(s)?;
+        let mut base =
+            toml::Table::try_from(self).map_err(|e| ConfigLoadError::Invalid(e.to_string()))?;
+        for (k, v) in patch {
+            base.insert(k, v);
+        }
+        let cfg: Self = base.try_into()?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
     /// Loads a TOML file.
     pub fn load(path: &std::path::Path) -> Result<Self, ConfigLoadError> {
         let s = std::fs::read_to_string(path).map_err(|source| ConfigLoadError::Io {
@@ -239,6 +253,17 @@ mod tests {
         assert_eq!(c.action_seconds, 3.0); // R7.5
         assert_eq!(c.shaping_weight, 0.5); // R9.2
         c.validate().unwrap();
+    }
+
+    #[test]
+    fn an_overlay_keeps_the_base_values_it_does_not_name() {
+        let base = LearnerConfig {
+            action_seconds: 20.0,
+            ..LearnerConfig::default()
+        };
+        let c = base.overlay_toml_str("alpha = 0.25").unwrap();
+        assert_eq!((c.alpha, c.action_seconds), (0.25, 20.0));
+        assert!(base.overlay_toml_str("alpah = 1").is_err());
     }
 
     #[test]

@@ -672,9 +672,13 @@ impl Learner {
         else {
             if test && self.tasks.get(task).is_some() {
                 // Decision (R3.3, R9): asked to "make it X" from a state the
-                // task has no policy for, the robot tries the least executed
-                // action rather than giving up; intra-option learning (R4)
-                // then learns from wherever that leads.
+                // task has no policy for, the robot takes the human's pending
+                // suggestion, else tries the least executed action, rather
+                // than giving up; intra-option learning (R4) then learns from
+                // wherever that leads.
+                if let Some((a, _)) = self.pending_suggestion.take() {
+                    return Some(self.start_action(a, Behavior::Mastery, Some(task), true));
+                }
                 let min = self.executed.iter().copied().min().unwrap_or(0);
                 let least: Vec<usize> = (0..self.executed.len())
                     .filter(|&i| self.executed[i] == min)
@@ -961,11 +965,31 @@ impl Learner {
     fn bind_label(&mut self, labels: Vec<String>) {
         match self.last_transition {
             Some(t) => {
-                self.pending_label = Some(BoundLabel {
-                    labels,
-                    transition: t,
-                    at: self.now,
-                });
+                match self.pending_label.as_mut() {
+                    // More labels for the same change: several labels of one state (R9.3).
+                    Some(p) if p.transition.seq == t.seq => {
+                        for l in labels {
+                            if !p.labels.contains(&l) {
+                                p.labels.push(l);
+                            }
+                        }
+                    }
+                    _ => {
+                        if let Some(old) = self.pending_label.take() {
+                            // A label for an older change, not taken yet: replaced, and said so.
+                            let act = Scaffold::Label { labels: old.labels };
+                            self.emit(EventKind::ScaffoldRejected {
+                                act,
+                                problem: ScaffoldProblem::Expired,
+                            });
+                        }
+                        self.pending_label = Some(BoundLabel {
+                            labels,
+                            transition: t,
+                            at: self.now,
+                        });
+                    }
+                }
                 // R8: "Look Leo, it's X" → subtle nod + happy expression.
                 self.cue(CueKind::NodHappy, None);
             }
@@ -1134,5 +1158,13 @@ impl Learner {
             self.pending_pre_label = None;
             self.bind_label(vec![label]);
         }
+    }
+
+    // ----- checkpoint support (`crate::checkpoint`) -----
+
+    /// The vocabulary and the task set, mutably, with the state table (to
+    /// re-intern and insert checkpointed tasks with their caches).
+    pub(crate) fn checkpoint_parts(&mut self) -> (&mut Vocabulary, &mut TaskSet, &StateTable) {
+        (&mut self.vocab, &mut self.tasks, &self.states)
     }
 }

@@ -125,7 +125,9 @@ pub struct Trial {
 }
 
 /// R10.7: runs the suite with the learner's task set (the learner is cloned:
-/// nothing it knows changes). The box stands at `placement_mm`.
+/// nothing it knows changes). The box stands at `placement_mm` (the
+/// experiment uses the box's home placement: the standard test set-up,
+/// whatever the session did to the box).
 pub fn evaluate(
     learner: &Learner,
     spec: &BoxSpec,

@@ -54,6 +54,8 @@ pub struct ExperimentSpec {
     pub goals: Vec<String>,
     /// Post-evaluation: most actions per trial.
     pub max_eval_actions: usize,
+    /// Where each session's box starts.
+    pub initial: crate::session::InitialState,
 }
 
 impl Default for ExperimentSpec {
@@ -64,9 +66,28 @@ impl Default for ExperimentSpec {
             minutes: 25.0,
             teacher: TeacherStyle::Paper,
             spec: BoxSpec::paper(),
-            learner: LearnerConfig::default(),
+            learner: Self::learner_defaults(),
             goals: vec!["blue".into(), "open".into(), "song".into()],
             max_eval_actions: 10,
+            initial: crate::session::InitialState::RandomNonGoal,
+        }
+    }
+}
+
+impl ExperimentSpec {
+    /// The learner configuration of the paper's experiment: the spec's
+    /// defaults with the timing of the paper's robot. R7.5 decision: one
+    /// manual action of Leo (reach, manipulate the box, return, then eye
+    /// contact) takes `action_seconds = 20` s here, not the runtime default of
+    /// 3 s. At 3 s the simulated robot performs 333 actions in a 25-minute
+    /// session and explores the whole box by itself, so SELF learns more than
+    /// GUIDE and none of Table 2's differences appear; at 20 s (about 70
+    /// actions) the session is as short in actions as the paper's, and the
+    /// measures land near the paper's (see `docs/experiment.md`).
+    pub fn learner_defaults() -> LearnerConfig {
+        LearnerConfig {
+            action_seconds: 20.0,
+            ..LearnerConfig::default()
         }
     }
 }
@@ -186,6 +207,7 @@ pub fn run_one(
         learner: spec.learner.clone(),
         spec: spec.spec.clone(),
         goals: spec.goals.clone(),
+        initial: spec.initial,
         condition: if guided {
             "guide".into()
         } else {
@@ -235,7 +257,7 @@ pub fn run_one(
                 &spec.spec,
                 goal,
                 suite,
-                log.final_placement_mm,
+                [0.0; 3],
                 spec.max_eval_actions,
             )?,
         ));

@@ -26,6 +26,9 @@ enum Condition {
     /// The robot alone (SELF).
     #[value(name = "self")]
     SelfLearning,
+    /// With a simulated teacher (GUIDE).
+    #[value(name = "guide")]
+    Guide,
 }
 
 #[derive(Subcommand)]
@@ -95,6 +98,9 @@ enum Command {
         /// Also show the intermittent cues (blinks, gaze shifts, body motion).
         #[arg(long)]
         idle_cues: bool,
+        /// The teacher's style (GUIDE).
+        #[arg(long, value_enum, default_value = "paper")]
+        teacher: sge_tools::teacher::TeacherStyle,
     },
 }
 
@@ -116,7 +122,15 @@ fn main() -> Result<()> {
             no_social_boost,
         } => {
             let spec = load_box(box_file.as_deref())?;
-            let mut learner = load_config(config.as_deref())?;
+            // The experiment's defaults (the paper's timing), overlaid by the file.
+            let mut learner = sge_tools::experiment::ExperimentSpec::learner_defaults();
+            if let Some(p) = config.as_deref() {
+                let text = std::fs::read_to_string(p)
+                    .with_context(|| format!("reading the learner config {}", p.display()))?;
+                learner = learner
+                    .overlay_toml_str(&text)
+                    .with_context(|| format!("loading the learner config {}", p.display()))?;
+            }
             learner.generalization_enabled &= !no_generalization;
             learner.novelty_enabled &= !no_novelty;
             if no_social_boost {
@@ -150,6 +164,7 @@ fn main() -> Result<()> {
             json,
             quiet,
             idle_cues,
+            teacher,
         } => {
             if !(minutes > 0.0 && minutes.is_finite()) {
                 bail!("--minutes must be a positive number, got {minutes}");
@@ -164,6 +179,7 @@ fn main() -> Result<()> {
                 goals,
                 condition: match condition {
                     Condition::SelfLearning => "self".into(),
+                    Condition::Guide => "guide".into(),
                 },
                 spec,
                 ..SessionSpec::default()
@@ -172,14 +188,32 @@ fn main() -> Result<()> {
             let stdout = std::io::stdout();
             let mut out = stdout.lock();
             let mut lines = Vec::new();
-            let outcome = run_session(&session, None, |item| {
-                if !quiet {
-                    trace.line(item, &mut lines);
-                    for l in lines.drain(..) {
-                        let _ = writeln!(out, "{l}");
-                    }
+            let mut sim_teacher = match condition {
+                Condition::SelfLearning => None,
+                Condition::Guide => {
+                    let mut cfg = sge_tools::teacher::TeacherConfig::style(teacher);
+                    cfg.curriculum = session.goals.iter().take(2).cloned().collect();
+                    Some(sge_tools::teacher::SimulatedTeacher::new(
+                        cfg,
+                        &session.spec,
+                        seed ^ 0x7EAC,
+                    )?)
                 }
-            })?;
+            };
+            let outcome = run_session(
+                &session,
+                sim_teacher
+                    .as_mut()
+                    .map(|t| t as &mut dyn sge_tools::session::SessionTeacher),
+                |item| {
+                    if !quiet {
+                        trace.line(item, &mut lines);
+                        for l in lines.drain(..) {
+                            let _ = writeln!(out, "{l}");
+                        }
+                    }
+                },
+            )?;
             drop(out);
             print_summary(&session, &outcome);
             if let Some(p) = json {

@@ -43,6 +43,20 @@ pub struct SessionSpec {
     pub condition: String,
     /// How the robot's actions push the box around on the table.
     pub nudge: Nudge,
+    /// Where the box starts.
+    pub initial: InitialState,
+}
+
+/// The box's state when a session starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum InitialState {
+    /// The box file's initial state (R10.2: white, both right, closed, silent).
+    BoxDefault,
+    /// A state drawn with the session's seed among the states reachable from
+    /// the box's initial state in which none of the logged goals holds and no
+    /// pulse variable sounds: the paper's subjects played with the box before
+    /// the robot was turned on, so sessions started wherever they left it.
+    RandomNonGoal,
 }
 
 /// The robot's manipulation pushes the light box on the table now and then
@@ -99,6 +113,7 @@ impl Default for SessionSpec {
             sensor_period_s: 0.1,
             condition: "self".into(),
             nudge: Nudge::default(),
+            initial: InitialState::BoxDefault,
         }
     }
 }
@@ -299,6 +314,33 @@ pub fn run_session(
     let mut world = PuzzleBox::new(spec.spec.clone());
     let mut table_rng =
         <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(spec.seed ^ 0x7AB1E);
+    if spec.initial == InitialState::RandomNonGoal {
+        let pulses: Vec<usize> = (0..spec.spec.variables().len())
+            .filter(|&i| spec.spec.variables()[i].pulse)
+            .collect();
+        let candidates: Vec<BoxState> = spec
+            .spec
+            .reachable(&spec.spec.initial_state(), 32)?
+            .into_iter()
+            .map(|(s, _)| s)
+            .filter(|s| {
+                pulses
+                    .iter()
+                    .all(|&i| s.get(i) == Some(spec.spec.variables()[i].initial))
+            })
+            .filter(|s| {
+                spec.goals
+                    .iter()
+                    .all(|g| spec.spec.label_holds(g, s) != Some(true))
+            })
+            .collect();
+        if !candidates.is_empty() {
+            let i = rand::Rng::gen_range(&mut table_rng, 0..candidates.len());
+            world
+                .set_state(&candidates[i])
+                .map_err(|e| SessionError::Box(ActionError::InvalidState(e)))?;
+        }
+    }
     let mut log = SessionLog {
         condition: spec.condition.clone(),
         seed: spec.seed,

@@ -484,12 +484,33 @@ impl SimulatedTeacher {
             }
         }
         // Suggest the next action toward the goal (or, at the goal, leave it be).
-        if !at_goal && self.take(Kind::Suggestion) {
-            let path = spec
-                .shortest_path(&s2, |sp, st| sp.label_holds(&g, st).unwrap_or(false), 12)
-                .ok()
-                .flatten();
-            if let Some(next) = path.and_then(|p| p.first().copied()) {
+        if self.take(Kind::Suggestion) {
+            // Toward the goal; when the goal already holds (the lid is still
+            // open from last time), first undo it so that it can be taught
+            // again. Any first action of a shortest path, chosen at random:
+            // people differ in the route they take.
+            let want = !at_goal;
+            let dist = |st: &BoxState| -> Option<usize> {
+                let path = spec
+                    .shortest_path(
+                        st,
+                        |sp, x| (sp.label_holds(&g, x) == Some(true)) == want,
+                        12,
+                    )
+                    .ok()??;
+                Some(path.len())
+            };
+            let d = dist(&s2);
+            let firsts: Vec<usize> = (0..spec.actions().len())
+                .filter(|&a| {
+                    let Ok((n, _)) = spec.step(&s2, a) else {
+                        return false;
+                    };
+                    matches!((d, dist(&n)), (Some(d), Some(dn)) if dn + 1 == d)
+                })
+                .collect();
+            let next = (!firsts.is_empty()).then(|| firsts[self.rng.gen_range(0..firsts.len())]);
+            if let Some(next) = next {
                 let n = spec.actions().len();
                 let a = if self.rng.gen::<f64>() < self.cfg.wrong_suggestion_p && n > 1 {
                     (next + 1 + self.rng.gen_range(0..n - 1)) % n

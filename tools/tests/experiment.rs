@@ -120,3 +120,39 @@ fn an_experiment_runs_on_another_box() {
     let out = run_experiment(&spec, |_| {}).unwrap();
     assert_eq!(out.guide_results.len(), 2);
 }
+
+#[test]
+fn the_paper_experiment_reproduces_table_2() {
+    // R10.8, the fidelity bar: with 30 sessions per condition and seed 1, all
+    // six measures differ in the paper's direction with one-sided p < .05, and
+    // SELF's actions to the first goal and task-set size are within ±35% of
+    // the paper's 11.2 and 10.4.
+    let spec = ExperimentSpec {
+        sessions: 30,
+        seed: 1,
+        ..ExperimentSpec::default()
+    };
+    let out = run_experiment(&spec, |_| {}).unwrap();
+    for row in sge_tools::summary::measure_rows(&out) {
+        let st = row.stats();
+        let p = st.p_one_sided.unwrap_or(1.0);
+        assert!(
+            st.direction_ok && p < 0.05,
+            "{}: SELF {:.2} GUIDE {:.2} p {p:.3}",
+            row.name,
+            st.self_.mean,
+            st.guide.mean
+        );
+    }
+    let m = out.measures();
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let (first, size) = (mean(&m[0].2), mean(&m[1].2));
+    assert!(
+        (11.2 * 0.65..=11.2 * 1.35).contains(&first),
+        "SELF actions to first goal {first:.2}"
+    );
+    assert!(
+        (10.4 * 0.65..=10.4 * 1.35).contains(&size),
+        "SELF task-set size {size:.2}"
+    );
+}
