@@ -313,6 +313,7 @@ fn comparisons(
     let suites = suites(ex)?;
     let none = || {};
     let mut styles = Vec::new();
+    let mut verdicts: Vec<(&str, f64, f64, f64, f64)> = Vec::new();
     for style in TeacherStyle::ALL {
         let r = run_condition(ex, &suites, true, style, &none)?;
         let first = |g: &str| {
@@ -329,10 +330,54 @@ fn comparisons(
             v.iter().sum::<f64>() / v.len().max(1) as f64
         };
         let mut row = condition_row(style.name(), &r, &ex.goals);
-        row.push(format!("{:.1}", first(&ex.goals[0])));
-        row.push(format!("{:.1}", first(&ex.goals[1])));
+        let (fa, fb) = (first(&ex.goals[0]), first(&ex.goals[1]));
+        row.push(format!("{fa:.1}"));
+        row.push(format!("{fb:.1}"));
         styles.push(row);
+        let mean = |f: &dyn Fn(&sge_tools::experiment::SessionResult) -> f64| {
+            r.iter().map(f).sum::<f64>() / r.len().max(1) as f64
+        };
+        let reached = |s: &sge_tools::experiment::SessionResult| {
+            s.trials
+                .iter()
+                .take(2)
+                .map(|(_, t)| t.iter().filter(|t| t.actions.is_some()).count() as f64)
+                .sum::<f64>()
+        };
+        verdicts.push((
+            style.name(),
+            fa,
+            fb,
+            mean(&|s| s.measures[1]),
+            mean(&reached),
+        ));
     }
+    let fastest = |i: usize| {
+        verdicts
+            .iter()
+            .min_by(|a, b| {
+                if i == 0 {
+                    a.1.total_cmp(&b.1)
+                } else {
+                    a.2.total_cmp(&b.2)
+                }
+            })
+            .map_or("-", |v| v.0)
+    };
+    let best_reach = verdicts.iter().map(|v| v.4).fold(0.0, f64::max);
+    let accurate = verdicts
+        .iter()
+        .filter(|v| v.4 >= 0.9 * best_reach)
+        .min_by(|a, b| a.3.total_cmp(&b.3))
+        .map_or("-", |v| v.0);
+    let verdict = format!(
+        "Fastest to teach {}: {}; fastest to teach {}: {}; smallest accurate task set (fewest tasks among the styles whose sets reach at least 90% of the best number of suite states for both goals): {}.",
+        ex.goals[0],
+        fastest(0),
+        ex.goals[1],
+        fastest(1),
+        accurate
+    );
     let mut header = condition_header();
     header.push(format!("actions to first {}", ex.goals[0]));
     header.push(format!("actions to first {}", ex.goals[1]));
@@ -361,7 +406,7 @@ fn comparisons(
             title: "Teacher styles (GUIDE), same learner seeds".into(),
             header,
             rows: styles,
-            note: Some("Fastest teaching: the smallest actions to the first T_Blue / T_Open; most accurate set: the smallest task set with the most suite states reached.".into()),
+            note: Some(verdict),
         },
         sge_tools::report::Table {
             title: "Ablations: what each mechanism contributes".into(),
