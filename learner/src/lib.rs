@@ -26,6 +26,7 @@
 
 pub mod behavior;
 pub mod belief;
+pub mod checkpoint;
 pub mod config;
 pub mod drives;
 pub mod event;

@@ -302,6 +302,17 @@ impl TaskSet {
         Some(self.tasks.remove(i))
     }
 
+    /// The id [`TaskSet::fresh_id`] will return next (for checkpoints).
+    pub fn next_id(&self) -> TaskId {
+        TaskId(self.next_id)
+    }
+
+    /// Makes every later fresh id at least `id` (restoring a checkpoint's
+    /// next id, so ids of removed tasks are not reused).
+    pub fn reserve_ids_below(&mut self, id: TaskId) {
+        self.next_id = self.next_id.max(id.0);
+    }
+
     /// A fresh task id.
     pub fn fresh_id(&mut self) -> TaskId {
         let id = TaskId(self.next_id);

@@ -180,6 +180,16 @@ fn layouts() -> Vec<Layout> {
             at_ns: "uint64_t" @ 0,
             sequence: "uint64_t" @ 8,
         }),
+        layout!(SoundLevel, size 16, align 8, {
+            level_db: "float" @ 0,
+            playing: "uint8_t" @ 4,
+            _pad: "uint8_t[3]" @ 5,
+            at_ns: "uint64_t" @ 8,
+        }),
+        layout!(TextLine, size 136, align 8, {
+            text: "char[128]" @ 0,
+            spoken_at_ns: "uint64_t" @ 128,
+        }),
     ]
 }
 
@@ -211,7 +221,7 @@ fn enums() -> Vec<(&'static str, Vec<(u8, &'static str)>)> {
 #[test]
 fn offsets_sizes_alignments_and_type_names() {
     // The asserts are inside `layout!`.
-    assert_eq!(layouts().len(), 16);
+    assert_eq!(layouts().len(), 18);
 }
 
 #[test]
@@ -291,6 +301,8 @@ fn default_is_empty_and_empty_holds_no_entries() {
     assert_eq!(MocapFrame::default(), MocapFrame::EMPTY);
     assert_eq!(Utterance::default(), Utterance::EMPTY);
     assert_eq!(LearnerEvent::default(), LearnerEvent::EMPTY);
+    assert_eq!(SoundLevel::default(), SoundLevel::EMPTY);
+    assert_eq!(TextLine::default(), TextLine::EMPTY);
     // NaN positions: compare the rest.
     let d = Detection::default();
     assert!(!d.has_position() && d.label.is_empty() && d.bbox == [0; 4]);

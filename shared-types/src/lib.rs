@@ -27,6 +27,11 @@
 //! | `sge/face/cue` | [`FaceCue`] | [`SampleHeader`] |
 //! | `sge/learner/event` | [`LearnerEvent`] | [`SampleHeader`] |
 //! | `sge/core/heartbeat` | [`Heartbeat`] | [`SampleHeader`] |
+//! | `sge/sim/actuation` | [`MotorCommand`] | [`SampleHeader`] |
+//! | `sge/sim/actuation_done` | [`MotorStatus`] | [`SampleHeader`] |
+//! | `sge/sim/camera_raw` | `[u8]` (pixels) | [`CameraFrameHeader`] |
+//! | `sge/sim/sound` | [`SoundLevel`] | [`SampleHeader`] |
+//! | `sge/speech/text` | [`TextLine`] | [`SampleHeader`] |
 //!
 //! # Examples
 //!
@@ -102,6 +107,7 @@ pub mod learner;
 pub mod mocap;
 pub mod motor;
 pub mod services;
+pub mod sim;
 pub mod speech;
 
 #[cfg(test)]
@@ -128,6 +134,7 @@ pub use mocap::{MocapFrame, RigidBody};
 pub use motor::{
     MotorCommand, MotorState, MotorStatus, RejectReason, UnknownMotorState, UnknownRejectReason,
 };
+pub use sim::{SoundLevel, TextLine};
 pub use speech::{ScaffoldAct, ScaffoldKind, UnknownScaffoldKind, Utterance};
 
 /// A bounded array of a sample is full: the `try_push` that returned this

@@ -24,7 +24,7 @@
 
 use crate::{
     BeliefState, CameraDetections, CameraFrameHeader, FaceCue, Heartbeat, LearnerEvent, MocapFrame,
-    MotorCommand, MotorStatus, SampleHeader, Utterance,
+    MotorCommand, MotorStatus, SampleHeader, SoundLevel, TextLine, Utterance,
 };
 
 /// Motion-capture frames: payload [`MocapFrame`].
@@ -47,6 +47,19 @@ pub const FACE_CUE: &str = "sge/face/cue";
 pub const LEARNER_EVENT: &str = "sge/learner/event";
 /// The core's liveness signal: payload [`Heartbeat`].
 pub const CORE_HEARTBEAT: &str = "sge/core/heartbeat";
+
+/// Simulator: actuation requests, motor → world: payload [`MotorCommand`].
+pub const SIM_ACTUATION: &str = "sge/sim/actuation";
+/// Simulator: actuation results, world → motor: payload [`MotorStatus`].
+pub const SIM_ACTUATION_DONE: &str = "sge/sim/actuation_done";
+/// Simulator: raw camera pixels, world → camera: payload `[u8]`, user header
+/// [`CameraFrameHeader`].
+pub const SIM_CAMERA_RAW: &str = "sge/sim/camera_raw";
+/// Simulator: the sound level, world → core: payload [`SoundLevel`].
+pub const SIM_SOUND: &str = "sge/sim/sound";
+/// Text lines to be parsed as speech, teacher and tools → speech: payload
+/// [`TextLine`].
+pub const SPEECH_TEXT: &str = "sge/speech/text";
 
 /// Name, size and alignment of a type, as iceoryx2 compares them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -101,7 +114,7 @@ const fn fixed<T>(service: &'static str, type_name: &'static str) -> TopicInfo {
     }
 }
 
-/// Every topic of the graph.
+/// Every topic of the graph, the simulator's included.
 pub const TOPICS: &[TopicInfo] = &[
     fixed::<MocapFrame>(MOCAP_FRAME, "sge::MocapFrame"),
     fixed::<Utterance>(SPEECH_UTTERANCE, "sge::Utterance"),
@@ -119,6 +132,16 @@ pub const TOPICS: &[TopicInfo] = &[
     fixed::<FaceCue>(FACE_CUE, "sge::FaceCue"),
     fixed::<LearnerEvent>(LEARNER_EVENT, "sge::LearnerEvent"),
     fixed::<Heartbeat>(CORE_HEARTBEAT, "sge::Heartbeat"),
+    fixed::<MotorCommand>(SIM_ACTUATION, "sge::MotorCommand"),
+    fixed::<MotorStatus>(SIM_ACTUATION_DONE, "sge::MotorStatus"),
+    TopicInfo {
+        service: SIM_CAMERA_RAW,
+        payload_kind: PayloadKind::Slice,
+        payload: TypeInfo::of::<u8>("u8"),
+        user_header: TypeInfo::of::<CameraFrameHeader>("sge::CameraFrameHeader"),
+    },
+    fixed::<SoundLevel>(SIM_SOUND, "sge::SoundLevel"),
+    fixed::<TextLine>(SPEECH_TEXT, "sge::TextLine"),
 ];
 
 /// The entry of [`TOPICS`] for `service`, if it is one of ours.
@@ -150,12 +173,17 @@ mod tests {
             (FACE_CUE, name_of::<FaceCue>()),
             (LEARNER_EVENT, name_of::<LearnerEvent>()),
             (CORE_HEARTBEAT, name_of::<Heartbeat>()),
+            (SIM_ACTUATION, name_of::<MotorCommand>()),
+            (SIM_ACTUATION_DONE, name_of::<MotorStatus>()),
+            (SIM_CAMERA_RAW, name_of::<u8>()),
+            (SIM_SOUND, name_of::<SoundLevel>()),
+            (SPEECH_TEXT, name_of::<TextLine>()),
         ];
         assert_eq!(TOPICS.len(), expected.len());
         for (t, (service, payload_name)) in TOPICS.iter().zip(expected) {
             assert_eq!(t.service, service);
             assert_eq!(t.payload.type_name, payload_name, "{service}");
-            let header = if service == CAMERA_FRAME {
+            let header = if service == CAMERA_FRAME || service == SIM_CAMERA_RAW {
                 name_of::<CameraFrameHeader>()
             } else {
                 name_of::<SampleHeader>()

@@ -1,0 +1,384 @@
+//! Tests of the Vicon object-stream parser, encoder and receiver.
+
+use proptest::prelude::*;
+
+use super::*;
+
+fn packet(frame: u32, names: &[&str]) -> ViconPacket {
+    let mut p = ViconPacket::new(frame);
+    for (i, n) in names.iter().enumerate() {
+        let f = i as f64;
+        p.try_push(ViconObject::new(n, [f, -f * 2.0, 30.5], [0.1 * f, -0.2, 1.5]).unwrap())
+            .unwrap();
+    }
+    p
+}
+
+/// Offset of item `i`'s first byte.
+fn item_at(i: usize) -> usize {
+    HEADER_LEN + i * OBJECT_ITEM_LEN
+}
+
+#[test]
+fn layout_is_the_vicon_layout() {
+    let p = packet(0x0403_0201, &["button"]);
+    let b = encode(&p);
+    assert_eq!(b.len(), 80);
+    assert_eq!(&b[..5], &[1, 2, 3, 4, 1]); // little-endian frame, 1 item
+    assert_eq!(b[5], 0); // object
+    assert_eq!(&b[6..8], &[72, 0]); // data size, little-endian
+    assert_eq!(&b[8..14], b"button");
+    assert!(b[14..32].iter().all(|&x| x == 0)); // NUL-padded
+    assert_eq!(f64::from_le_bytes(b[32..40].try_into().unwrap()), 0.0);
+    assert_eq!(f64::from_le_bytes(b[48..56].try_into().unwrap()), 30.5);
+    assert_eq!(f64::from_le_bytes(b[72..80].try_into().unwrap()), 1.5);
+}
+
+#[test]
+fn empty_packet_round_trips() {
+    let b = encode(&ViconPacket::new(7));
+    assert_eq!(b, vec![7, 0, 0, 0, 0]);
+    assert_eq!(parse(&b).unwrap().objects().len(), 0);
+}
+
+#[test]
+fn quaternion_follows_nalgebra_euler_convention() {
+    // Pure rotations about each axis.
+    let o = ViconObject::new("a", [0.0; 3], [1.2, 0.0, 0.0]).unwrap();
+    let q = o.rotation_quat();
+    assert!((q[0] - 0.6f64.sin()).abs() < 1e-12 && (q[3] - 0.6f64.cos()).abs() < 1e-12);
+    let o = ViconObject::new("a", [0.0; 3], [0.0, 0.0, -0.5]).unwrap();
+    let q = o.rotation_quat();
+    assert!((q[2] + 0.25f64.sin()).abs() < 1e-12);
+    // R = Rz·Ry·Rx: compare with nalgebra directly for a mixed rotation.
+    let o = ViconObject::new("a", [0.0; 3], [0.3, -0.7, 2.0]).unwrap();
+    let q = o.rotation_quat();
+    let r = nalgebra::Rotation3::from_euler_angles(0.3, -0.7, 2.0);
+    let v = nalgebra::Vector3::new(1.0, 2.0, 3.0);
+    let qn = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        q[3], q[0], q[1], q[2],
+    ));
+    assert!((r * v - qn * v).norm() < 1e-9);
+    let norm: f64 = q.iter().map(|x| x * x).sum();
+    assert!((norm - 1.0).abs() < 1e-12 && q[3] >= 0.0);
+}
+
+#[test]
+fn names_are_validated_when_built() {
+    assert_eq!(
+        ViconObject::new("", [0.0; 3], [0.0; 3]),
+        Err(ViconBuildError::BadName(NameDefect::Empty))
+    );
+    assert!(ViconObject::new(&"x".repeat(23), [0.0; 3], [0.0; 3]).is_ok());
+    assert_eq!(
+        ViconObject::new(&"x".repeat(24), [0.0; 3], [0.0; 3]),
+        Err(ViconBuildError::BadName(NameDefect::TooLong))
+    );
+    assert!(ViconObject::new("a\0b", [0.0; 3], [0.0; 3]).is_err());
+    let mut p = ViconPacket::new(0);
+    for _ in 0..MAX_OBJECTS {
+        p.try_push(ViconObject::new("a", [0.0; 3], [0.0; 3]).unwrap())
+            .unwrap();
+    }
+    assert_eq!(
+        p.try_push(ViconObject::new("a", [0.0; 3], [0.0; 3]).unwrap()),
+        Err(ViconBuildError::Full)
+    );
+    let b = encode(&p);
+    assert_eq!(parse(&b).unwrap().objects().len(), 32);
+    assert_eq!(encode_into(&p, &mut [0u8; 10]), Err(b.len()));
+}
+
+#[test]
+fn every_defect_has_its_own_kind() {
+    let good = encode(&packet(5, &["button", "lid"]));
+    assert!(parse(&good).is_ok());
+
+    // Truncated: header, item header, item data.
+    for cut in [0, 4, 5, 6, 40, good.len() - 1] {
+        assert!(
+            matches!(parse(&good[..cut]), Err(ViconParseError::Truncated { got, .. }) if got == cut),
+            "cut at {cut}"
+        );
+    }
+    // Size mismatch.
+    let mut b = good.clone();
+    b[item_at(1) + 1] = 71;
+    assert_eq!(
+        parse(&b),
+        Err(ViconParseError::SizeMismatch { item: 1, size: 71 })
+    );
+    // Unknown item id.
+    let mut b = good.clone();
+    b[item_at(0)] = 3;
+    assert_eq!(
+        parse(&b),
+        Err(ViconParseError::UnknownItemId { item: 0, id: 3 })
+    );
+    // Non-finite translation and rotation.
+    for (field, v) in [(0, f64::NAN), (2, f64::INFINITY), (5, f64::NEG_INFINITY)] {
+        let mut b = good.clone();
+        let at = item_at(1) + 27 + 8 * field;
+        b[at..at + 8].copy_from_slice(&v.to_le_bytes());
+        assert_eq!(parse(&b), Err(ViconParseError::NonFinite { item: 1 }));
+    }
+    // Bad names: not UTF-8, no NUL, empty.
+    let name_at = item_at(0) + 3;
+    let mut b = good.clone();
+    b[name_at] = 0xff;
+    assert_eq!(
+        parse(&b),
+        Err(ViconParseError::BadName {
+            item: 0,
+            defect: NameDefect::NotUtf8
+        })
+    );
+    let mut b = good.clone();
+    b[name_at..name_at + 24].fill(b'x');
+    assert_eq!(
+        parse(&b),
+        Err(ViconParseError::BadName {
+            item: 0,
+            defect: NameDefect::NoNul
+        })
+    );
+    let mut b = good.clone();
+    b[name_at..name_at + 24].fill(0);
+    assert_eq!(
+        parse(&b),
+        Err(ViconParseError::BadName {
+            item: 0,
+            defect: NameDefect::Empty
+        })
+    );
+    // Bytes after the first NUL are ignored.
+    let mut b = good.clone();
+    b[name_at + 20] = 0xff;
+    assert_eq!(parse(&b).unwrap().objects()[0].name(), "button");
+    // Too many items.
+    let mut b = good.clone();
+    b[4] = 33;
+    assert_eq!(
+        parse(&b),
+        Err(ViconParseError::TooManyItems { count: 33, max: 32 })
+    );
+    // Trailing bytes.
+    let mut b = good.clone();
+    b.push(0);
+    assert_eq!(
+        parse(&b),
+        Err(ViconParseError::TrailingBytes { items: 2, extra: 1 })
+    );
+}
+
+#[test]
+fn receiver_rejects_stale_frames_and_counts_gaps_and_rate() {
+    let mut rx = ViconReceiver::new();
+    let ms = 1_000_000u64;
+    rx.receive(&encode(&packet(100, &["a"])), 0).unwrap();
+    // Same frame again (a frame split across datagrams): accepted.
+    rx.receive(&encode(&packet(100, &["b"])), ms).unwrap();
+    assert_eq!(rx.stats().frames, 1);
+    // Older: stale.
+    assert_eq!(
+        rx.receive(&encode(&packet(99, &["a"])), 2 * ms),
+        Err(ViconParseError::StaleFrame {
+            frame: 99,
+            last: 100
+        })
+    );
+    for f in 101..=110u32 {
+        rx.receive(&encode(&packet(f, &["a"])), u64::from(f - 100) * 10 * ms)
+            .unwrap();
+    }
+    assert!(
+        (rx.stats().rate_hz - 100.0).abs() < 1e-6,
+        "{:?}",
+        rx.stats()
+    );
+    // Skip 111..=114.
+    rx.receive(&encode(&packet(115, &[])), 150 * ms).unwrap();
+    let s = *rx.stats();
+    assert_eq!((s.missed_frames, s.gap_events, s.largest_gap), (4, 1, 4));
+    assert_eq!(s.errors.get("stale_frame"), Some(1));
+    assert_eq!(s.errors.total(), 1);
+    // Malformed datagrams are counted by kind too.
+    assert!(rx.receive(&[1, 2], 160 * ms).is_err());
+    assert_eq!(rx.stats().errors.get("truncated"), Some(1));
+    assert_eq!(rx.stats().datagrams, 15);
+    assert_eq!(rx.stats().accepted, 13);
+    // A sender restart (a frame far in the past) resynchronises.
+    rx.receive(&encode(&packet(50_000, &[])), 170 * ms).unwrap();
+    rx.receive(&encode(&packet(1, &[])), 180 * ms).unwrap();
+    assert_eq!(rx.stats().restarts, 1);
+    assert_eq!(rx.last_frame(), Some(1));
+    assert!(rx.receive(&encode(&packet(0, &[])), 181 * ms).is_err());
+    // …but within the window it is a stale frame.
+    let mut rx = ViconReceiver::with_restart_window(10);
+    rx.receive(&encode(&packet(115, &[])), 0).unwrap();
+    assert!(rx.receive(&encode(&packet(105, &[])), 1).is_err());
+    assert!(rx.receive(&encode(&packet(104, &[])), 2).is_ok());
+    assert_eq!(rx.stats().restarts, 1);
+}
+
+#[test]
+fn receiver_handles_frame_number_wraparound() {
+    let mut rx = ViconReceiver::new();
+    rx.receive(&encode(&ViconPacket::new(u32::MAX - 1)), 0)
+        .unwrap();
+    rx.receive(&encode(&ViconPacket::new(1)), 1).unwrap(); // u32::MAX and 0 missed
+    assert_eq!(rx.stats().missed_frames, 2);
+    assert_eq!(rx.stats().restarts, 0);
+    assert!(matches!(
+        rx.receive(&encode(&ViconPacket::new(u32::MAX)), 2),
+        Err(ViconParseError::StaleFrame { .. })
+    ));
+}
+
+#[test]
+fn udp_source_receives_and_reports_busy_ports() {
+    let rx = ViconUdpSource::bind(
+        "127.0.0.1:0".parse().unwrap(),
+        std::time::Duration::from_millis(200),
+    )
+    .unwrap();
+    let addr = rx.local_addr().unwrap();
+    let busy = ViconUdpSource::bind(addr, std::time::Duration::from_millis(10)).unwrap_err();
+    assert!(matches!(busy, ViconBindError::AddrInUse { .. }));
+    assert!(busy.to_string().contains("--bind"), "{busy}");
+    let tx = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    let bytes = encode(&packet(9, &["slider"]));
+    tx.send_to(&bytes, addr).unwrap();
+    let mut buf = [0u8; MAX_DATAGRAM];
+    let (n, _) = rx.recv(&mut buf).unwrap().unwrap();
+    assert_eq!(parse(&buf[..n]).unwrap().objects()[0].name(), "slider");
+    assert!(rx.recv(&mut buf).unwrap().is_none()); // timeout, not an error
+}
+
+fn name_strategy() -> impl Strategy<Value = String> {
+    // 1..=23 bytes of UTF-8 without NUL (multi-byte characters included).
+    "[a-zA-Z0-9_\\-é€]{1,7}".prop_filter("fits", |s| s.len() < NAME_LEN)
+}
+
+fn object_strategy() -> impl Strategy<Value = ViconObject> {
+    (
+        name_strategy(),
+        prop::array::uniform3(-1e6f64..1e6),
+        prop::array::uniform3(-10f64..10.0),
+    )
+        .prop_map(|(n, t, r)| ViconObject::new(&n, t, r).unwrap())
+}
+
+fn packet_strategy() -> impl Strategy<Value = ViconPacket> {
+    (
+        any::<u32>(),
+        prop::collection::vec(object_strategy(), 0..=MAX_OBJECTS),
+    )
+        .prop_map(|(f, objs)| {
+            let mut p = ViconPacket::new(f);
+            for o in objs {
+                p.try_push(o).unwrap();
+            }
+            p
+        })
+}
+
+proptest! {
+    #[test]
+    fn arbitrary_bytes_never_panic(bytes in prop::collection::vec(any::<u8>(), 0..3000)) {
+        let _ = parse(&bytes);
+        let mut rx = ViconReceiver::new();
+        let _ = rx.receive(&bytes, 0);
+        let _ = rx.receive(&bytes, 1);
+    }
+
+    #[test]
+    fn mutated_packets_never_panic(
+        p in packet_strategy(),
+        flips in prop::collection::vec((any::<usize>(), any::<u8>()), 0..8),
+    ) {
+        let mut b = encode(&p);
+        for (at, v) in flips {
+            if !b.is_empty() {
+                let n = b.len();
+                b[at % n] = v;
+            }
+        }
+        let _ = parse(&b);
+    }
+
+    #[test]
+    fn encode_parse_round_trips(p in packet_strategy()) {
+        let b = encode(&p);
+        prop_assert_eq!(b.len(), p.encoded_len());
+        let q = parse(&b).unwrap();
+        prop_assert_eq!(q, p);
+        for (a, b) in q.objects().iter().zip(p.objects()) {
+            prop_assert_eq!(a.name(), b.name());
+        }
+    }
+
+    #[test]
+    fn every_malformation_is_detected_as_its_kind(
+        p in packet_strategy().prop_filter("has objects", |p| !p.objects().is_empty()),
+        pick in any::<usize>(),
+        kind in 0usize..8,
+        value in any::<u8>(),
+    ) {
+        let n = p.objects().len();
+        let item = pick % n;
+        let mut b = encode(&p);
+        let at = item_at(item);
+        let expect = match kind {
+            0 => {
+                b.truncate(pick % b.len());
+                0
+            }
+            1 => {
+                let size = if usize::from(value) == OBJECT_DATA_LEN { 0 } else { u16::from(value) };
+                b[at + 1..at + 3].copy_from_slice(&size.to_le_bytes());
+                1
+            }
+            2 => {
+                b[at] = value.max(1);
+                2
+            }
+            3 => {
+                let field = pick % 6;
+                let v = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY][usize::from(value) % 3];
+                b[at + 27 + 8 * field..at + 35 + 8 * field].copy_from_slice(&v.to_le_bytes());
+                3
+            }
+            4 => {
+                match value % 3 {
+                    0 => b[at + 3] = 0x80 | (value & 0x3f), // a continuation byte first: not UTF-8
+                    1 => b[at + 3..at + 27].fill(b'n'),
+                    _ => b[at + 3..at + 27].fill(0),
+                }
+                4
+            }
+            5 => {
+                b[4] = (MAX_OBJECTS as u8).saturating_add(1).max(value);
+                5
+            }
+            6 => {
+                b.extend(std::iter::repeat_n(value, 1 + pick % 100));
+                6
+            }
+            _ => {
+                let mut rx = ViconReceiver::new();
+                rx.receive(&b, 0).unwrap();
+                let back = 1 + (pick as u32 % DEFAULT_RESTART_WINDOW);
+                let mut q = p;
+                q.frame_number = p.frame_number.wrapping_sub(back);
+                let e = rx.receive(&encode(&q), 1).unwrap_err();
+                prop_assert_eq!(e.kind_index(), 7);
+                prop_assert_eq!(rx.stats().errors.0[7], 1);
+                return Ok(());
+            }
+        };
+        let e = parse(&b).unwrap_err();
+        prop_assert_eq!(e.kind_index(), expect, "{:?}", e);
+        prop_assert_eq!(e.kind_name(), ViconParseError::KIND_NAMES[expect]);
+    }
+}

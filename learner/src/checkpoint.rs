@@ -1,0 +1,702 @@
+//! Task-set checkpoints: what a learner has learned, saved to disk and
+//! restored after a restart, so no learned task is lost.
+//!
+//! A [`TaskCheckpoint`] holds the vocabulary's strings, the action names (the
+//! columns of every Q row), the tasks (goals, initiation patterns, Q rows,
+//! labels, attempt statistics) and the next task id. Symbols in the tasks
+//! refer to the checkpoint's vocabulary; [`Learner::import_tasks`] re-interns
+//! every one into the importing learner's vocabulary, maps Q columns by action
+//! name, and inserts the tasks with their caches rebuilt for the states the
+//! learner already knows.
+//!
+//! The file is `b"SGECKPT\0"`, a little-endian `u32` format version
+//! ([`CHECKPOINT_VERSION`]), then the checkpoint in bincode 2 (serde,
+//! `bincode::config::standard()`). [`TaskCheckpoint::save_atomic`] writes a
+//! temporary file in the same directory, fsyncs it, renames it over the
+//! target and fsyncs the directory: a crash leaves the old or the new file,
+//! never a torn one.
+//!
+//! # Examples
+//! ```
+//! use sge_learner::checkpoint::TaskCheckpoint;
+//! use sge_learner::{ActionSpec, Learner, LearnerConfig, PerceptReading};
+//!
+//! let actions = || vec![ActionSpec::new("Toggle", Some("lamp"))];
+//! let mut leo = Learner::new(LearnerConfig::default(), actions(), 7).unwrap();
+//! let (mut on, mut now) = (false, 0.0);
+//! let reading = |on: bool| {
+//!     [PerceptReading { source: "lamp", location_mm: None, percept: "state",
+//!                       value: if on { "on" } else { "off" }, match_value: 1.0 }]
+//! };
+//! for _ in 0..40 {
+//!     leo.perceive(now, &reading(on));
+//!     if leo.advance(now).is_some() {
+//!         on = !on;
+//!         now += 3.0;
+//!         leo.perceive(now, &reading(on));
+//!         leo.action_completed(now);
+//!     }
+//!     now += 1.0;
+//! }
+//! assert!(!leo.tasks().is_empty());
+//!
+//! let dir = std::env::temp_dir().join(format!("sge-ckpt-doc-{}", std::process::id()));
+//! std::fs::create_dir_all(&dir).unwrap();
+//! let path = dir.join("leo.ckpt");
+//! leo.export_tasks().save_atomic(&path).unwrap();
+//!
+//! // After a restart: a fresh learner gets the tasks back.
+//! let mut again = Learner::new(LearnerConfig::default(), actions(), 7).unwrap();
+//! let restored = again.import_tasks(TaskCheckpoint::load(&path).unwrap()).unwrap();
+//! assert_eq!(restored, leo.tasks().len());
+//! std::fs::remove_dir_all(&dir).unwrap();
+//! ```
+
+use std::fs::{self, File};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use crate::feature::FeatureMap;
+use crate::goal::{Goal, GoalBelief};
+use crate::learner::Learner;
+use crate::state::StatePattern;
+use crate::task::{Task, TaskId};
+use crate::vocab::{Symbol, Vocabulary};
+
+/// The first eight bytes of a checkpoint file.
+pub const CHECKPOINT_MAGIC: [u8; 8] = *b"SGECKPT\0";
+/// The format version this build writes and reads.
+pub const CHECKPOINT_VERSION: u32 = 1;
+/// Checkpoints larger than this are refused (a corrupt length field must not
+/// make the decoder allocate without bound).
+pub const MAX_CHECKPOINT_BYTES: usize = 256 << 20;
+
+const HEADER_LEN: usize = CHECKPOINT_MAGIC.len() + 4;
+
+/// A learner's task set, independent of its vocabulary's numbering.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct TaskCheckpoint {
+    /// The strings of the exporting vocabulary: `Symbol(i)` is `vocabulary[i]`.
+    pub vocabulary: Vec<String>,
+    /// Action names, in the column order of every Q row.
+    pub actions: Vec<String>,
+    /// The tasks.
+    pub tasks: Vec<Task>,
+    /// The id the exporting learner would give its next task.
+    pub next_task_id: u32,
+}
+
+/// Reading or importing a checkpoint failed.
+#[derive(Debug, thiserror::Error)]
+pub enum CheckpointLoadError {
+    /// The file could not be read.
+    #[error("cannot read checkpoint {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The file does not start with `SGECKPT\0`: not a checkpoint.
+    #[error("not an SGE checkpoint (bad magic); move the file away or pass another path")]
+    BadMagic,
+    /// The file is a checkpoint of another format version.
+    #[error(
+        "checkpoint format version {found} is not supported (this build reads version \
+         {CHECKPOINT_VERSION}); use the matching build or start without the checkpoint"
+    )]
+    UnsupportedVersion {
+        /// The version in the file.
+        found: u32,
+    },
+    /// The payload is truncated or corrupt.
+    #[error("corrupt or truncated checkpoint: {0}")]
+    Decode(#[from] bincode::error::DecodeError),
+    /// The payload decodes but is inconsistent (a symbol outside the
+    /// vocabulary, a Q table of the wrong size, trailing bytes).
+    #[error("inconsistent checkpoint: {0}")]
+    Invalid(String),
+}
+
+/// Writing a checkpoint failed (the previous file, if any, is intact).
+#[derive(Debug, thiserror::Error)]
+pub enum CheckpointSaveError {
+    /// Encoding failed.
+    #[error("cannot encode checkpoint: {0}")]
+    Encode(#[from] bincode::error::EncodeError),
+    /// A file system operation failed.
+    #[error(
+        "cannot write checkpoint {path}: {source}; check that the directory exists and is writable"
+    )]
+    Io {
+        /// The file or directory concerned.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+}
+
+fn bincode_config() -> impl bincode::config::Config {
+    bincode::config::standard().with_limit::<MAX_CHECKPOINT_BYTES>()
+}
+
+impl TaskCheckpoint {
+    /// The file contents: magic, version, bincode payload.
+    ///
+    /// # Errors
+    /// [`CheckpointSaveError::Encode`] if bincode fails.
+    pub fn to_bytes(&self) -> Result<Vec<u8>, CheckpointSaveError> {
+        let payload = bincode::serde::encode_to_vec(self, bincode_config())?;
+        let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
+        out.extend_from_slice(&CHECKPOINT_MAGIC);
+        out.extend_from_slice(&CHECKPOINT_VERSION.to_le_bytes());
+        out.extend_from_slice(&payload);
+        Ok(out)
+    }
+
+    /// Parses file contents written by [`TaskCheckpoint::to_bytes`].
+    ///
+    /// # Errors
+    /// [`CheckpointLoadError::BadMagic`], [`CheckpointLoadError::UnsupportedVersion`],
+    /// [`CheckpointLoadError::Decode`] (also for a header cut short),
+    /// [`CheckpointLoadError::Invalid`] for trailing bytes.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, CheckpointLoadError> {
+        let magic_len = CHECKPOINT_MAGIC.len();
+        if bytes.len() < magic_len || bytes[..magic_len] != CHECKPOINT_MAGIC {
+            return Err(CheckpointLoadError::BadMagic);
+        }
+        let Some(version) = bytes.get(magic_len..HEADER_LEN) else {
+            return Err(CheckpointLoadError::Decode(
+                bincode::error::DecodeError::UnexpectedEnd {
+                    additional: HEADER_LEN - bytes.len(),
+                },
+            ));
+        };
+        let mut v = [0u8; 4];
+        v.copy_from_slice(version);
+        let found = u32::from_le_bytes(v);
+        if found != CHECKPOINT_VERSION {
+            return Err(CheckpointLoadError::UnsupportedVersion { found });
+        }
+        let payload = &bytes[HEADER_LEN..];
+        let (ckpt, read): (TaskCheckpoint, usize) =
+            bincode::serde::decode_from_slice(payload, bincode_config())?;
+        if read != payload.len() {
+            return Err(CheckpointLoadError::Invalid(format!(
+                "{} trailing bytes after the checkpoint",
+                payload.len() - read
+            )));
+        }
+        Ok(ckpt)
+    }
+
+    /// Reads a checkpoint file.
+    ///
+    /// # Errors
+    /// [`CheckpointLoadError::Io`] if the file cannot be read (a missing file
+    /// is `Io` with `ErrorKind::NotFound`), else as [`TaskCheckpoint::from_bytes`].
+    pub fn load(path: &Path) -> Result<Self, CheckpointLoadError> {
+        let bytes = fs::read(path).map_err(|source| CheckpointLoadError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        Self::from_bytes(&bytes)
+    }
+
+    /// Writes the checkpoint to `path` atomically: a temporary file in the
+    /// same directory is written and fsynced, renamed over `path`, and the
+    /// directory is fsynced.
+    ///
+    /// # Errors
+    /// [`CheckpointSaveError`]; the temporary file is removed on failure.
+    pub fn save_atomic(&self, path: &Path) -> Result<(), CheckpointSaveError> {
+        let bytes = self.to_bytes()?;
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_owned(),
+            _ => PathBuf::from("."),
+        };
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "checkpoint".to_owned());
+        let tmp = dir.join(format!(".{name}.tmp.{}", std::process::id()));
+        let io = |path: &Path| {
+            let path = path.to_owned();
+            move |source| CheckpointSaveError::Io { path, source }
+        };
+        let written = (|| {
+            let mut f = File::create(&tmp).map_err(io(&tmp))?;
+            f.write_all(&bytes).map_err(io(&tmp))?;
+            f.sync_all().map_err(io(&tmp))?;
+            fs::rename(&tmp, path).map_err(io(path))
+        })();
+        if written.is_err() {
+            let _ = fs::remove_file(&tmp);
+            return written;
+        }
+        // The rename is durable once the directory entry is.
+        File::open(&dir)
+            .and_then(|d| d.sync_all())
+            .map_err(io(&dir))
+    }
+}
+
+/// Re-interns the symbols of one checkpoint into a learner's vocabulary.
+struct Remap<'a> {
+    from: &'a [String],
+    to: &'a mut Vocabulary,
+}
+
+impl Remap<'_> {
+    fn symbol(&mut self, s: Symbol) -> Result<Symbol, CheckpointLoadError> {
+        let name = self.from.get(s.0 as usize).ok_or_else(|| {
+            CheckpointLoadError::Invalid(format!(
+                "symbol {} outside the vocabulary of {} strings",
+                s.0,
+                self.from.len()
+            ))
+        })?;
+        Ok(self.to.intern(name))
+    }
+
+    fn features(&mut self, m: &FeatureMap) -> Result<FeatureMap, CheckpointLoadError> {
+        let mut pairs = Vec::with_capacity(m.len());
+        for &(k, v) in m.iter() {
+            pairs.push((self.symbol(k)?, self.symbol(v)?));
+        }
+        Ok(FeatureMap::from_pairs(pairs))
+    }
+
+    fn goal(&mut self, g: &Goal) -> Result<Goal, CheckpointLoadError> {
+        let mut beliefs = Vec::with_capacity(g.beliefs().len());
+        for b in g.beliefs() {
+            beliefs.push(GoalBelief {
+                criteria: self.features(&b.criteria)?,
+                expectation: self.features(&b.expectation)?,
+            });
+        }
+        Ok(Goal::new(beliefs))
+    }
+
+    fn pattern(&mut self, p: &StatePattern) -> Result<StatePattern, CheckpointLoadError> {
+        let mut beliefs = Vec::with_capacity(p.beliefs().len());
+        for b in p.beliefs() {
+            beliefs.push(self.features(b)?);
+        }
+        Ok(StatePattern::new(beliefs))
+    }
+}
+
+impl Learner {
+    /// The learned tasks, with the vocabulary's strings and the action names,
+    /// for [`TaskCheckpoint::save_atomic`].
+    pub fn export_tasks(&self) -> TaskCheckpoint {
+        let vocab = self.vocab();
+        TaskCheckpoint {
+            vocabulary: (0..vocab.len())
+                .map(|i| vocab.name(Symbol(i as u32)).to_owned())
+                .collect(),
+            actions: self.actions().iter().map(|a| a.name.clone()).collect(),
+            tasks: self.tasks().to_vec(),
+            next_task_id: self.task_set().next_id().0,
+        }
+    }
+
+    /// Adds the tasks of a checkpoint to this learner; returns how many were
+    /// added. Every symbol is re-interned into this learner's vocabulary; Q
+    /// columns are matched by action name (a column of an action this learner
+    /// lacks is dropped, an action the checkpoint lacks starts at
+    /// `initial_q`); caches are rebuilt for every state already known. A task
+    /// whose goal this learner already has is skipped; a task whose id is
+    /// taken gets a fresh id. Nothing is added if the checkpoint is
+    /// inconsistent.
+    ///
+    /// # Errors
+    /// [`CheckpointLoadError::Invalid`] if a symbol is outside the
+    /// checkpoint's vocabulary or a Q table does not have one row of
+    /// `actions.len()` values per initiation pattern.
+    pub fn import_tasks(&mut self, ckpt: TaskCheckpoint) -> Result<usize, CheckpointLoadError> {
+        validate(&ckpt)?;
+        let n_from = ckpt.actions.len();
+        let initial_q = self.config().initial_q;
+        let columns: Vec<Option<usize>> = self
+            .actions()
+            .iter()
+            .map(|a| ckpt.actions.iter().position(|b| *b == a.name))
+            .collect();
+        let (vocab, tasks, states) = self.checkpoint_parts();
+        let mut remap = Remap {
+            from: &ckpt.vocabulary,
+            to: vocab,
+        };
+        let mut added = 0;
+        let mut renumber = Vec::new();
+        for t in &ckpt.tasks {
+            let goal = remap.goal(&t.goal)?;
+            if tasks.find_goal(&goal).is_some() {
+                continue;
+            }
+            let initiation = t
+                .initiation
+                .iter()
+                .map(|p| remap.pattern(p))
+                .collect::<Result<Vec<_>, _>>()?;
+            let mut q = Vec::with_capacity(t.initiation.len() * columns.len());
+            for row in 0..t.initiation.len() {
+                for c in &columns {
+                    q.push(c.map_or(initial_q, |c| t.q[row * n_from + c]));
+                }
+            }
+            let task = Task {
+                goal,
+                initiation,
+                q,
+                ..t.clone()
+            };
+            if tasks.get(task.id).is_some() {
+                renumber.push(task);
+            } else {
+                tasks.insert(task, states);
+                added += 1;
+            }
+        }
+        tasks.reserve_ids_below(TaskId(ckpt.next_task_id));
+        for mut task in renumber {
+            task.id = tasks.fresh_id();
+            tasks.insert(task, states);
+            added += 1;
+        }
+        Ok(added)
+    }
+}
+
+/// Checks every symbol and Q table of a checkpoint before anything is
+/// imported.
+fn validate(ckpt: &TaskCheckpoint) -> Result<(), CheckpointLoadError> {
+    let n_vocab = ckpt.vocabulary.len();
+    let n_actions = ckpt.actions.len();
+    let in_range = |m: &FeatureMap| {
+        m.iter()
+            .all(|&(k, v)| (k.0 as usize) < n_vocab && (v.0 as usize) < n_vocab)
+    };
+    for t in &ckpt.tasks {
+        if t.q.len() != t.initiation.len() * n_actions {
+            return Err(CheckpointLoadError::Invalid(format!(
+                "task {}: {} Q values for {} patterns × {} actions",
+                t.id.0,
+                t.q.len(),
+                t.initiation.len(),
+                n_actions
+            )));
+        }
+        let goal_ok = t
+            .goal
+            .beliefs()
+            .iter()
+            .all(|b| in_range(&b.criteria) && in_range(&b.expectation));
+        let patterns_ok = t
+            .initiation
+            .iter()
+            .all(|p| p.beliefs().iter().all(in_range));
+        if !goal_ok || !patterns_ok {
+            return Err(CheckpointLoadError::Invalid(format!(
+                "task {}: a symbol outside the vocabulary of {n_vocab} strings",
+                t.id.0
+            )));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{ActionSpec, LearnerConfig, PerceptReading};
+
+    /// A lamp (toggled) and a door (opened/closed): a world with a few tasks.
+    struct World {
+        lamp: bool,
+        door: bool,
+    }
+
+    impl World {
+        fn readings(&self) -> [PerceptReading<'static>; 4] {
+            [
+                PerceptReading {
+                    source: "lamp",
+                    location_mm: Some([0.0, 0.0, 0.0]),
+                    percept: "state",
+                    value: if self.lamp { "on" } else { "off" },
+                    match_value: 1.0,
+                },
+                PerceptReading {
+                    source: "lamp",
+                    location_mm: Some([0.0, 0.0, 0.0]),
+                    percept: "type",
+                    value: "lamp",
+                    match_value: 1.0,
+                },
+                PerceptReading {
+                    source: "door",
+                    location_mm: Some([300.0, 0.0, 0.0]),
+                    percept: "state",
+                    value: if self.door { "open" } else { "closed" },
+                    match_value: 1.0,
+                },
+                PerceptReading {
+                    source: "door",
+                    location_mm: Some([300.0, 0.0, 0.0]),
+                    percept: "type",
+                    value: "door",
+                    match_value: 1.0,
+                },
+            ]
+        }
+
+        fn act(&mut self, action: usize) {
+            match action {
+                0 => self.lamp = !self.lamp,
+                _ => self.door = !self.door,
+            }
+        }
+    }
+
+    fn actions() -> Vec<ActionSpec> {
+        vec![
+            ActionSpec::new("Toggle", Some("lamp")),
+            ActionSpec::new("Swing", Some("door")),
+        ]
+    }
+
+    fn trained() -> (Learner, World, f64) {
+        let mut leo = Learner::new(LearnerConfig::default(), actions(), 3).unwrap();
+        let mut world = World {
+            lamp: false,
+            door: false,
+        };
+        let mut now = 0.0;
+        for _ in 0..120 {
+            leo.perceive(now, &world.readings());
+            if let Some(d) = leo.advance(now) {
+                world.act(d.action);
+                now += 3.0;
+                leo.perceive(now, &world.readings());
+                leo.action_completed(now);
+            }
+            now += 1.0;
+        }
+        assert!(leo.tasks().len() >= 2, "{} tasks", leo.tasks().len());
+        (leo, world, now)
+    }
+
+    /// A feature map as sorted `name=value` strings (independent of the
+    /// vocabulary's numbering).
+    fn names(leo: &Learner, m: &FeatureMap) -> Vec<String> {
+        let v = leo.vocab();
+        let mut out: Vec<String> = m
+            .iter()
+            .map(|&(k, x)| format!("{}={}", v.name(k), v.name(x)))
+            .collect();
+        out.sort();
+        out
+    }
+
+    /// Everything of a task, independent of the vocabulary's numbering.
+    fn render(leo: &Learner, t: &Task) -> String {
+        let mut goal: Vec<_> = t
+            .goal
+            .beliefs()
+            .iter()
+            .map(|b| (names(leo, &b.criteria), names(leo, &b.expectation)))
+            .collect();
+        goal.sort();
+        // Pattern order is kept (row r of Q belongs to pattern r); the
+        // beliefs inside one pattern are sorted by their rendering.
+        let patterns: Vec<Vec<Vec<String>>> = t
+            .initiation
+            .iter()
+            .map(|p| {
+                let mut b: Vec<_> = p.beliefs().iter().map(|m| names(leo, m)).collect();
+                b.sort();
+                b
+            })
+            .collect();
+        format!(
+            "{} goal{:?} init{:?} q{:?} labels{:?} {}/{} conf {}",
+            t.id.0,
+            goal,
+            patterns,
+            t.q,
+            t.labels,
+            t.successes,
+            t.attempts,
+            t.confidence()
+        )
+    }
+
+    fn dir(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("sge-ckpt-{}-{}", name, std::process::id()));
+        fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    #[test]
+    fn round_trip_restores_tasks_q_rows_labels_and_confidence() {
+        let (mut leo, world, now) = trained();
+        // A label and some statistics that must survive.
+        let first = leo.tasks()[0].id;
+        {
+            let (_, tasks, _) = leo.checkpoint_parts();
+            let t = tasks.get_mut(first).unwrap();
+            t.labels.push("bright".into());
+            t.attempts += 3;
+            t.successes += 2;
+        }
+        let d = dir("round");
+        let path = d.join("leo.ckpt");
+        leo.export_tasks().save_atomic(&path).unwrap();
+        assert!(fs::read_dir(&d).unwrap().count() == 1, "temp file left");
+
+        // A fresh learner sees the world first (its vocabulary numbers
+        // symbols in another order), then imports.
+        let mut again = Learner::new(LearnerConfig::default(), actions(), 99).unwrap();
+        let mut reversed = world.readings();
+        reversed.reverse();
+        again.perceive(0.0, &reversed);
+        let n = again
+            .import_tasks(TaskCheckpoint::load(&path).unwrap())
+            .unwrap();
+        assert_eq!(n, leo.tasks().len());
+        again.perceive(now, &world.readings());
+        leo.perceive(now, &world.readings());
+
+        let a: Vec<String> = leo.tasks().iter().map(|t| render(&leo, t)).collect();
+        let b: Vec<String> = again.tasks().iter().map(|t| render(&again, t)).collect();
+        assert_eq!(a, b);
+        // The caches were rebuilt: same relevance, goal truth and Q row in
+        // the current state.
+        for (ta, tb) in leo.tasks().iter().zip(again.tasks()) {
+            let (sa, sb) = (leo.current_state(), again.current_state());
+            assert_eq!(
+                leo.task_set().q(ta.id, sa),
+                again.task_set().q(tb.id, sb),
+                "task {}",
+                ta.id.0
+            );
+            assert_eq!(
+                leo.task_set().goal_true(ta.id, sa),
+                again.task_set().goal_true(tb.id, sb)
+            );
+            assert_eq!(ta.confidence(), tb.confidence());
+        }
+        assert_eq!(
+            again.task_set().next_id(),
+            leo.task_set().next_id(),
+            "next task id restored"
+        );
+        // Importing again adds nothing: the goals are known.
+        assert_eq!(
+            again
+                .import_tasks(TaskCheckpoint::load(&path).unwrap())
+                .unwrap(),
+            0
+        );
+        fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn q_columns_follow_action_names() {
+        let (leo, _, _) = trained();
+        let ckpt = leo.export_tasks();
+        let swapped = vec![
+            ActionSpec::new("Swing", Some("door")),
+            ActionSpec::new("Toggle", Some("lamp")),
+            ActionSpec::new("Wave", None),
+        ];
+        let mut other = Learner::new(LearnerConfig::default(), swapped, 1).unwrap();
+        other.import_tasks(ckpt.clone()).unwrap();
+        let q0 = &ckpt.tasks[0].q;
+        let q1 = &other.tasks()[0].q;
+        assert_eq!(q1.len(), q0.len() / 2 * 3);
+        assert_eq!(q1[0], q0[1]);
+        assert_eq!(q1[1], q0[0]);
+        assert_eq!(q1[2], other.config().initial_q);
+    }
+
+    #[test]
+    fn bad_magic_is_refused() {
+        let (leo, _, _) = trained();
+        let mut bytes = leo.export_tasks().to_bytes().unwrap();
+        bytes[0] = b'X';
+        assert!(matches!(
+            TaskCheckpoint::from_bytes(&bytes),
+            Err(CheckpointLoadError::BadMagic)
+        ));
+        assert!(matches!(
+            TaskCheckpoint::from_bytes(b"SGE"),
+            Err(CheckpointLoadError::BadMagic)
+        ));
+        let d = dir("magic");
+        let p = d.join("x.ckpt");
+        fs::write(&p, b"hello world, not a checkpoint").unwrap();
+        assert!(matches!(
+            TaskCheckpoint::load(&p),
+            Err(CheckpointLoadError::BadMagic)
+        ));
+        assert!(matches!(
+            TaskCheckpoint::load(&d.join("missing")),
+            Err(CheckpointLoadError::Io { .. })
+        ));
+        fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn wrong_version_is_refused() {
+        let (leo, _, _) = trained();
+        let mut bytes = leo.export_tasks().to_bytes().unwrap();
+        bytes[8..12].copy_from_slice(&7u32.to_le_bytes());
+        assert!(matches!(
+            TaskCheckpoint::from_bytes(&bytes),
+            Err(CheckpointLoadError::UnsupportedVersion { found: 7 })
+        ));
+    }
+
+    #[test]
+    fn truncated_file_is_a_decode_error_at_every_length() {
+        let (leo, _, _) = trained();
+        let bytes = leo.export_tasks().to_bytes().unwrap();
+        assert!(TaskCheckpoint::from_bytes(&bytes).is_ok());
+        for len in CHECKPOINT_MAGIC.len()..bytes.len() {
+            match TaskCheckpoint::from_bytes(&bytes[..len]) {
+                Err(CheckpointLoadError::Decode(_)) => {}
+                other => panic!("length {len}: {other:?}"),
+            }
+        }
+        let mut long = bytes.clone();
+        long.push(0);
+        assert!(matches!(
+            TaskCheckpoint::from_bytes(&long),
+            Err(CheckpointLoadError::Invalid(_))
+        ));
+    }
+
+    #[test]
+    fn inconsistent_checkpoints_change_nothing() {
+        let (leo, _, _) = trained();
+        let mut ckpt = leo.export_tasks();
+        ckpt.vocabulary.truncate(1);
+        let mut fresh = Learner::new(LearnerConfig::default(), actions(), 1).unwrap();
+        assert!(matches!(
+            fresh.import_tasks(ckpt),
+            Err(CheckpointLoadError::Invalid(_))
+        ));
+        assert!(fresh.tasks().is_empty());
+        let mut ckpt = leo.export_tasks();
+        ckpt.tasks[0].q.pop();
+        assert!(matches!(
+            fresh.import_tasks(ckpt),
+            Err(CheckpointLoadError::Invalid(_))
+        ));
+        assert!(fresh.tasks().is_empty());
+    }
+}

@@ -1,0 +1,93 @@
+//! `sge-ipc`: the only crate of the SGE runtime that knows iceoryx2 QoS.
+//!
+//! - [`Prefix`] and [`node`]: the domain of a process (`--prefix`, else env
+//!   `SGE_IOX2_PREFIX`, else `sge_`) as an iceoryx2 [`Config`](iceoryx2::config::Config)
+//!   with `global.prefix` set, and a named node in it.
+//! - [`topic`]: the QoS table; one [`Topic<T>`](topic::Topic) constant per
+//!   fixed-size topic (service name, payload type, every limit), and the two
+//!   [`FrameTopic`](topic::FrameTopic)s of camera frames.
+//! - [`Publisher<T>`] / [`Subscriber<T>`]: a topic's ports plus its event
+//!   service of the same name; the publisher stamps
+//!   [`SampleHeader`](sge_types::SampleHeader) (sequence, `born_at_ns`,
+//!   `published_at_ns`, `source_id`) and notifies after `send`; the subscriber
+//!   exposes its listener for a WaitSet.
+//! - [`FramePublisher`] / [`FrameSubscriber`]: `[u8]` camera frames with a
+//!   [`CameraFrameHeader`](sge_types::CameraFrameHeader), written in loaned
+//!   memory, PowerOfTwo growth, deliberately small buffers.
+//! - [`now_ns`]: `CLOCK_MONOTONIC` nanoseconds, shared by all processes.
+//! - [`remove_stale_nodes`], [`prefix_shm_files`], [`remove_prefix_files`],
+//!   [`TestPrefix`]: cleanup after crashes and tests.
+//!
+//! `iceoryx2` is re-exported ([`iceoryx2`]) so services use exactly this
+//! version for WaitSets and the like.
+//!
+//! # Examples
+//!
+//! A sensor publishes, a consumer sleeps in a WaitSet until the sample
+//! arrives:
+//!
+//! ```
+//! use iceoryx2::prelude::*;
+//! use sge_ipc::{topic, Prefix, Publisher, Subscriber};
+//! use sge_types::{FixedStr, MocapFrame, RigidBody};
+//!
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! // In a binary: `Prefix::resolve(args.prefix.as_deref())?`.
+//! # let test = sge_ipc::TestPrefix::new();
+//! # let prefix: &Prefix = test.prefix();
+//! let config = prefix.config();
+//! let node = sge_ipc::node("sge-vicon", &config)?;
+//! let mut mocap = Publisher::create(&node, &topic::MOCAP_FRAME, 1)?;
+//! let consumer = Subscriber::create(&node, &topic::MOCAP_FRAME)?;
+//!
+//! let born = sge_ipc::now_ns(); // e.g. UDP packet arrival
+//! mocap.send_with(born, |frame: &mut MocapFrame| {
+//!     frame.frame_number = 1;
+//!     let _ = frame.try_push(RigidBody::new(
+//!         FixedStr::new("slider").unwrap(),
+//!         [30.0, 0.0, 0.0],
+//!         [0.0, 0.0, 0.0, 1.0],
+//!         [0.0, 0.0, 0.0],
+//!     ));
+//! })?;
+//!
+//! let waitset = WaitSetBuilder::new().create::<ipc::Service>()?;
+//! let guard = waitset.attach_notification(consumer.listener())?;
+//! let mut bodies = 0;
+//! waitset.wait_and_process_once_with_timeout(
+//!     |id| {
+//!         if id.has_event_from(&guard) {
+//!             let _ = consumer.drain(|header, frame| {
+//!                 assert_eq!(header.born_at_ns, born);
+//!                 bodies += frame.bodies().len();
+//!             });
+//!         }
+//!         CallbackProgression::Continue
+//!     },
+//!     core::time::Duration::from_secs(1),
+//! )?;
+//! assert_eq!(bodies, 1);
+//! # Ok(())
+//! # }
+//! ```
+#![deny(missing_docs)]
+
+pub mod cleanup;
+pub mod clock;
+pub mod frame;
+pub mod prefix;
+pub mod pubsub;
+pub mod topic;
+
+pub use iceoryx2;
+
+pub use cleanup::{prefix_shm_files, remove_prefix_files, remove_stale_nodes, StaleCleanupError};
+pub use clock::now_ns;
+pub use frame::{FrameInfo, FramePublisher, FrameSubscriber};
+pub use prefix::{
+    node, IpcNode, NodeCreateError, Prefix, PrefixError, TestPrefix, DEFAULT_PREFIX, PREFIX_ENV,
+};
+pub use pubsub::{
+    PublishError, Publisher, PublisherOpenError, ServiceOpenError, Subscriber, SubscriberOpenError,
+    TopicSample,
+};

@@ -1,0 +1,229 @@
+//! The iceoryx2 "domain" of a process: the [`Prefix`] of every shared-memory
+//! and file name (from `--prefix`, else env `SGE_IOX2_PREFIX`, else `sge_`),
+//! the [`Config`] carrying it, and [`node`] to create a named node in it.
+//!
+//! # Examples
+//!
+//! ```
+//! use sge_ipc::Prefix;
+//!
+//! // `--prefix` wins over the environment; without both, `sge_`.
+//! let p = Prefix::resolve(Some("sge_lab_")).unwrap();
+//! assert_eq!(p.as_str(), "sge_lab_");
+//! assert_eq!(p.config().global.prefix.to_string(), "sge_lab_");
+//! assert!(Prefix::new("bad/prefix").is_err());
+//!
+//! // Tests: a fresh prefix per test, files removed on drop.
+//! let t = sge_ipc::TestPrefix::new();
+//! assert!(t.prefix().as_str().starts_with("sge_t_"));
+//! ```
+
+use std::sync::atomic::{AtomicU32, Ordering};
+
+use iceoryx2::node::NodeCreationFailure;
+use iceoryx2::prelude::*;
+
+use crate::cleanup::remove_prefix_files;
+
+/// The environment variable read when no `--prefix` is given.
+pub const PREFIX_ENV: &str = "SGE_IOX2_PREFIX";
+/// The prefix when neither `--prefix` nor [`PREFIX_ENV`] is set.
+pub const DEFAULT_PREFIX: &str = "sge_";
+
+/// The iceoryx2 `global.prefix`: a valid file-name prefix of every
+/// shared-memory segment and file a node creates. Processes with different
+/// prefixes never see each other.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct Prefix(String);
+
+/// A prefix that iceoryx2 cannot use as a file-name prefix.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "invalid iceoryx2 prefix {prefix:?}: use a short file name of letters, digits, '_' and '-' \
+     (e.g. `sge_` or `sge_test_1_`), no '/'"
+)]
+pub struct PrefixError {
+    /// The rejected prefix.
+    pub prefix: String,
+}
+
+impl Prefix {
+    /// Validates `prefix` as an iceoryx2 file name.
+    ///
+    /// # Errors
+    /// [`PrefixError`] if it is empty, too long or contains characters not
+    /// allowed in a file name (such as `/`).
+    pub fn new(prefix: &str) -> Result<Self, PrefixError> {
+        match FileName::new(prefix.as_bytes()) {
+            Ok(_) => Ok(Self(prefix.to_string())),
+            Err(_) => Err(PrefixError {
+                prefix: prefix.to_string(),
+            }),
+        }
+    }
+
+    /// The prefix of a process: `arg` (the `--prefix` option) if given, else
+    /// the environment variable [`PREFIX_ENV`] if set and not empty, else
+    /// [`DEFAULT_PREFIX`].
+    ///
+    /// # Errors
+    /// [`PrefixError`] if the chosen prefix is invalid.
+    pub fn resolve(arg: Option<&str>) -> Result<Self, PrefixError> {
+        if let Some(p) = arg {
+            return Self::new(p);
+        }
+        match std::env::var(PREFIX_ENV) {
+            Ok(p) if !p.is_empty() => Self::new(&p),
+            _ => Self::new(DEFAULT_PREFIX),
+        }
+    }
+
+    /// A prefix unique to this process and call: `sge_t_<pid>_<n>_`, for tests.
+    pub fn unique_for_test() -> Self {
+        static NEXT: AtomicU32 = AtomicU32::new(0);
+        let n = NEXT.fetch_add(1, Ordering::Relaxed);
+        Self(format!("sge_t_{}_{}_", std::process::id(), n))
+    }
+
+    /// The prefix text.
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+
+    /// The iceoryx2 global configuration (`Config::global_config()`, i.e.
+    /// the defaults or `config/iceoryx2.toml`) with `global.prefix` set to
+    /// this prefix.
+    pub fn config(&self) -> Config {
+        let mut cfg = Config::global_config().clone();
+        // Validated in `new`; the fallback keeps this infallible.
+        if let Ok(name) = FileName::new(self.0.as_bytes()) {
+            cfg.global.prefix = name;
+        }
+        cfg
+    }
+}
+
+impl core::fmt::Display for Prefix {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+/// The iceoryx2 node of a service process (IPC service type).
+pub type IpcNode = Node<ipc::Service>;
+
+/// Creating a node failed.
+#[derive(Debug, thiserror::Error)]
+pub enum NodeCreateError {
+    /// The name is not a valid iceoryx2 node name.
+    #[error("invalid node name {name:?}: use a short name such as `sge-core`")]
+    InvalidName {
+        /// The rejected name.
+        name: String,
+    },
+    /// iceoryx2 could not create the node.
+    #[error(
+        "cannot create iceoryx2 node {name:?}: {source:?}; check that /dev/shm is writable and \
+         remove stale files of this prefix (`sge_ipc::remove_stale_nodes`)"
+    )]
+    Create {
+        /// The node name.
+        name: String,
+        /// The iceoryx2 error.
+        source: NodeCreationFailure,
+    },
+}
+
+/// Creates the node `name` (e.g. `"sge-core"`) in the domain of `cfg`.
+///
+/// The node uses iceoryx2's default signal handling: `node.wait(..)` returns
+/// `Err(NodeWaitFailure::TerminationRequest)` after SIGINT/SIGTERM.
+///
+/// # Errors
+/// [`NodeCreateError`] if the name is invalid or the node cannot be created.
+pub fn node(name: &str, cfg: &Config) -> Result<IpcNode, NodeCreateError> {
+    let node_name = NodeName::new(name).map_err(|_| NodeCreateError::InvalidName {
+        name: name.to_string(),
+    })?;
+    NodeBuilder::new()
+        .name(&node_name)
+        .config(cfg)
+        .create::<ipc::Service>()
+        .map_err(|source| NodeCreateError::Create {
+            name: name.to_string(),
+            source,
+        })
+}
+
+/// A unique prefix for one test ([`Prefix::unique_for_test`]) whose files are
+/// removed from `/dev/shm` (and the iceoryx2 root directory) on drop.
+/// Create it before any node of the test so that it is dropped after them.
+#[derive(Debug)]
+pub struct TestPrefix {
+    prefix: Prefix,
+    config: Config,
+}
+
+impl TestPrefix {
+    /// A fresh prefix and its config.
+    pub fn new() -> Self {
+        let prefix = Prefix::unique_for_test();
+        let config = prefix.config();
+        Self { prefix, config }
+    }
+
+    /// The prefix.
+    pub fn prefix(&self) -> &Prefix {
+        &self.prefix
+    }
+
+    /// The config with this prefix.
+    pub fn config(&self) -> &Config {
+        &self.config
+    }
+}
+
+impl Default for TestPrefix {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Drop for TestPrefix {
+    fn drop(&mut self) {
+        remove_prefix_files(self.prefix.as_str());
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resolve_prefers_the_argument() {
+        assert_eq!(Prefix::resolve(Some("sge_x_")).unwrap().as_str(), "sge_x_");
+        assert!(Prefix::resolve(Some("a/b")).is_err());
+        assert!(Prefix::new("").is_err());
+    }
+
+    #[test]
+    fn unique_prefixes_differ() {
+        let a = Prefix::unique_for_test();
+        let b = Prefix::unique_for_test();
+        assert_ne!(a, b);
+        assert!(a
+            .as_str()
+            .starts_with(&format!("sge_t_{}_", std::process::id())));
+    }
+
+    #[test]
+    fn node_names_are_validated() {
+        let t = TestPrefix::new();
+        assert!(matches!(
+            node(&"x".repeat(300), t.config()),
+            Err(NodeCreateError::InvalidName { .. })
+        ));
+        let n = node("sge-ipc-test", t.config()).unwrap();
+        assert_eq!(n.name().as_str(), "sge-ipc-test");
+    }
+}

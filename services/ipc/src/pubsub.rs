@@ -1,0 +1,503 @@
+//! [`Publisher<T>`] and [`Subscriber<T>`]: the ports of a fixed-size
+//! [`Topic<T>`], each paired with its port on the event service of the same
+//! name.
+//!
+//! A publisher stamps every sample's [`SampleHeader`] (its own `sequence`
+//! counter from 0, the caller's `born_at_ns`, `published_at_ns` =
+//! [`now_ns`](crate::now_ns) just before sending, its `source_id`) and
+//! notifies [`SAMPLE_EVENT`] after `send`, so a subscriber sleeping in a
+//! WaitSet on [`Subscriber::listener`] wakes up.
+//!
+//! # Examples
+//!
+//! ```
+//! use iceoryx2::prelude::*;
+//! use sge_ipc::{topic, Publisher, Subscriber, TestPrefix};
+//! use sge_types::Heartbeat;
+//!
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let t = TestPrefix::new();
+//! let node = sge_ipc::node("sge-doc-pubsub", t.config())?;
+//! let mut publisher = Publisher::create(&node, &topic::CORE_HEARTBEAT, 7)?;
+//! let subscriber = Subscriber::create(&node, &topic::CORE_HEARTBEAT)?;
+//!
+//! let seq = publisher.send_copy(Heartbeat::new(sge_ipc::now_ns(), 0), sge_ipc::now_ns())?;
+//! assert_eq!(seq, 0);
+//!
+//! // Wake on the event, then drain the samples.
+//! let waitset = WaitSetBuilder::new().create::<ipc::Service>()?;
+//! let guard = waitset.attach_notification(subscriber.listener())?;
+//! let mut got = 0;
+//! waitset.wait_and_process_once_with_timeout(
+//!     |id| {
+//!         if id.has_event_from(&guard) {
+//!             got += subscriber.drain(|header, beat| {
+//!                 assert_eq!(header.source_id, 7);
+//!                 assert_eq!(beat.sequence, 0);
+//!             }).unwrap_or(0);
+//!         }
+//!         CallbackProgression::Continue
+//!     },
+//!     core::time::Duration::from_secs(1),
+//! )?;
+//! assert_eq!(got, 1);
+//! # Ok(())
+//! # }
+//! ```
+
+use core::fmt::Debug;
+
+use iceoryx2::port::listener::{Listener, ListenerCreateError};
+use iceoryx2::port::notifier::{Notifier, NotifierCreateError, NotifierNotifyError};
+use iceoryx2::port::publisher::PublisherCreateError;
+use iceoryx2::port::subscriber::SubscriberCreateError;
+use iceoryx2::port::{LoanError, ReceiveError, SendError};
+use iceoryx2::prelude::*;
+use iceoryx2::sample::Sample;
+use iceoryx2::service::builder::event::EventOpenOrCreateError;
+use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError;
+use iceoryx2::service::port_factory::{event, publish_subscribe};
+use sge_types::SampleHeader;
+
+use crate::topic::{Qos, Topic, EVENT_ID_MAX_VALUE, NOTIFIER_DEAD_EVENT, SAMPLE_EVENT};
+use crate::IpcNode;
+
+/// The pub-sub service of a fixed-size topic.
+pub type PubSubService<T> = publish_subscribe::PortFactory<ipc::Service, T, SampleHeader>;
+/// An event service (same name as its pub-sub service).
+pub type EventService = event::PortFactory<ipc::Service>;
+/// A received sample of a fixed-size topic (derefs to the payload;
+/// `user_header()` is the [`SampleHeader`]).
+pub type TopicSample<T> = Sample<ipc::Service, T, SampleHeader>;
+
+/// Opening a topic's services failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ServiceOpenError {
+    /// The topic name is not a valid iceoryx2 service name.
+    #[error("invalid service name {0:?}")]
+    InvalidName(&'static str),
+    /// The publish-subscribe service could not be opened or created.
+    #[error(
+        "cannot open or create the publish-subscribe service {name:?}: {source:?}; a peer with \
+         another type or smaller limits created it (rebuild all services from one revision), or \
+         stale files of a crashed run remain (run `sge_ipc::remove_stale_nodes`)"
+    )]
+    PubSub {
+        /// The service name.
+        name: &'static str,
+        /// The iceoryx2 error.
+        source: PublishSubscribeOpenOrCreateError,
+    },
+    /// The event service could not be opened or created.
+    #[error("cannot open or create the event service {name:?}: {source:?}")]
+    Event {
+        /// The service name.
+        name: &'static str,
+        /// The iceoryx2 error.
+        source: EventOpenOrCreateError,
+    },
+}
+
+/// Creating a [`Publisher`] failed.
+#[derive(Debug, thiserror::Error)]
+pub enum PublisherOpenError {
+    /// The services could not be opened.
+    #[error(transparent)]
+    Service(#[from] ServiceOpenError),
+    /// The publisher port could not be created.
+    #[error("cannot create a publisher on {name:?}: {source:?} (all publisher slots in use?)")]
+    Publisher {
+        /// The service name.
+        name: &'static str,
+        /// The iceoryx2 error.
+        source: PublisherCreateError,
+    },
+    /// The notifier port could not be created.
+    #[error("cannot create a notifier on {name:?}: {source:?}")]
+    Notifier {
+        /// The service name.
+        name: &'static str,
+        /// The iceoryx2 error.
+        source: NotifierCreateError,
+    },
+}
+
+/// Creating a [`Subscriber`] failed.
+#[derive(Debug, thiserror::Error)]
+pub enum SubscriberOpenError {
+    /// The services could not be opened.
+    #[error(transparent)]
+    Service(#[from] ServiceOpenError),
+    /// The subscriber port could not be created.
+    #[error("cannot create a subscriber on {name:?}: {source:?} (all subscriber slots in use?)")]
+    Subscriber {
+        /// The service name.
+        name: &'static str,
+        /// The iceoryx2 error.
+        source: SubscriberCreateError,
+    },
+    /// The listener port could not be created.
+    #[error("cannot create a listener on {name:?}: {source:?}")]
+    Listener {
+        /// The service name.
+        name: &'static str,
+        /// The iceoryx2 error.
+        source: ListenerCreateError,
+    },
+}
+
+/// Publishing one sample failed.
+#[derive(Debug, thiserror::Error)]
+pub enum PublishError {
+    /// No sample could be loaned (all loaned, or out of memory).
+    #[error("cannot loan a sample: {0:?}")]
+    Loan(LoanError),
+    /// The sample could not be delivered.
+    #[error("cannot send a sample: {0:?}")]
+    Send(SendError),
+    /// The sample was sent (its sequence number is used) but the event
+    /// notification failed: sleeping subscribers wake only on the next one.
+    #[error("sample {sequence} sent but the notification failed: {source:?}")]
+    Notify {
+        /// The sequence number of the sent sample.
+        sequence: u64,
+        /// The iceoryx2 error.
+        source: NotifierNotifyError,
+    },
+}
+
+/// Opens (or creates) the publish-subscribe service of `topic` with every
+/// limit of its [`Qos`].
+///
+/// # Errors
+/// [`ServiceOpenError`] if the name is invalid or iceoryx2 refuses.
+pub fn open_pubsub<T: Debug + ZeroCopySend + 'static>(
+    node: &IpcNode,
+    topic: &Topic<T>,
+) -> Result<PubSubService<T>, ServiceOpenError> {
+    let q = topic.qos;
+    node.service_builder(&service_name(topic.name)?)
+        .publish_subscribe::<T>()
+        .user_header::<SampleHeader>()
+        .history_size(q.history_size)
+        .subscriber_max_buffer_size(q.subscriber_max_buffer_size)
+        .subscriber_max_borrowed_samples(q.subscriber_max_borrowed_samples)
+        .max_publishers(q.max_publishers)
+        .max_subscribers(q.max_subscribers)
+        .max_nodes(q.max_nodes)
+        .enable_safe_overflow(q.safe_overflow)
+        .open_or_create()
+        .map_err(|source| ServiceOpenError::PubSub {
+            name: topic.name,
+            source,
+        })
+}
+
+/// Opens (or creates) the event service named `name` with the limits
+/// matching `qos`: notifiers = publishers, listeners = subscribers, the same
+/// node limit, [`NOTIFIER_DEAD_EVENT`] when a dead notifier is removed.
+///
+/// # Errors
+/// [`ServiceOpenError`] if the name is invalid or iceoryx2 refuses.
+pub fn open_event(
+    node: &IpcNode,
+    name: &'static str,
+    qos: &Qos,
+) -> Result<EventService, ServiceOpenError> {
+    node.service_builder(&service_name(name)?)
+        .event()
+        .max_notifiers(qos.max_publishers)
+        .max_listeners(qos.max_subscribers)
+        .max_nodes(qos.max_nodes)
+        .event_id_max_value(EVENT_ID_MAX_VALUE)
+        .notifier_dead_event(NOTIFIER_DEAD_EVENT)
+        .open_or_create()
+        .map_err(|source| ServiceOpenError::Event { name, source })
+}
+
+pub(crate) fn service_name(name: &'static str) -> Result<ServiceName, ServiceOpenError> {
+    ServiceName::new(name).map_err(|_| ServiceOpenError::InvalidName(name))
+}
+
+/// A publisher of topic `T` that stamps headers and notifies after sending.
+#[derive(Debug)]
+pub struct Publisher<T: Debug + ZeroCopySend + 'static> {
+    name: &'static str,
+    publisher: iceoryx2::port::publisher::Publisher<ipc::Service, T, SampleHeader>,
+    notifier: Notifier<ipc::Service>,
+    sequence: u64,
+    source_id: u32,
+    // Kept alive for the ports (declared last: dropped after them).
+    _service: PubSubService<T>,
+    _event: EventService,
+}
+
+impl<T: Debug + ZeroCopySend + 'static> Publisher<T> {
+    /// Opens `topic`'s services and creates a publisher (at most
+    /// `publisher_max_loaned_samples` loans) and a notifier; every header
+    /// carries `source_id`.
+    ///
+    /// # Errors
+    /// [`PublisherOpenError`] if a service or port cannot be created.
+    pub fn create(
+        node: &IpcNode,
+        topic: &Topic<T>,
+        source_id: u32,
+    ) -> Result<Self, PublisherOpenError> {
+        let service = open_pubsub(node, topic)?;
+        let event = open_event(node, topic.name, &topic.qos)?;
+        let publisher = service
+            .publisher_builder()
+            .max_loaned_samples(topic.qos.publisher_max_loaned_samples)
+            .create()
+            .map_err(|source| PublisherOpenError::Publisher {
+                name: topic.name,
+                source,
+            })?;
+        let notifier = event
+            .notifier_builder()
+            .default_event_id(SAMPLE_EVENT)
+            .create()
+            .map_err(|source| PublisherOpenError::Notifier {
+                name: topic.name,
+                source,
+            })?;
+        Ok(Self {
+            name: topic.name,
+            publisher,
+            notifier,
+            sequence: 0,
+            source_id,
+            _service: service,
+            _event: event,
+        })
+    }
+
+    /// The service name.
+    pub fn name(&self) -> &'static str {
+        self.name
+    }
+
+    /// The sequence number the next sample will carry (= samples sent).
+    pub fn next_sequence(&self) -> u64 {
+        self.sequence
+    }
+
+    /// Sends `value` (copied once into shared memory), born at `born_at_ns`;
+    /// returns its sequence number.
+    ///
+    /// # Errors
+    /// [`PublishError`]; after `Notify` the sample was sent.
+    pub fn send_copy(&mut self, value: T, born_at_ns: u64) -> Result<u64, PublishError> {
+        let mut sample = self.publisher.loan_uninit().map_err(PublishError::Loan)?;
+        let sequence = self.sequence;
+        *sample.user_header_mut() =
+            SampleHeader::new(sequence, born_at_ns, crate::now_ns(), self.source_id);
+        let sample = sample.write_payload(value);
+        self.finish(sample, sequence)
+    }
+
+    /// Sends a sample written in place: the loaned payload starts as
+    /// `T::default()` and `fill` edits it in shared memory (no second copy of
+    /// a large payload). Returns the sequence number.
+    ///
+    /// # Errors
+    /// [`PublishError`]; after `Notify` the sample was sent.
+    pub fn send_with(
+        &mut self,
+        born_at_ns: u64,
+        fill: impl FnOnce(&mut T),
+    ) -> Result<u64, PublishError>
+    where
+        T: Default,
+    {
+        let sample = self.publisher.loan_uninit().map_err(PublishError::Loan)?;
+        let mut sample = sample.write_payload(T::default());
+        fill(sample.payload_mut());
+        let sequence = self.sequence;
+        *sample.user_header_mut() =
+            SampleHeader::new(sequence, born_at_ns, crate::now_ns(), self.source_id);
+        self.finish(sample, sequence)
+    }
+
+    fn finish(
+        &mut self,
+        sample: iceoryx2::sample_mut::SampleMut<ipc::Service, T, SampleHeader>,
+        sequence: u64,
+    ) -> Result<u64, PublishError> {
+        sample.send().map_err(PublishError::Send)?;
+        self.sequence += 1;
+        self.notifier
+            .notify()
+            .map_err(|source| PublishError::Notify { sequence, source })?;
+        Ok(sequence)
+    }
+}
+
+/// A subscriber of topic `T` with the listener of its event service.
+#[derive(Debug)]
+pub struct Subscriber<T: Debug + ZeroCopySend + 'static> {
+    name: &'static str,
+    subscriber: iceoryx2::port::subscriber::Subscriber<ipc::Service, T, SampleHeader>,
+    listener: Listener<ipc::Service>,
+    _service: PubSubService<T>,
+    _event: EventService,
+}
+
+impl<T: Debug + ZeroCopySend + 'static> Subscriber<T> {
+    /// Opens `topic`'s services and creates a subscriber (buffer of
+    /// `subscriber_max_buffer_size`) and a listener.
+    ///
+    /// # Errors
+    /// [`SubscriberOpenError`] if a service or port cannot be created.
+    pub fn create(node: &IpcNode, topic: &Topic<T>) -> Result<Self, SubscriberOpenError> {
+        let service = open_pubsub(node, topic)?;
+        let event = open_event(node, topic.name, &topic.qos)?;
+        let subscriber = service
+            .subscriber_builder()
+            .buffer_size(topic.qos.subscriber_max_buffer_size)
+            .create()
+            .map_err(|source| SubscriberOpenError::Subscriber {
+                name: topic.name,
+                source,
+            })?;
+        let listener =
+            event
+                .listener_builder()
+                .create()
+                .map_err(|source| SubscriberOpenError::Listener {
+                    name: topic.name,
+                    source,
+                })?;
+        Ok(Self {
+            name: topic.name,
+            subscriber,
+            listener,
+            _service: service,
+            _event: event,
+        })
+    }
+
+    /// The service name.
+    pub fn name(&self) -> &'static str {
+        self.name
+    }
+
+    /// The listener to attach to a WaitSet (`attach_notification`).
+    pub fn listener(&self) -> &Listener<ipc::Service> {
+        &self.listener
+    }
+
+    /// Consumes the pending event notifications without blocking; returns
+    /// how many there were. Call when the WaitSet reports this listener,
+    /// before draining the samples.
+    pub fn clear_events(&self) -> u64 {
+        self.listener.try_wait(|_| {}).unwrap_or(0)
+    }
+
+    /// The next sample, if any.
+    ///
+    /// # Errors
+    /// iceoryx2's [`ReceiveError`].
+    pub fn receive(&self) -> Result<Option<TopicSample<T>>, ReceiveError> {
+        self.subscriber.receive()
+    }
+
+    /// Clears the pending events, then calls `f` with the header and payload
+    /// of every buffered sample, oldest first; returns how many.
+    ///
+    /// # Errors
+    /// iceoryx2's [`ReceiveError`] (samples before the error were handled).
+    pub fn drain(&self, mut f: impl FnMut(&SampleHeader, &T)) -> Result<usize, ReceiveError> {
+        self.clear_events();
+        let mut n = 0;
+        while let Some(sample) = self.subscriber.receive()? {
+            f(sample.user_header(), sample.payload());
+            n += 1;
+        }
+        Ok(n)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{topic, TestPrefix};
+    use sge_types::{BeliefState, Heartbeat};
+
+    #[test]
+    fn headers_are_stamped_and_sequences_count_up() {
+        let t = TestPrefix::new();
+        let node = crate::node("sge-ipc-pubsub-test", t.config()).unwrap();
+        let mut p = Publisher::create(&node, &topic::CORE_HEARTBEAT, 3).unwrap();
+        let s = Subscriber::create(&node, &topic::CORE_HEARTBEAT).unwrap();
+        let before = crate::now_ns();
+        for i in 0..3u64 {
+            assert_eq!(p.send_copy(Heartbeat::new(i, i), 42).unwrap(), i);
+        }
+        assert_eq!(p.next_sequence(), 3);
+        let mut seen = Vec::new();
+        let n = s
+            .drain(|h, b| {
+                assert_eq!(h.born_at_ns, 42);
+                assert!(h.published_at_ns >= before);
+                assert_eq!(h.source_id, 3);
+                seen.push((h.sequence, b.sequence));
+            })
+            .unwrap();
+        assert_eq!(n, 3);
+        assert_eq!(seen, vec![(0, 0), (1, 1), (2, 2)]);
+    }
+
+    #[test]
+    fn send_with_writes_in_place() {
+        let t = TestPrefix::new();
+        let node = crate::node("sge-ipc-inplace-test", t.config()).unwrap();
+        let mut p = Publisher::create(&node, &topic::BELIEF_STATE, 0).unwrap();
+        let s = Subscriber::create(&node, &topic::BELIEF_STATE).unwrap();
+        p.send_with(5, |b: &mut BeliefState| b.state_id = 99)
+            .unwrap();
+        let sample = s.receive().unwrap().unwrap();
+        assert_eq!(sample.state_id, 99);
+        assert_eq!(sample.user_header().born_at_ns, 5);
+    }
+
+    #[test]
+    fn publisher_notifies_the_listener() {
+        let t = TestPrefix::new();
+        let node = crate::node("sge-ipc-notify-test", t.config()).unwrap();
+        let mut p = Publisher::create(&node, &topic::FACE_CUE, 0).unwrap();
+        let s = Subscriber::create(&node, &topic::FACE_CUE).unwrap();
+        assert_eq!(s.clear_events(), 0);
+        p.send_copy(sge_types::FaceCue::EMPTY, 1).unwrap();
+        assert!(s.clear_events() >= 1);
+    }
+
+    #[test]
+    fn history_reaches_a_late_subscriber_only_on_state_topics() {
+        let t = TestPrefix::new();
+        let node = crate::node("sge-ipc-history-test", t.config()).unwrap();
+        let mut state = Publisher::create(&node, &topic::SIM_SOUND, 0).unwrap();
+        let mut command = Publisher::create(&node, &topic::MOTOR_COMMAND, 0).unwrap();
+        state
+            .send_copy(sge_types::SoundLevel::new(-20.0, true, 1), 1)
+            .unwrap();
+        command
+            .send_copy(sge_types::MotorCommand::EMPTY, 1)
+            .unwrap();
+        let s_state = Subscriber::create(&node, &topic::SIM_SOUND).unwrap();
+        let s_cmd = Subscriber::create(&node, &topic::MOTOR_COMMAND).unwrap();
+        // Connections are established on the next publisher operation.
+        state
+            .send_copy(sge_types::SoundLevel::new(-90.0, false, 2), 2)
+            .unwrap();
+        command
+            .send_copy(sge_types::MotorCommand::EMPTY, 2)
+            .unwrap();
+        let mut levels = Vec::new();
+        s_state.drain(|_, l| levels.push(l.is_playing())).unwrap();
+        assert_eq!(levels, vec![true, false]);
+        let n = s_cmd.drain(|_, _| {}).unwrap();
+        assert_eq!(n, 1);
+    }
+}

@@ -1,0 +1,498 @@
+//! `sge-speech`: text lines → the R9 grammar → `sge/speech/utterance`.
+//!
+//! The text backend: lines arrive as `sge::TextLine` on `sge/speech/text`
+//! (the simulated teacher, tools, a console) and, with `--stdin on` (or
+//! `auto` when stdin is a terminal), from standard input. Each line is parsed
+//! by [`Grammar::from_box`] (`--box`, default the paper box) and published as
+//! one `sge::Utterance` with its `ScaffoldAct` filled in. A line that does
+//! not parse becomes a `DidNotParse` act carrying the text — never dropped
+//! (R9.1: the learner shows confusion). Counters by kind are logged at exit.
+//!
+//! # Examples
+//!
+//! ```
+//! use sge_hal::puzzle_box::BoxSpec;
+//! use sge_hal::speech::grammar::Grammar;
+//! use sge_speech::utterance_from_text;
+//! use sge_types::ScaffoldKind;
+//!
+//! let spec = BoxSpec::paper();
+//! let grammar = Grammar::from_box(&spec, "Leo").unwrap();
+//! let u = utterance_from_text(&grammar, &spec, "Leo, try to press the button", 7);
+//! assert_eq!(u.act.kind(), Ok(ScaffoldKind::ActionSuggestion));
+//! assert_eq!(u.act.action, "Button-Press");
+//! assert_eq!(u.act.point_target, "button"); // the object the action is on
+//! assert_eq!(u.spoken_at_ns, 7);
+//!
+//! let u = utterance_from_text(&grammar, &spec, "Leo, dance!", 8);
+//! assert_eq!(u.act.kind(), Ok(ScaffoldKind::DidNotParse));
+//! assert_eq!(u.text, "Leo, dance!");
+//! ```
+#![deny(missing_docs)]
+
+use std::io::{BufRead, IsTerminal};
+use std::path::PathBuf;
+use std::sync::mpsc;
+use std::time::Duration;
+
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use sge_hal::puzzle_box::{BoxLoadError, BoxSpec};
+use sge_hal::speech::grammar::{Feedback, Grammar, GrammarBuildError, Utterance as Parsed};
+use sge_ipc::{iceoryx2, topic, Publisher, Subscriber};
+use sge_types::{FixedStr, ScaffoldAct, ScaffoldKind, TextLine, Utterance};
+
+/// When to read standard input.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum StdinMode {
+    /// Only when stdin is a terminal (a person typing); a pipe, a file or
+    /// `/dev/null` under a launcher is ignored.
+    Auto,
+    /// Always (e.g. `echo "good job" | sge-speech --stdin on`).
+    On,
+    /// Never: only the topic.
+    Off,
+}
+
+/// Command-line arguments of `sge-speech`.
+#[derive(Debug, Clone, clap::Parser)]
+#[command(
+    name = "sge-speech",
+    about = "Text -> R9 grammar -> sge/speech/utterance"
+)]
+pub struct SpeechArgs {
+    /// iceoryx2 prefix (default: env SGE_IOX2_PREFIX, else `sge_`).
+    #[arg(long)]
+    pub prefix: Option<String>,
+    /// Box file whose phrases and labels make the grammar; default: the paper box.
+    #[arg(long = "box", value_name = "FILE")]
+    pub box_file: Option<PathBuf>,
+    /// The robot's name in the grammar.
+    #[arg(long, default_value = "Leo")]
+    pub robot_name: String,
+    /// Read lines from standard input too.
+    #[arg(long, value_enum, default_value_t = StdinMode::Auto)]
+    pub stdin: StdinMode,
+    /// `source_id` stamped into every sample header.
+    #[arg(long, default_value_t = 0)]
+    pub source_id: u32,
+}
+
+/// Why the speech service could not start or stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum SpeechError {
+    /// The box file.
+    #[error(transparent)]
+    Box(#[from] BoxLoadError),
+    /// The grammar.
+    #[error("cannot build the grammar of this box: {0}")]
+    Grammar(#[from] GrammarBuildError),
+    /// The prefix.
+    #[error(transparent)]
+    Prefix(#[from] sge_ipc::PrefixError),
+    /// The node.
+    #[error(transparent)]
+    Node(#[from] sge_ipc::NodeCreateError),
+    /// The publisher.
+    #[error(transparent)]
+    Publisher(#[from] sge_ipc::PublisherOpenError),
+    /// The subscriber.
+    #[error(transparent)]
+    Subscriber(#[from] sge_ipc::SubscriberOpenError),
+    /// The WaitSet.
+    #[error("iceoryx2 WaitSet failed: {0}")]
+    WaitSet(String),
+}
+
+/// Counters of the speech service.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SpeechCounters {
+    /// Lines from the topic.
+    pub topic_lines: u64,
+    /// Lines from stdin.
+    pub stdin_lines: u64,
+    /// Utterances published, by `ScaffoldKind` value.
+    pub by_kind: [u64; 9],
+    /// Lines whose bytes were not valid UTF-8 (published as `DidNotParse`
+    /// with the valid prefix).
+    pub bad_utf8: u64,
+    /// Lines longer than 128 bytes (the text is cut at a character boundary).
+    pub truncated: u64,
+    /// Parsed acts whose names did not fit the wire type (published as
+    /// `DidNotParse`).
+    pub unrepresentable: u64,
+    /// Publish failures.
+    pub publish_errors: u64,
+}
+
+impl SpeechCounters {
+    /// Utterances published.
+    pub fn published(&self) -> u64 {
+        self.by_kind.iter().sum()
+    }
+}
+
+/// `text` cut to at most `N` bytes at a character boundary, NULs removed.
+pub fn fixed_text<const N: usize>(text: &str) -> (FixedStr<N>, bool) {
+    let clean: std::borrow::Cow<'_, str> = if text.contains('\0') {
+        text.replace('\0', "").into()
+    } else {
+        text.into()
+    };
+    let mut end = clean.len().min(N);
+    while !clean.is_char_boundary(end) {
+        end -= 1;
+    }
+    (
+        FixedStr::new(&clean[..end]).unwrap_or_default(),
+        end < clean.len(),
+    )
+}
+
+fn push_label(act: &mut ScaffoldAct, label: &str) -> bool {
+    match FixedStr::<16>::new(label) {
+        Ok(l) => act.try_push_label(l).is_ok(),
+        Err(_) => false,
+    }
+}
+
+/// The wire act of a parsed utterance, or `None` when a name does not fit
+/// its field (an action name over 32 bytes, a label over 16).
+pub fn act_from(spec: &BoxSpec, parsed: &Parsed) -> Option<ScaffoldAct> {
+    let one_label = |kind, label: &str| {
+        let mut act = ScaffoldAct::new(kind);
+        push_label(&mut act, label).then_some(act)
+    };
+    match parsed {
+        Parsed::ActionSuggestion { action } => {
+            let mut act = ScaffoldAct::new(ScaffoldKind::ActionSuggestion);
+            act.action = FixedStr::new(action).ok()?;
+            if let Some(a) = spec.actions().iter().find(|a| &a.name == action) {
+                act.point_target = FixedStr::new(&a.object).unwrap_or_default();
+            }
+            Some(act)
+        }
+        Parsed::TaskLabel { labels } => {
+            let mut act = ScaffoldAct::new(ScaffoldKind::TaskLabel);
+            labels
+                .iter()
+                .all(|l| push_label(&mut act, l))
+                .then_some(act)
+        }
+        Parsed::TaskTest { label } => one_label(ScaffoldKind::TaskTest, label),
+        Parsed::PreLabel { label } => one_label(ScaffoldKind::PreLabel, label),
+        Parsed::Query { label } => one_label(ScaffoldKind::Query, label),
+        Parsed::Feedback(Feedback::Positive) => {
+            Some(ScaffoldAct::new(ScaffoldKind::PositiveFeedback))
+        }
+        Parsed::Feedback(Feedback::Negative) => {
+            Some(ScaffoldAct::new(ScaffoldKind::NegativeFeedback))
+        }
+        Parsed::Point { object } => {
+            let mut act = ScaffoldAct::new(ScaffoldKind::Point);
+            act.point_target = FixedStr::new(object).ok()?;
+            Some(act)
+        }
+    }
+}
+
+/// Parses `text` and builds the utterance sample (confidence 1.0: typed or
+/// simulated text). Anything that does not parse, or does not fit the wire
+/// type, is a `DidNotParse` act with the text.
+pub fn utterance_from_text(
+    grammar: &Grammar,
+    spec: &BoxSpec,
+    text: &str,
+    spoken_at_ns: u64,
+) -> Utterance {
+    let act = match grammar.parse(text) {
+        Ok(parsed) => act_from(spec, &parsed).unwrap_or(ScaffoldAct::EMPTY),
+        Err(_) => ScaffoldAct::EMPTY,
+    };
+    Utterance {
+        spoken_at_ns,
+        confidence: 1.0,
+        act,
+        text: fixed_text::<128>(text).0,
+    }
+}
+
+/// Parses lines and publishes utterances.
+pub struct SpeechService {
+    grammar: Grammar,
+    spec: BoxSpec,
+    publisher: Publisher<Utterance>,
+    counters: SpeechCounters,
+}
+
+/// Where a line came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LineSource {
+    /// `sge/speech/text`.
+    Topic,
+    /// Standard input.
+    Stdin,
+}
+
+impl SpeechService {
+    /// Loads the box and the grammar, opens the utterance publisher on
+    /// `node`.
+    ///
+    /// # Errors
+    /// [`SpeechError`].
+    pub fn new(node: &sge_ipc::IpcNode, args: &SpeechArgs) -> Result<Self, SpeechError> {
+        let spec = match &args.box_file {
+            Some(p) => BoxSpec::load(p)?,
+            None => BoxSpec::paper(),
+        };
+        let grammar = Grammar::from_box(&spec, &args.robot_name)?;
+        let publisher = Publisher::create(node, &topic::SPEECH_UTTERANCE, args.source_id)?;
+        Ok(Self {
+            grammar,
+            spec,
+            publisher,
+            counters: SpeechCounters::default(),
+        })
+    }
+
+    /// The counters.
+    pub fn counters(&self) -> SpeechCounters {
+        self.counters
+    }
+
+    /// Handles one line: parse, publish, count. Returns the kind published.
+    pub fn handle(
+        &mut self,
+        raw_text: &FixedStr<128>,
+        spoken_at_ns: u64,
+        source: LineSource,
+    ) -> ScaffoldKind {
+        match raw_text.try_as_str() {
+            Ok(t) => self.handle_str(t, false, spoken_at_ns, source),
+            Err(_) => {
+                self.counters.bad_utf8 += 1;
+                self.handle_str(raw_text.as_str(), true, spoken_at_ns, source)
+            }
+        }
+    }
+
+    /// Handles one line of text (see [`SpeechService::handle`]).
+    pub fn handle_line(
+        &mut self,
+        text: &str,
+        spoken_at_ns: u64,
+        source: LineSource,
+    ) -> ScaffoldKind {
+        self.handle_str(text, false, spoken_at_ns, source)
+    }
+
+    fn handle_str(
+        &mut self,
+        text: &str,
+        force_did_not_parse: bool,
+        spoken_at_ns: u64,
+        source: LineSource,
+    ) -> ScaffoldKind {
+        match source {
+            LineSource::Topic => self.counters.topic_lines += 1,
+            LineSource::Stdin => self.counters.stdin_lines += 1,
+        }
+        let now = sge_ipc::now_ns();
+        let spoken = if spoken_at_ns == 0 { now } else { spoken_at_ns };
+        let parsed = if force_did_not_parse {
+            Err(None)
+        } else {
+            self.grammar.parse(text).map_err(Some)
+        };
+        let act = match &parsed {
+            Ok(p) => match act_from(&self.spec, p) {
+                Some(a) => a,
+                None => {
+                    self.counters.unrepresentable += 1;
+                    tracing::warn!(text, act = ?p, "parsed act does not fit the wire type; sent as did-not-parse");
+                    ScaffoldAct::EMPTY
+                }
+            },
+            Err(e) => {
+                match e {
+                    Some(e) => tracing::info!(text, error = %e, "did not parse"),
+                    None => tracing::warn!(text, "text is not UTF-8; sent as did-not-parse"),
+                }
+                ScaffoldAct::EMPTY
+            }
+        };
+        let (fixed, cut) = fixed_text::<128>(text);
+        if cut {
+            self.counters.truncated += 1;
+        }
+        let u = Utterance {
+            spoken_at_ns: spoken,
+            confidence: 1.0,
+            act,
+            text: fixed,
+        };
+        let kind = u.act.kind().unwrap_or(ScaffoldKind::DidNotParse);
+        match self.publisher.send_copy(u, now) {
+            Ok(_) => {
+                self.counters.by_kind[usize::from(kind.as_u8()).min(8)] += 1;
+                tracing::debug!(text, ?kind, ?source, "utterance");
+            }
+            Err(e) => {
+                self.counters.publish_errors += 1;
+                tracing::warn!(error = %e, text, "cannot publish an utterance");
+            }
+        }
+        kind
+    }
+}
+
+fn spawn_stdin_reader() -> mpsc::Receiver<String> {
+    let (tx, rx) = mpsc::channel();
+    let spawned = std::thread::Builder::new()
+        .name("sge-speech-stdin".into())
+        .spawn(move || {
+            let stdin = std::io::stdin();
+            for line in stdin.lock().lines() {
+                match line {
+                    Ok(l) => {
+                        if tx.send(l).is_err() {
+                            return;
+                        }
+                    }
+                    Err(e) => {
+                        tracing::warn!(error = %e, "stdin read failed; reading only sge/speech/text");
+                        return;
+                    }
+                }
+            }
+        });
+    if let Err(e) = spawned {
+        tracing::warn!(error = %e, "cannot start the stdin reader; reading only sge/speech/text");
+    }
+    rx
+}
+
+/// Runs `sge-speech` until SIGINT/SIGTERM or `stop()`.
+///
+/// # Errors
+/// [`SpeechError`].
+pub fn run(args: &SpeechArgs, stop: &dyn Fn() -> bool) -> Result<SpeechCounters, SpeechError> {
+    let prefix = sge_ipc::Prefix::resolve(args.prefix.as_deref())?;
+    let node = sge_ipc::node("sge-speech", &prefix.config())?;
+    let mut service = SpeechService::new(&node, args)?;
+    let text = Subscriber::create(&node, &topic::SPEECH_TEXT)?;
+    let read_stdin = match args.stdin {
+        StdinMode::On => true,
+        StdinMode::Off => false,
+        StdinMode::Auto => std::io::stdin().is_terminal(),
+    };
+    let mut stdin = read_stdin.then(spawn_stdin_reader);
+    tracing::info!(prefix = %prefix, stdin = read_stdin, "speech ready");
+    let waitset = WaitSetBuilder::new()
+        .create::<ipc::Service>()
+        .map_err(|e| SpeechError::WaitSet(format!("{e:?}")))?;
+    let guard = waitset
+        .attach_notification(text.listener())
+        .map_err(|e| SpeechError::WaitSet(format!("{e:?}")))?;
+    // Poll stdin's channel every 20 ms; otherwise wake on the topic or every
+    // 100 ms to check `stop`.
+    let timeout = Duration::from_millis(if stdin.is_some() { 20 } else { 100 });
+    let mut lines: Vec<(FixedStr<128>, u64)> = Vec::new();
+    loop {
+        if stop() {
+            break;
+        }
+        match waitset.wait_and_process_once_with_timeout(
+            |id| {
+                let _ = id.has_event_from(&guard);
+                CallbackProgression::Continue
+            },
+            timeout,
+        ) {
+            Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break,
+            Ok(_) => {}
+            Err(e) => return Err(SpeechError::WaitSet(format!("{e:?}"))),
+        }
+        lines.clear();
+        if let Err(e) = text.drain(|_, l| lines.push((l.text, l.spoken_at_ns))) {
+            tracing::warn!(error = ?e, "cannot receive text lines");
+        }
+        for (t, at) in &lines {
+            service.handle(t, *at, LineSource::Topic);
+        }
+        if let Some(rx) = &stdin {
+            loop {
+                match rx.try_recv() {
+                    Ok(l) => {
+                        service.handle_line(l.trim_end_matches('\r'), 0, LineSource::Stdin);
+                    }
+                    Err(mpsc::TryRecvError::Empty) => break,
+                    Err(mpsc::TryRecvError::Disconnected) => {
+                        tracing::info!("stdin closed; reading only sge/speech/text");
+                        stdin = None;
+                        break;
+                    }
+                }
+            }
+        }
+    }
+    let counters = service.counters();
+    tracing::info!(?counters, "speech stopped");
+    Ok(counters)
+}
+
+/// A text line for `sge/speech/text` (cut to 128 bytes at a character
+/// boundary).
+pub fn text_line(text: &str, spoken_at_ns: u64) -> TextLine {
+    TextLine::new(fixed_text::<128>(text).0, spoken_at_ns)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn text_is_cut_at_a_character_boundary() {
+        let (f, cut) = fixed_text::<4>("abcdé");
+        assert!(cut);
+        assert_eq!(f, "abcd");
+        let (f, cut) = fixed_text::<4>("abé");
+        assert!(!cut);
+        assert_eq!(f, "abé");
+        let (f, cut) = fixed_text::<4>("abcé"); // 'é' does not fit whole
+        assert!(cut);
+        assert_eq!(f, "abc");
+        assert_eq!(fixed_text::<8>("a\0b").0, "ab");
+    }
+
+    #[test]
+    fn acts_that_do_not_fit_the_wire_are_refused() {
+        let spec = BoxSpec::paper();
+        let long = "x".repeat(40);
+        assert!(act_from(
+            &spec,
+            &Parsed::ActionSuggestion {
+                action: long.clone()
+            }
+        )
+        .is_none());
+        assert!(act_from(&spec, &Parsed::TaskTest { label: long }).is_none());
+        let a = act_from(
+            &spec,
+            &Parsed::TaskLabel {
+                labels: vec!["open".into(), "green".into()],
+            },
+        )
+        .unwrap();
+        assert_eq!(a.labels().len(), 2);
+        let p = act_from(
+            &spec,
+            &Parsed::Point {
+                object: "lid".into(),
+            },
+        )
+        .unwrap();
+        assert_eq!(p.kind(), Ok(ScaffoldKind::Point));
+        assert_eq!(p.point_target, "lid");
+    }
+}

@@ -1,0 +1,247 @@
+//! `sge-vicon`: the Vicon Tracker UDP object stream → `sge/mocap/frame`.
+//!
+//! Binds `--bind` (default `0.0.0.0:51001`), parses every datagram with
+//! `sge_hal::vicon::ViconReceiver` (pure parser in
+//! `sge-hal`), and publishes each accepted datagram as one
+//! `sge::MocapFrame` built in loaned shared memory, with `born_at_ns` = the
+//! datagram's arrival time. A frame that Vicon splits over several
+//! datagrams (same frame number) becomes several samples with that frame
+//! number.
+//!
+//! Bad datagrams are counted by kind ([`ViconStats::errors`]) and logged at
+//! most once per second per kind (warn); the rate, gaps and error totals are
+//! logged every `--stats-period-s` at debug level.
+//!
+//! # Examples
+//!
+//! ```
+//! use std::sync::atomic::{AtomicBool, Ordering};
+//! use clap::Parser;
+//! use sge_vicon::{ViconArgs, ViconService};
+//!
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let t = sge_ipc::TestPrefix::new();
+//! let args = ViconArgs::parse_from(["sge-vicon", "--prefix", t.prefix().as_str(), "--bind", "127.0.0.1:0"]);
+//! let service = ViconService::new(&args)?;
+//! let addr = service.local_addr()?; // the ephemeral port
+//! assert!(addr.port() != 0);
+//! let stop = AtomicBool::new(true); // stop at once
+//! let stats = service.run(&|| stop.load(Ordering::Relaxed))?;
+//! assert_eq!(stats.datagrams, 0);
+//! # Ok(())
+//! # }
+//! ```
+#![deny(missing_docs)]
+
+use std::net::SocketAddr;
+use std::time::Duration;
+
+use sge_hal::vicon::{
+    ViconBindError, ViconPacket, ViconParseError, ViconReceiver, ViconStats, ViconUdpSource,
+    MAX_DATAGRAM,
+};
+use sge_ipc::{topic, Publisher};
+use sge_types::{FixedStr, MocapFrame, RigidBody};
+
+/// Command-line arguments of `sge-vicon`.
+#[derive(Debug, Clone, clap::Parser)]
+#[command(
+    name = "sge-vicon",
+    about = "Vicon UDP object stream -> sge/mocap/frame"
+)]
+pub struct ViconArgs {
+    /// iceoryx2 prefix (default: env SGE_IOX2_PREFIX, else `sge_`).
+    #[arg(long)]
+    pub prefix: Option<String>,
+    /// UDP address to receive the object stream on.
+    #[arg(long, default_value = sge_hal::vicon::DEFAULT_VICON_ADDR)]
+    pub bind: SocketAddr,
+    /// `source_id` stamped into every sample header.
+    #[arg(long, default_value_t = 0)]
+    pub source_id: u32,
+    /// Period of the rate/gap/error report (debug level), seconds.
+    #[arg(long, default_value_t = 5)]
+    pub stats_period_s: u64,
+}
+
+/// Why the service could not start or stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum ViconServiceError {
+    /// The UDP port.
+    #[error(transparent)]
+    Bind(#[from] ViconBindError),
+    /// The prefix.
+    #[error(transparent)]
+    Prefix(#[from] sge_ipc::PrefixError),
+    /// The node.
+    #[error(transparent)]
+    Node(#[from] sge_ipc::NodeCreateError),
+    /// The publisher.
+    #[error(transparent)]
+    Publisher(#[from] sge_ipc::PublisherOpenError),
+    /// The socket failed while running.
+    #[error("UDP receive failed: {0}")]
+    Recv(std::io::Error),
+}
+
+/// Logs each error kind at most once per `interval_ns`.
+#[derive(Debug, Clone)]
+pub struct KindLimiter {
+    last: [Option<u64>; 8],
+    interval_ns: u64,
+}
+
+impl KindLimiter {
+    /// A limiter of one log per kind per `interval_ns`.
+    pub fn new(interval_ns: u64) -> Self {
+        Self {
+            last: [None; 8],
+            interval_ns,
+        }
+    }
+
+    /// `true` if an error of `kind` may be logged at `now_ns`.
+    pub fn allow(&mut self, kind: usize, now_ns: u64) -> bool {
+        let Some(slot) = self.last.get_mut(kind) else {
+            return false;
+        };
+        match *slot {
+            Some(t) if now_ns.saturating_sub(t) < self.interval_ns => false,
+            _ => {
+                *slot = Some(now_ns);
+                true
+            }
+        }
+    }
+}
+
+/// Fills `frame` (loaned memory) from `packet`.
+pub fn fill_frame(frame: &mut MocapFrame, packet: &ViconPacket) {
+    frame.frame_number = packet.frame_number;
+    frame.body_count = 0;
+    for o in packet.objects() {
+        // Names are validated by the parser (≤ 23 bytes, UTF-8, no NUL).
+        let name = FixedStr::new(o.name()).unwrap_or_default();
+        let _ = frame.try_push(RigidBody::new(
+            name,
+            o.translation_mm,
+            o.rotation_quat(),
+            o.euler_xyz_rad,
+        ));
+    }
+}
+
+/// The vicon process: socket, receiver and publisher.
+pub struct ViconService {
+    node: sge_ipc::IpcNode,
+    source: ViconUdpSource,
+    receiver: ViconReceiver,
+    publisher: Publisher<MocapFrame>,
+    stats_period_ns: u64,
+}
+
+impl ViconService {
+    /// Binds the socket first (the usual failure: a busy port), then creates
+    /// the node `sge-vicon` and its publisher.
+    ///
+    /// # Errors
+    /// [`ViconServiceError`]; a busy port says what to do.
+    pub fn new(args: &ViconArgs) -> Result<Self, ViconServiceError> {
+        let source = ViconUdpSource::bind(args.bind, Duration::from_millis(50))?;
+        let prefix = sge_ipc::Prefix::resolve(args.prefix.as_deref())?;
+        let node = sge_ipc::node("sge-vicon", &prefix.config())?;
+        let publisher = Publisher::create(&node, &topic::MOCAP_FRAME, args.source_id)?;
+        tracing::info!(bind = %args.bind, prefix = %prefix, "vicon ready");
+        Ok(Self {
+            node,
+            source,
+            receiver: ViconReceiver::new(),
+            publisher,
+            stats_period_ns: args.stats_period_s.max(1) * 1_000_000_000,
+        })
+    }
+
+    /// The bound address (the real port when `:0` was asked for).
+    ///
+    /// # Errors
+    /// The OS error.
+    pub fn local_addr(&self) -> std::io::Result<SocketAddr> {
+        self.source.local_addr()
+    }
+
+    /// Receives and publishes until SIGINT/SIGTERM or `stop()`; returns the
+    /// receiver's statistics.
+    ///
+    /// # Errors
+    /// [`ViconServiceError::Recv`] if the socket fails.
+    pub fn run(mut self, stop: &dyn Fn() -> bool) -> Result<ViconStats, ViconServiceError> {
+        let mut buf = [0u8; MAX_DATAGRAM];
+        let mut limiter = KindLimiter::new(1_000_000_000);
+        let mut next_stats = sge_ipc::now_ns() + self.stats_period_ns;
+        let mut publish_errors = 0u64;
+        loop {
+            // node.wait(0) also installs and checks iceoryx2's SIGINT/SIGTERM
+            // handling.
+            if stop() || self.node.wait(Duration::ZERO).is_err() {
+                break;
+            }
+            let received = self
+                .source
+                .recv(&mut buf)
+                .map_err(ViconServiceError::Recv)?;
+            let now = sge_ipc::now_ns();
+            if let Some((n, from)) = received {
+                match self.receiver.receive(&buf[..n], now) {
+                    Ok(packet) => {
+                        let sent = self
+                            .publisher
+                            .send_with(now, |frame| fill_frame(frame, &packet));
+                        if let Err(e) = sent {
+                            publish_errors += 1;
+                            if limiter.allow(7, now) {
+                                tracing::warn!(error = %e, publish_errors, "cannot publish a mocap frame");
+                            }
+                        }
+                    }
+                    Err(e) => log_error(&e, &self.receiver, &mut limiter, now, from),
+                }
+            }
+            if now >= next_stats {
+                next_stats = now + self.stats_period_ns;
+                let s = self.receiver.stats();
+                tracing::debug!(
+                    rate_hz = s.rate_hz,
+                    frames = s.frames,
+                    missed_frames = s.missed_frames,
+                    gap_events = s.gap_events,
+                    largest_gap = s.largest_gap,
+                    errors = s.errors.total(),
+                    publish_errors,
+                    "vicon stream"
+                );
+            }
+        }
+        let stats = *self.receiver.stats();
+        tracing::info!(?stats, "vicon stopped");
+        Ok(stats)
+    }
+}
+
+fn log_error(
+    e: &ViconParseError,
+    rx: &ViconReceiver,
+    limiter: &mut KindLimiter,
+    now: u64,
+    from: SocketAddr,
+) {
+    let kind = e.kind_index();
+    if limiter.allow(kind, now) {
+        tracing::warn!(
+            kind = e.kind_name(),
+            count = rx.stats().errors.0[kind],
+            %from,
+            error = %e,
+            "bad Vicon datagram dropped (logged at most once per second per kind)"
+        );
+    }
+}
