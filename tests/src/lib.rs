@@ -1,1 +1,102 @@
-//! System tests of the sge runtime live in `tests/`.
+//! # sge-tests
+//!
+//! System tests of the SGE runtime: they start the real binaries (built by
+//! [`build`] in the test's own profile) in a private iceoryx2 prefix per test
+//! ([`graph::Graph`]) and look at them from the outside: their samples,
+//! checkpoints, `sge run`'s JSON summary, and `/proc` ([`procs`]).
+//!
+//! The tests are in `tests/tests/*.rs`; `tests/README.md` lists each one
+//! with its wall time.
+//!
+//! # Examples
+//!
+//! ```no_run
+//! use sge_tests::{build, graph::Graph};
+//!
+//! let mut g = Graph::new("example");
+//! let sge = build::bin("sge-tools", "sge");
+//! let json = g.path("summary.json");
+//! let prefix = g.prefix().to_string();
+//! let pid = g.spawn(
+//!     "run",
+//!     &sge,
+//!     &["run", "--seconds", "5", "--prefix", &prefix, "--json", json.to_str().unwrap()],
+//! );
+//! assert!(pid > 0);
+//! assert!(g.wait("run", std::time::Duration::from_secs(20)).unwrap().success());
+//! ```
+
+pub mod build;
+pub mod graph;
+pub mod procs;
+
+/// Reads a JSON file (an `sge run --json` summary).
+///
+/// # Panics
+/// If the file is missing or not JSON, with the path in the message.
+pub fn read_json(path: &std::path::Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{} is not JSON: {e}", path.display()))
+}
+
+/// The last `lines` lines of every `*.log` file in `dir`, each under a
+/// `==> name <==` header (for failure messages).
+pub fn tail_logs(dir: &std::path::Path, lines: usize) -> String {
+    let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(dir)
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|x| x == "log"))
+                .collect()
+        })
+        .unwrap_or_default();
+    files.sort();
+    let mut out = String::new();
+    for f in files {
+        let text = std::fs::read_to_string(&f).unwrap_or_default();
+        let all: Vec<&str> = text.lines().collect();
+        let start = all.len().saturating_sub(lines);
+        out.push_str(&format!("==> {} <==\n", f.display()));
+        for l in &all[start..] {
+            out.push_str(l);
+            out.push('\n');
+        }
+    }
+    out
+}
+
+/// Writes, into the test folder of `g`, the shipped default graph (as
+/// `sge run --print-graph` prints it) with one change: the core gets a
+/// learner config of 1 s actions and 0.5 s pauses (`fast.toml`), so that a
+/// 30 s run holds about 18 actions instead of 6. Returns the graph's path.
+///
+/// # Panics
+/// If `sge` cannot print the graph or the core's line is not found.
+pub fn fast_default_graph(g: &graph::Graph) -> std::path::PathBuf {
+    let sge = build::bin("sge-tools", "sge");
+    let out = std::process::Command::new(&sge)
+        .args(["run", "--print-graph"])
+        .output()
+        .expect("sge run --print-graph");
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).expect("UTF-8 graph");
+    let fast = g.path("fast.toml");
+    std::fs::write(&fast, "action_seconds = 1.0\nready_pause_s = 0.5\n").expect("write fast.toml");
+    let core_args = r#""--checkpoint", "{checkpoint}"]"#;
+    assert_eq!(
+        text.matches(core_args).count(),
+        1,
+        "the core's args changed:\n{text}"
+    );
+    let text = text.replace(
+        core_args,
+        &format!(
+            r#""--checkpoint", "{{checkpoint}}", "--config", "{}"]"#,
+            fast.display()
+        ),
+    );
+    let path = g.path("graph.toml");
+    std::fs::write(&path, text).expect("write graph.toml");
+    path
+}

@@ -17,6 +17,7 @@ pub mod evaluation;
 pub mod experiment;
 pub mod glue;
 pub mod report;
+pub mod run;
 pub mod session;
 pub mod stats;
 pub mod summary;

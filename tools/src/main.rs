@@ -33,6 +33,9 @@ enum Condition {
 
 #[derive(Subcommand)]
 enum Command {
+    /// The multi-process runtime: start the service graph, supervise it, show progress, sum up.
+    // Owned by tools/src/run.rs (`sge run`); keep this variant and its match arm.
+    Run(sge_tools::run::cli::RunArgs),
     /// The paper's experiment: N SELF and N GUIDE sessions, post-evaluation, Table 2.
     Experiment {
         /// Sessions per condition.
@@ -107,6 +110,11 @@ enum Command {
 fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
+        Command::Run(args) => {
+            if !sge_tools::run::cli::command(&args)? {
+                std::process::exit(1);
+            }
+        }
         Command::Experiment {
             sessions,
             seed,

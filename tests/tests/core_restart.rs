@@ -1,0 +1,186 @@
+//! Fault injection: `sge-core` is SIGKILLed in the middle of a GUIDE run of
+//! the real graph; `sge run` restarts it, and the restarted core restores
+//! every task learned before the kill from its checkpoint.
+//! Wall time: about 20–40 s (until the first task is checkpointed, then
+//! about 5 s).
+
+use std::collections::BTreeMap;
+use std::time::{Duration, Instant};
+
+use sge_learner::checkpoint::TaskCheckpoint;
+use sge_learner::vocab::Vocabulary;
+use sge_tests::graph::Graph;
+use sge_tests::{build, procs, read_json, tail_logs};
+
+/// Task id → goal text (vocabulary-independent: a restored task's symbols
+/// are renumbered, its goal's text is not).
+fn goals(c: &TaskCheckpoint) -> BTreeMap<u32, String> {
+    let mut v = Vocabulary::default();
+    for w in &c.vocabulary {
+        v.intern(w);
+    }
+    c.tasks
+        .iter()
+        .map(|t| (t.id.0, t.goal.display(&v)))
+        .collect()
+}
+
+fn core_child(run_pid: u32) -> Option<u32> {
+    procs::children(run_pid)
+        .into_iter()
+        .find(|(_, comm)| comm == "sge-core")
+        .map(|(p, _)| p)
+}
+
+#[test]
+fn a_sigkilled_core_is_restarted_and_restores_every_task() {
+    build::ensure_built(build::GRAPH_PACKAGES);
+    let mut g = Graph::new("core_kill");
+    let (json, ckpt, run_dir) = (g.path("summary.json"), g.path("core.ckpt"), g.path("run"));
+    let bin_dir = build::profile_dir();
+    let graph = sge_tests::fast_default_graph(&g);
+    let sge = build::bin("sge-tools", "sge");
+    let prefix = g.prefix().to_string();
+    let run = g.spawn(
+        "run",
+        &sge,
+        &[
+            "run",
+            "--graph",
+            graph.to_str().unwrap(),
+            "--condition",
+            "guide",
+            "--seconds",
+            "120",
+            "--prefix",
+            &prefix,
+            "--vicon-port",
+            "0",
+            "--checkpoint",
+            ckpt.to_str().unwrap(),
+            "--json",
+            json.to_str().unwrap(),
+            "--run-dir",
+            run_dir.to_str().unwrap(),
+            "--bin-dir",
+            bin_dir.to_str().unwrap(),
+            "--no-build",
+        ],
+    );
+    let logs = |g: &Graph| format!("{}\n{}", g.log("run"), tail_logs(&run_dir, 20));
+
+    // Wait for learned tasks on disk.
+    let mut before: Option<TaskCheckpoint> = None;
+    let learned = procs::wait_until(Duration::from_secs(60), || {
+        before = TaskCheckpoint::load(&ckpt)
+            .ok()
+            .filter(|c| !c.tasks.is_empty());
+        before.is_some()
+    });
+    assert!(learned, "no task checkpointed in 60 s\n{}", logs(&g));
+    let first_core = core_child(run).expect("sge-core runs under sge run");
+    // The core writes its checkpoint on every task-set change: take the
+    // snapshot right before the kill (what is on disk is what survives).
+    let before = TaskCheckpoint::load(&ckpt).unwrap_or_else(|_| before.unwrap());
+    let before_goals = goals(&before);
+    assert!(procs::signal(first_core, libc::SIGKILL));
+    let killed_at = Instant::now();
+
+    // sge run restarts it (backoff 200 ms) ...
+    let mut second_core = None;
+    let restarted = procs::wait_until(Duration::from_secs(10), || {
+        second_core = core_child(run).filter(|&p| p != first_core);
+        second_core.is_some()
+    });
+    assert!(restarted, "sge-core was not restarted\n{}", logs(&g));
+    // ... and the new core restores the checkpoint.
+    let core_log = || std::fs::read_to_string(run_dir.join("core.log")).unwrap_or_default();
+    let restored = procs::wait_until(Duration::from_secs(10), || {
+        core_log().matches("restored checkpoint").count() >= 1
+    });
+    assert!(restored, "the restarted core did not restore\n{}", logs(&g));
+    let log = core_log();
+    let line = log
+        .lines()
+        .rfind(|l| l.contains("restored checkpoint"))
+        .unwrap_or_default();
+    let n: usize = line
+        .split("tasks=")
+        .nth(1)
+        .and_then(|t| t.split_whitespace().next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or(0);
+    eprintln!(
+        "core restart: {} tasks checkpointed before the kill, {n} restored",
+        before.tasks.len()
+    );
+    assert!(
+        n >= before.tasks.len(),
+        "restored {n} tasks, {} were checkpointed before the kill: {line}",
+        before.tasks.len()
+    );
+
+    // Let the restarted core work a little, then stop the run.
+    std::thread::sleep(Duration::from_secs(3));
+    g.signal("run", libc::SIGTERM);
+    let status = g
+        .wait("run", Duration::from_secs(15))
+        .expect("sge run stopped");
+    assert!(status.success(), "{status}\n{}", logs(&g));
+    assert!(killed_at.elapsed() < Duration::from_secs(40));
+
+    let s = read_json(&json);
+    let procs_json = s["processes"].as_array().cloned().unwrap_or_default();
+    let core = procs_json.iter().find(|p| p["name"] == "core").unwrap();
+    assert_eq!(core["restarts"], 1, "{s:#}");
+    assert_eq!(core["exits"][0]["signal"], 9);
+    assert_eq!(core["pids"][1], second_core.unwrap());
+    for p in &procs_json {
+        if p["name"] != "core" {
+            assert_eq!(
+                p["restarts"],
+                0,
+                "{} restarted too\n{}",
+                p["name"],
+                logs(&g)
+            );
+        }
+    }
+
+    // Every task of before the kill is in the final checkpoint with the same
+    // goal, or was generalized into one that is (R6.4).
+    let after = TaskCheckpoint::load(&ckpt).expect("final checkpoint");
+    let after_goals = goals(&after);
+    let mut replaced_by: BTreeMap<u32, u32> = BTreeMap::new();
+    for t in &after.tasks {
+        for f in &t.generalized_from {
+            replaced_by.insert(f.0, t.id.0);
+        }
+    }
+    for (id, goal) in &before_goals {
+        let mut cur = *id;
+        let mut hops = 0;
+        while !after_goals.contains_key(&cur) && hops < 64 {
+            match replaced_by.get(&cur) {
+                Some(&next) => cur = next,
+                None => break,
+            }
+            hops += 1;
+        }
+        assert!(
+            after_goals.contains_key(&cur),
+            "task #{id} ({goal}) was lost: final tasks {after_goals:#?}"
+        );
+        if cur == *id {
+            assert_eq!(&after_goals[id], goal, "task #{id} changed its goal");
+        }
+    }
+
+    // No process left, no file of the prefix left.
+    for p in &procs_json {
+        for pid in p["pids"].as_array().into_iter().flatten() {
+            assert!(!procs::is_live(pid.as_u64().unwrap_or(0) as u32));
+        }
+    }
+    assert!(sge_ipc::prefix_shm_files(g.prefix()).is_empty());
+}

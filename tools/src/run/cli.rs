@@ -1,0 +1,170 @@
+//! The `sge run` command line: [`RunArgs`] (clap) and [`command`], which
+//! `main` calls.
+//!
+//! # Examples
+//!
+//! ```
+//! use clap::Parser;
+//! use sge_tools::run::cli::RunArgs;
+//!
+//! #[derive(Parser)]
+//! struct Cli {
+//!     #[command(flatten)]
+//!     run: RunArgs,
+//! }
+//! let cli = Cli::parse_from(["sge", "--condition", "self", "--seconds", "30", "--prefix", "demo_"]);
+//! let opts = cli.run.options().unwrap();
+//! assert_eq!(opts.seconds, Some(30.0));
+//! assert_eq!(opts.prefix, "demo_");
+//! // The default graph, SELF: no teacher.
+//! assert!(opts.graph.processes_for(opts.condition).all(|p| p.name != "teacher"));
+//! ```
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use super::graph::{Condition, Graph, GraphLoadError, DEFAULT_GRAPH};
+use super::{default_prefix, iox, run, RunError, RunOptions, StopSignal, SummaryWriteError};
+
+/// The options of `sge run`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct RunArgs {
+    /// The process graph (TOML; default: the shipped tools/graph/default.toml).
+    #[arg(long)]
+    pub graph: Option<PathBuf>,
+    /// SELF (the robot alone) or GUIDE (with the simulated teacher).
+    #[arg(long, value_enum, default_value = "guide")]
+    pub condition: Condition,
+    /// Stop after this many seconds (default: run until Ctrl-C or SIGTERM).
+    #[arg(long)]
+    pub seconds: Option<f64>,
+    /// Write the run summary as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// The iceoryx2 prefix of every node (default: env SGE_IOX2_PREFIX, else sge_).
+    #[arg(long)]
+    pub prefix: Option<String>,
+    /// UDP port of the Vicon object stream, world → vicon (0: a free port).
+    #[arg(long, default_value_t = super::DEFAULT_VICON_PORT)]
+    pub vicon_port: u16,
+    /// The core's checkpoint file (default: a new one in the run folder, so
+    /// every run starts with a fresh learner; pass a path to resume).
+    #[arg(long)]
+    pub checkpoint: Option<PathBuf>,
+    /// Folder for process logs and the default checkpoint (default: a new
+    /// sge-run-<prefix><pid> folder in the temp folder).
+    #[arg(long)]
+    pub run_dir: Option<PathBuf>,
+    /// Where the service binaries are (default: next to this executable).
+    #[arg(long)]
+    pub bin_dir: Option<PathBuf>,
+    /// Never build missing service binaries; fail instead.
+    #[arg(long)]
+    pub no_build: bool,
+    /// No progress line on stderr.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Milliseconds between SIGTERM and SIGKILL at the stop.
+    #[arg(long, default_value_t = 3000)]
+    pub grace_ms: u64,
+    /// Print the iceoryx2 config file with which `iox2` sees this prefix, and exit.
+    #[arg(long)]
+    pub print_iox2_config: bool,
+    /// Print the default graph file, and exit.
+    #[arg(long)]
+    pub print_graph: bool,
+}
+
+/// Why `sge run` failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RunCommandError {
+    /// The graph file is unusable.
+    #[error(transparent)]
+    Graph(#[from] GraphLoadError),
+    /// The prefix is unusable.
+    #[error(transparent)]
+    Prefix(#[from] iox::PrefixError),
+    /// Signal handlers could not be installed.
+    #[error("cannot install the SIGINT/SIGTERM handlers: {0}")]
+    Signals(std::io::Error),
+    /// The run failed to start.
+    #[error(transparent)]
+    Run(#[from] RunError),
+    /// The summary could not be written.
+    #[error(transparent)]
+    Summary(#[from] SummaryWriteError),
+}
+
+impl RunArgs {
+    /// The [`RunOptions`] these arguments ask for.
+    ///
+    /// # Errors
+    /// [`RunCommandError::Graph`] if the graph file is unusable.
+    pub fn options(&self) -> Result<RunOptions, RunCommandError> {
+        let graph = match &self.graph {
+            Some(p) => Graph::load(p)?,
+            None => Graph::default_graph()?,
+        };
+        Ok(RunOptions {
+            seconds: self.seconds,
+            prefix: self.prefix.clone().unwrap_or_else(default_prefix),
+            vicon_port: self.vicon_port,
+            checkpoint: self.checkpoint.clone(),
+            run_dir: self.run_dir.clone(),
+            bin_dir: self.bin_dir.clone(),
+            build: !self.no_build,
+            progress: !self.quiet,
+            grace: Duration::from_millis(self.grace_ms),
+            ..RunOptions::new(graph, self.condition)
+        })
+    }
+}
+
+/// Runs `sge run`: prints the summary on stdout and writes `--json`.
+/// Returns `false` if a process used up its restarts (the exit code should
+/// then be non-zero).
+///
+/// # Errors
+/// [`RunCommandError`].
+pub fn command(args: &RunArgs) -> Result<bool, RunCommandError> {
+    let prefix = args.prefix.clone().unwrap_or_else(default_prefix);
+    if args.print_iox2_config {
+        print!("{}", iox::iox2_config_toml(&prefix)?);
+        return Ok(true);
+    }
+    if args.print_graph {
+        print!("{DEFAULT_GRAPH}");
+        return Ok(true);
+    }
+    let opts = args.options()?;
+    // iceoryx2's own log (e.g. "no config file loaded") would break the
+    // progress line; IOX2_LOG_LEVEL=info brings it back.
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+    let stop = StopSignal::install().map_err(RunCommandError::Signals)?;
+    if !args.quiet {
+        let until = match opts.seconds {
+            Some(s) => format!("for {s} s (Ctrl-C stops earlier)"),
+            None => "until Ctrl-C".into(),
+        };
+        eprintln!(
+            "sge run: condition {}, prefix {}, {until}",
+            opts.condition.name(),
+            opts.prefix
+        );
+    }
+    let summary = run(&opts, &stop)?;
+    print!("{}", summary.text());
+    if let Some(p) = &args.json {
+        summary.write_json(p)?;
+        println!("summary written to {}", p.display());
+    }
+    let failed = summary.failed_processes();
+    if !failed.is_empty() {
+        eprintln!(
+            "sge run: {} used up their restarts; see their logs in {}",
+            failed.join(", "),
+            summary.run_dir
+        );
+    }
+    Ok(failed.is_empty())
+}

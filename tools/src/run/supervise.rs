@@ -1,0 +1,873 @@
+//! The process supervisor of `sge run`: starts each process in its own
+//! process group, restarts crashed ones per policy with exponential backoff,
+//! and stops them all without leaving an orphan or a zombie.
+//!
+//! Knows nothing about iceoryx2: [`Supervisor::poll`] reports exits and
+//! restarts as [`Event`]s, and the caller cleans up after crashed nodes.
+//!
+//! # Stopping
+//! [`Supervisor::shutdown`] sends SIGTERM to every child's process group,
+//! waits up to the grace period for every group to empty, sends SIGKILL to
+//! the groups still there, and reaps every child. Each child also gets
+//! `PR_SET_PDEATHSIG = SIGTERM`, so even a SIGKILLed supervisor leaves no
+//! service running. Dropping a `Supervisor` without `shutdown` kills and
+//! reaps everything at once.
+//!
+//! # Examples
+//!
+//! ```
+//! use std::time::{Duration, Instant};
+//! use sge_tools::run::graph::{Backoff, RestartPolicy};
+//! use sge_tools::run::supervise::{Launch, Output, Supervisor};
+//!
+//! let launch = Launch {
+//!     name: "sleeper".into(),
+//!     program: "/bin/sh".into(),
+//!     args: vec!["-c".into(), "exec sleep 30".into()],
+//!     env: vec![],
+//!     restart: RestartPolicy::OnFailure,
+//!     max_restarts: 3,
+//!     backoff: Backoff {
+//!         base: Duration::from_millis(100),
+//!         max: Duration::from_secs(1),
+//!         stable_after: Duration::from_secs(10),
+//!     },
+//!     output: Output::Null,
+//! };
+//! let mut sup = Supervisor::start(vec![launch], &[]).unwrap();
+//! let pid = sup.pids()[0].1.unwrap();
+//! assert!(sup.poll(Instant::now()).is_empty()); // still running
+//! let report = sup.shutdown(Duration::from_secs(3));
+//! assert_eq!(report.terminated, ["sleeper"]);    // SIGTERM was enough
+//! // Reaped: the pid no longer exists.
+//! assert_eq!(unsafe { libc::kill(pid as i32, 0) }, -1);
+//! ```
+
+use std::fs::OpenOptions;
+use std::io::Write;
+use std::os::unix::process::{CommandExt, ExitStatusExt};
+use std::path::PathBuf;
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+
+use super::graph::{Backoff, RestartPolicy};
+
+/// Where a child's stdout and stderr go.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Output {
+    /// The supervisor's own stdout and stderr.
+    Inherit,
+    /// Discarded.
+    Null,
+    /// Appended to this file (both streams; a marker line per start).
+    File(PathBuf),
+}
+
+/// Everything needed to start (and restart) one process.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Launch {
+    /// The process's name in the graph.
+    pub name: String,
+    /// The executable.
+    pub program: PathBuf,
+    /// Arguments, substitutions applied.
+    pub args: Vec<String>,
+    /// Extra environment variables for this process.
+    pub env: Vec<(String, String)>,
+    /// When to restart it.
+    pub restart: RestartPolicy,
+    /// Restarts allowed in this run.
+    pub max_restarts: u32,
+    /// Delays between restarts.
+    pub backoff: Backoff,
+    /// Where its output goes.
+    pub output: Output,
+}
+
+/// How a process ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct ExitInfo {
+    /// The exit code, if it exited.
+    pub code: Option<i32>,
+    /// The signal that killed it, if one did.
+    pub signal: Option<i32>,
+    /// Exit code 0.
+    pub success: bool,
+}
+
+impl ExitInfo {
+    fn of(status: ExitStatus) -> Self {
+        Self {
+            code: status.code(),
+            signal: status.signal(),
+            success: status.success(),
+        }
+    }
+}
+
+impl std::fmt::Display for ExitInfo {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match (self.code, self.signal) {
+            (Some(c), _) => write!(f, "exit code {c}"),
+            (None, Some(9)) => write!(f, "killed by SIGKILL"),
+            (None, Some(15)) => write!(f, "killed by SIGTERM"),
+            (None, Some(6)) => write!(f, "killed by SIGABRT"),
+            (None, Some(11)) => write!(f, "killed by SIGSEGV"),
+            (None, Some(s)) => write!(f, "killed by signal {s}"),
+            (None, None) => write!(f, "unknown exit"),
+        }
+    }
+}
+
+/// Where one process is in its life.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum State {
+    /// Running.
+    Running,
+    /// Exited; will be started again at the given time.
+    Backoff(Instant),
+    /// Exited and not restarted (policy, or the run is stopping).
+    Exited(ExitInfo),
+    /// Exited and not restarted because `max_restarts` was used up.
+    GaveUp(ExitInfo),
+    /// Could not be started again (the spawn itself failed) and
+    /// `max_restarts` is used up.
+    SpawnFailed,
+    /// Was running (or waiting for a restart) until [`Supervisor::shutdown`]
+    /// stopped it; the exit status, if it was reaped.
+    Stopped(Option<ExitInfo>),
+}
+
+/// What [`Supervisor::poll`] observed.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Event {
+    /// A process exited; `restart_in` is the backoff delay if it will be
+    /// started again.
+    Exited {
+        /// The process.
+        name: String,
+        /// Its pid.
+        pid: u32,
+        /// How it ended.
+        exit: ExitInfo,
+        /// The delay before the restart, `None` if it stays down.
+        restart_in: Option<Duration>,
+    },
+    /// A process was started again.
+    Restarted {
+        /// The process.
+        name: String,
+        /// Its new pid.
+        pid: u32,
+        /// Restarts so far, this one included.
+        restarts: u32,
+    },
+    /// A restart failed at spawn time (counted as a restart).
+    RestartFailed {
+        /// The process.
+        name: String,
+        /// What went wrong.
+        error: String,
+    },
+    /// The process used up `max_restarts` and stays down.
+    GaveUp {
+        /// The process.
+        name: String,
+    },
+}
+
+/// Why the graph could not be started.
+#[derive(Debug, thiserror::Error)]
+pub enum SpawnError {
+    /// The operating system refused to start the process.
+    #[error("cannot start {name} ({program}): {source}")]
+    Spawn {
+        /// The process.
+        name: String,
+        /// The executable.
+        program: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The log file could not be opened.
+    #[error("cannot open the log file {path} for {name}: {source}")]
+    Log {
+        /// The process.
+        name: String,
+        /// The log file.
+        path: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+}
+
+/// What [`Supervisor::shutdown`] had to do.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
+pub struct ShutdownReport {
+    /// Processes that ended after SIGTERM within the grace period.
+    pub terminated: Vec<String>,
+    /// Processes (or their groups) that needed SIGKILL.
+    pub killed: Vec<String>,
+    /// Processes that were already down.
+    pub already_down: Vec<String>,
+}
+
+/// One process's record for the summary.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct ProcessRecord {
+    /// The process's name.
+    pub name: String,
+    /// The executable.
+    pub program: String,
+    /// Restarts performed.
+    pub restarts: u32,
+    /// Every exit before the shutdown, in order.
+    pub exits: Vec<ExitInfo>,
+    /// `running`, `stopped` (running until the shutdown stopped it),
+    /// `exited` (ended and not restarted by policy), `gave-up` or
+    /// `spawn-failed`.
+    pub final_state: &'static str,
+    /// Every pid it had, in order.
+    pub pids: Vec<u32>,
+}
+
+struct Supervised {
+    launch: Launch,
+    child: Option<Child>,
+    started_at: Instant,
+    state: State,
+    restarts: u32,
+    /// Consecutive quick exits (the backoff exponent).
+    streak: u32,
+    exits: Vec<ExitInfo>,
+    pids: Vec<u32>,
+}
+
+/// The running graph's processes.
+pub struct Supervisor {
+    procs: Vec<Supervised>,
+    base_env: Vec<(String, String)>,
+    parent: u32,
+}
+
+impl std::fmt::Debug for Supervisor {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Supervisor")
+            .field("pids", &self.pids())
+            .finish()
+    }
+}
+
+fn signal_group(pgid: u32, sig: i32) -> bool {
+    let Ok(pgid) = i32::try_from(pgid) else {
+        return false;
+    };
+    // SAFETY: kill has no memory-safety preconditions; a negative pid names
+    // the process group that the child leads (it was started with
+    // process_group(0)).
+    unsafe { libc::kill(-pgid, sig) == 0 }
+}
+
+/// Whether a process group still has a live member: a process in it that is
+/// not a zombie. (`kill(-pgid, 0)` counts zombies too, and orphaned zombies
+/// wait for init to reap them, which in some containers takes forever.)
+pub fn group_alive(pgid: u32) -> bool {
+    if !signal_group(pgid, 0) {
+        return false;
+    }
+    let Ok(dir) = std::fs::read_dir("/proc") else {
+        return true; // no /proc: trust kill()
+    };
+    dir.flatten().any(|e| {
+        let Some(pid) = e.file_name().to_str().and_then(|n| n.parse::<u32>().ok()) else {
+            return false;
+        };
+        let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
+            return false;
+        };
+        // "pid (comm) state ppid pgrp ..."; comm may contain anything, so
+        // split after the last ')'.
+        let Some((_, rest)) = stat.rsplit_once(')') else {
+            return false;
+        };
+        let mut f = rest.split_whitespace();
+        let state = f.next();
+        let pgrp = f.nth(1).and_then(|g| g.parse::<u32>().ok());
+        pgrp == Some(pgid) && !matches!(state, Some("Z" | "X"))
+    })
+}
+
+impl Supervisor {
+    /// Starts every process, in order. `base_env` goes to every child (e.g.
+    /// `SGE_IOX2_PREFIX`), then each process's own `env`.
+    ///
+    /// # Errors
+    /// [`SpawnError`] if a process cannot be started; the ones already
+    /// started are stopped and reaped before this returns.
+    pub fn start(launches: Vec<Launch>, base_env: &[(String, String)]) -> Result<Self, SpawnError> {
+        let mut sup = Self {
+            procs: Vec::with_capacity(launches.len()),
+            base_env: base_env.to_vec(),
+            parent: std::process::id(),
+        };
+        for launch in launches {
+            let child = sup.spawn(&launch, 0)?; // on error, Drop stops the others
+            let pid = child.id();
+            sup.procs.push(Supervised {
+                launch,
+                child: Some(child),
+                started_at: Instant::now(),
+                state: State::Running,
+                restarts: 0,
+                streak: 0,
+                exits: Vec::new(),
+                pids: vec![pid],
+            });
+        }
+        Ok(sup)
+    }
+
+    fn spawn(&self, launch: &Launch, restart: u32) -> Result<Child, SpawnError> {
+        let mut cmd = Command::new(&launch.program);
+        cmd.args(&launch.args)
+            .envs(self.base_env.iter().map(|(k, v)| (k, v)))
+            .envs(launch.env.iter().map(|(k, v)| (k, v)))
+            .stdin(Stdio::null())
+            // Its own process group: a terminal's Ctrl-C reaches only us, and
+            // we stop the child (and anything it started) as one group.
+            .process_group(0);
+        match &launch.output {
+            Output::Inherit => {}
+            Output::Null => {
+                cmd.stdout(Stdio::null()).stderr(Stdio::null());
+            }
+            Output::File(path) => {
+                let log_err = |source| SpawnError::Log {
+                    name: launch.name.clone(),
+                    path: path.display().to_string(),
+                    source,
+                };
+                let mut file = OpenOptions::new()
+                    .create(true)
+                    .append(true)
+                    .open(path)
+                    .map_err(log_err)?;
+                let _ = writeln!(
+                    file,
+                    "--- sge run: starting {} (start {}) ---",
+                    launch.name,
+                    restart + 1
+                );
+                let err = file.try_clone().map_err(log_err)?;
+                cmd.stdout(file).stderr(err);
+            }
+        }
+        let parent = self.parent;
+        // SAFETY: the closure runs in the forked child before exec and calls
+        // only async-signal-safe functions (prctl, getppid, _exit).
+        unsafe {
+            cmd.pre_exec(move || {
+                // If the supervisor dies (even by SIGKILL), the child gets
+                // SIGTERM and shuts down like on Ctrl-C.
+                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+                // The supervisor may have died before the prctl.
+                if libc::getppid() as u32 != parent {
+                    libc::_exit(0);
+                }
+                Ok(())
+            });
+        }
+        cmd.spawn().map_err(|source| SpawnError::Spawn {
+            name: launch.name.clone(),
+            program: launch.program.display().to_string(),
+            source,
+        })
+    }
+
+    /// Checks every child: records exits, schedules restarts per policy and
+    /// performs the ones whose backoff has passed. Call it a few times a
+    /// second.
+    pub fn poll(&mut self, now: Instant) -> Vec<Event> {
+        let mut events = Vec::new();
+        for i in 0..self.procs.len() {
+            let p = &mut self.procs[i];
+            let status = match (p.state, p.child.as_mut()) {
+                (State::Running, Some(child)) => match child.try_wait() {
+                    Ok(Some(status)) => Some(ExitInfo::of(status)),
+                    Ok(None) => None,
+                    // ECHILD cannot happen for our own child; treat as gone.
+                    Err(_) => Some(ExitInfo {
+                        code: None,
+                        signal: None,
+                        success: false,
+                    }),
+                },
+                _ => None,
+            };
+            if let Some(exit) = status {
+                let p = &mut self.procs[i];
+                let pid = p.child.take().map_or(0, |c| c.id());
+                // Anything the child left in its group goes with it.
+                signal_group(pid, libc::SIGKILL);
+                p.exits.push(exit);
+                let wants = p.launch.restart.restarts_after(exit.success);
+                let restart_in = if !wants {
+                    p.state = State::Exited(exit);
+                    None
+                } else if p.restarts >= p.launch.max_restarts {
+                    p.state = State::GaveUp(exit);
+                    None
+                } else {
+                    let ran = now.saturating_duration_since(p.started_at);
+                    p.streak = if ran >= p.launch.backoff.stable_after {
+                        1
+                    } else {
+                        p.streak + 1
+                    };
+                    let delay = p.launch.backoff.delay(p.streak);
+                    p.state = State::Backoff(now + delay);
+                    Some(delay)
+                };
+                events.push(Event::Exited {
+                    name: p.launch.name.clone(),
+                    pid,
+                    exit,
+                    restart_in,
+                });
+                if matches!(p.state, State::GaveUp(_)) {
+                    events.push(Event::GaveUp {
+                        name: p.launch.name.clone(),
+                    });
+                }
+            }
+            if let State::Backoff(at) = self.procs[i].state {
+                if now >= at {
+                    self.restart(i, now, &mut events);
+                }
+            }
+        }
+        events
+    }
+
+    fn restart(&mut self, i: usize, now: Instant, events: &mut Vec<Event>) {
+        let restarts = self.procs[i].restarts + 1;
+        let result = self.spawn(&self.procs[i].launch, restarts);
+        let p = &mut self.procs[i];
+        p.restarts = restarts;
+        match result {
+            Ok(child) => {
+                let pid = child.id();
+                p.child = Some(child);
+                p.pids.push(pid);
+                p.started_at = now;
+                p.state = State::Running;
+                events.push(Event::Restarted {
+                    name: p.launch.name.clone(),
+                    pid,
+                    restarts,
+                });
+            }
+            Err(e) => {
+                events.push(Event::RestartFailed {
+                    name: p.launch.name.clone(),
+                    error: e.to_string(),
+                });
+                if p.restarts >= p.launch.max_restarts {
+                    p.state = State::SpawnFailed;
+                    events.push(Event::GaveUp {
+                        name: p.launch.name.clone(),
+                    });
+                } else {
+                    p.streak += 1;
+                    p.state = State::Backoff(now + p.launch.backoff.delay(p.streak));
+                }
+            }
+        }
+    }
+
+    /// Each process's name and current pid (`None` while it is down).
+    pub fn pids(&self) -> Vec<(String, Option<u32>)> {
+        self.procs
+            .iter()
+            .map(|p| (p.launch.name.clone(), p.child.as_ref().map(Child::id)))
+            .collect()
+    }
+
+    /// Each process's name and state.
+    pub fn states(&self) -> Vec<(String, State)> {
+        self.procs
+            .iter()
+            .map(|p| (p.launch.name.clone(), p.state))
+            .collect()
+    }
+
+    /// Restarts per process, in graph order.
+    pub fn restarts(&self) -> Vec<(String, u32)> {
+        self.procs
+            .iter()
+            .map(|p| (p.launch.name.clone(), p.restarts))
+            .collect()
+    }
+
+    /// `true` when no process runs or waits for a restart.
+    pub fn all_down(&self) -> bool {
+        self.procs
+            .iter()
+            .all(|p| !matches!(p.state, State::Running | State::Backoff(_)))
+    }
+
+    /// The summary record of every process.
+    pub fn records(&self) -> Vec<ProcessRecord> {
+        self.procs
+            .iter()
+            .map(|p| ProcessRecord {
+                name: p.launch.name.clone(),
+                program: p.launch.program.display().to_string(),
+                restarts: p.restarts,
+                exits: p.exits.clone(),
+                final_state: match p.state {
+                    State::Running | State::Backoff(_) => "running",
+                    State::Stopped(_) => "stopped",
+                    State::Exited(_) => "exited",
+                    State::GaveUp(_) => "gave-up",
+                    State::SpawnFailed => "spawn-failed",
+                },
+                pids: p.pids.clone(),
+            })
+            .collect()
+    }
+
+    /// Stops every process: SIGTERM to each process group, up to `grace` for
+    /// all groups to empty, SIGKILL to the rest, then reaps every child. No
+    /// restart happens after this is called.
+    pub fn shutdown(&mut self, grace: Duration) -> ShutdownReport {
+        self.shutdown_unless(grace, || false)
+    }
+
+    /// [`Supervisor::shutdown`], but the grace period ends early as soon as
+    /// `hurry()` returns `true` (e.g. a second Ctrl-C).
+    pub fn shutdown_unless(&mut self, grace: Duration, hurry: impl Fn() -> bool) -> ShutdownReport {
+        let mut report = ShutdownReport::default();
+        // Pending restarts are cancelled.
+        for p in &mut self.procs {
+            if let State::Backoff(_) = p.state {
+                p.state = State::Stopped(None);
+            }
+        }
+        let mut live: Vec<usize> = Vec::new();
+        for (i, p) in self.procs.iter().enumerate() {
+            match &p.child {
+                Some(c) => {
+                    signal_group(c.id(), libc::SIGTERM);
+                    live.push(i);
+                }
+                None => report.already_down.push(p.launch.name.clone()),
+            }
+        }
+        // pgid of each live child; the group may outlive its leader.
+        let groups: Vec<(usize, u32)> = live
+            .iter()
+            .filter_map(|&i| self.procs[i].child.as_ref().map(|c| (i, c.id())))
+            .collect();
+        let deadline = Instant::now() + grace;
+        loop {
+            for &(i, _) in &groups {
+                let p = &mut self.procs[i];
+                if let Some(child) = p.child.as_mut() {
+                    if let Ok(Some(status)) = child.try_wait() {
+                        p.child = None;
+                        p.state = State::Stopped(Some(ExitInfo::of(status)));
+                    }
+                }
+            }
+            let remaining = groups
+                .iter()
+                .any(|&(i, pgid)| self.procs[i].child.is_some() || group_alive(pgid));
+            if !remaining || Instant::now() >= deadline || hurry() {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        for &(i, pgid) in &groups {
+            let p = &mut self.procs[i];
+            let needed_kill = p.child.is_some() || group_alive(pgid);
+            if needed_kill {
+                signal_group(pgid, libc::SIGKILL);
+                report.killed.push(p.launch.name.clone());
+            } else {
+                report.terminated.push(p.launch.name.clone());
+            }
+            if let Some(mut child) = p.child.take() {
+                // After SIGKILL this returns promptly; it reaps the zombie.
+                let _ = child.kill();
+                p.state = State::Stopped(child.wait().ok().map(ExitInfo::of));
+            }
+        }
+        // Killed grandchildren are reaped by init, a moment later: wait for
+        // their groups to empty (at most 1 s; SIGKILL cannot be refused).
+        let end = Instant::now() + Duration::from_secs(1);
+        while groups.iter().any(|&(_, g)| group_alive(g)) && Instant::now() < end {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        report
+    }
+}
+
+impl Drop for Supervisor {
+    fn drop(&mut self) {
+        if self.procs.iter().any(|p| p.child.is_some()) {
+            self.shutdown(Duration::ZERO);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sh(name: &str, script: &str, restart: RestartPolicy, max_restarts: u32) -> Launch {
+        Launch {
+            name: name.into(),
+            program: "/bin/sh".into(),
+            args: vec!["-c".into(), script.into()],
+            env: vec![],
+            restart,
+            max_restarts,
+            backoff: Backoff {
+                base: Duration::from_millis(50),
+                max: Duration::from_millis(200),
+                stable_after: Duration::from_secs(60),
+            },
+            output: Output::Null,
+        }
+    }
+
+    fn alive(pid: u32) -> bool {
+        // SAFETY: signal 0 only checks for existence.
+        unsafe { libc::kill(pid as i32, 0) == 0 }
+    }
+
+    /// Polls until `until` holds or `timeout` passes; returns every event.
+    fn poll_until(
+        sup: &mut Supervisor,
+        timeout: Duration,
+        mut until: impl FnMut(&Supervisor, &[Event]) -> bool,
+    ) -> Vec<Event> {
+        let end = Instant::now() + timeout;
+        let mut all = Vec::new();
+        while Instant::now() < end {
+            all.extend(sup.poll(Instant::now()));
+            if until(sup, &all) {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        all
+    }
+
+    #[test]
+    fn crashing_process_is_restarted_with_growing_backoff_then_given_up() {
+        let mut sup = Supervisor::start(
+            vec![sh("crash", "exit 1", RestartPolicy::OnFailure, 3)],
+            &[],
+        )
+        .unwrap();
+        let t0 = Instant::now();
+        let events = poll_until(&mut sup, Duration::from_secs(10), |s, _| s.all_down());
+        let delays: Vec<Duration> = events
+            .iter()
+            .filter_map(|e| match e {
+                Event::Exited { restart_in, .. } => Some(*restart_in),
+                _ => None,
+            })
+            .flatten()
+            .collect();
+        // 3 restarts: 50, 100, 200 ms; the 4th exit gives up.
+        assert_eq!(
+            delays,
+            [50, 100, 200].map(Duration::from_millis).to_vec(),
+            "{events:?}"
+        );
+        assert!(events.contains(&Event::GaveUp {
+            name: "crash".into()
+        }));
+        assert!(t0.elapsed() >= Duration::from_millis(350));
+        let rec = &sup.records()[0];
+        assert_eq!(rec.restarts, 3);
+        assert_eq!(rec.exits.len(), 4);
+        assert!(rec.exits.iter().all(|e| e.code == Some(1)));
+        assert_eq!(rec.final_state, "gave-up");
+        assert_eq!(rec.pids.len(), 4);
+        assert!(rec.pids.iter().all(|&p| !alive(p)), "every pid reaped");
+    }
+
+    #[test]
+    fn policy_decides_which_exits_restart() {
+        let mut sup = Supervisor::start(
+            vec![
+                sh("clean-never", "exit 0", RestartPolicy::Never, 5),
+                sh("fail-never", "exit 3", RestartPolicy::Never, 5),
+                sh("clean-onfail", "exit 0", RestartPolicy::OnFailure, 5),
+                sh("clean-always", "exit 0", RestartPolicy::Always, 2),
+            ],
+            &[],
+        )
+        .unwrap();
+        poll_until(&mut sup, Duration::from_secs(10), |s, _| s.all_down());
+        let r: Vec<(String, u32, &str)> = sup
+            .records()
+            .into_iter()
+            .map(|r| (r.name, r.restarts, r.final_state))
+            .collect();
+        assert_eq!(
+            r,
+            [
+                ("clean-never".into(), 0, "exited"),
+                ("fail-never".into(), 0, "exited"),
+                ("clean-onfail".into(), 0, "exited"),
+                ("clean-always".into(), 2, "gave-up"),
+            ]
+        );
+    }
+
+    #[test]
+    fn sigkilled_process_is_restarted_and_env_is_passed() {
+        let dir = tempdir();
+        let out = dir.join("env.txt");
+        let script = format!(
+            "echo \"$SGE_IOX2_PREFIX $EXTRA\" >> '{}'; exec sleep 30",
+            out.display()
+        );
+        let mut launch = sh("victim", &script, RestartPolicy::OnFailure, 5);
+        launch.env = vec![("EXTRA".into(), "x".into())];
+        let mut sup =
+            Supervisor::start(vec![launch], &[("SGE_IOX2_PREFIX".into(), "pfx_".into())]).unwrap();
+        let first = sup.pids()[0].1.unwrap();
+        std::thread::sleep(Duration::from_millis(100));
+        // SAFETY: plain kill of our own child.
+        unsafe { libc::kill(first as i32, libc::SIGKILL) };
+        let events = poll_until(&mut sup, Duration::from_secs(5), |_, ev| {
+            ev.iter().any(|e| matches!(e, Event::Restarted { .. }))
+        });
+        let exit = events
+            .iter()
+            .find_map(|e| match e {
+                Event::Exited { exit, .. } => Some(*exit),
+                _ => None,
+            })
+            .unwrap();
+        assert_eq!(exit.signal, Some(libc::SIGKILL), "{events:?}");
+        assert_eq!(exit.to_string(), "killed by SIGKILL");
+        let second = sup.pids()[0].1.unwrap();
+        assert_ne!(first, second);
+        assert!(alive(second));
+        std::thread::sleep(Duration::from_millis(100));
+        let report = sup.shutdown(Duration::from_secs(3));
+        assert_eq!(report.terminated, ["victim"]);
+        assert!(!alive(second));
+        let text = std::fs::read_to_string(&out).unwrap();
+        assert_eq!(text, "pfx_ x\npfx_ x\n");
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn shutdown_kills_sigterm_ignorers_and_their_children() {
+        // The shell ignores SIGTERM and starts a grandchild that does too.
+        let stubborn = sh(
+            "stubborn",
+            "trap '' TERM; sh -c \"trap '' TERM; sleep 30; true\" & sleep 30; true",
+            RestartPolicy::Always,
+            5,
+        );
+        let polite = sh("polite", "exec sleep 30", RestartPolicy::Always, 5);
+        let mut sup = Supervisor::start(vec![stubborn, polite], &[]).unwrap();
+        std::thread::sleep(Duration::from_millis(200));
+        let pids: Vec<u32> = sup.pids().iter().map(|p| p.1.unwrap()).collect();
+        let t0 = Instant::now();
+        let report = sup.shutdown(Duration::from_millis(500));
+        let took = t0.elapsed();
+        assert_eq!(report.killed, ["stubborn"]);
+        assert_eq!(report.terminated, ["polite"]);
+        assert!(took >= Duration::from_millis(500) && took < Duration::from_secs(3));
+        for pid in pids {
+            assert!(!alive(pid), "{pid} still exists");
+            assert!(!group_alive(pid), "group {pid} still has live members");
+        }
+        // No restart after shutdown.
+        assert!(sup
+            .poll(Instant::now() + Duration::from_secs(60))
+            .is_empty());
+        assert!(sup.all_down());
+    }
+
+    #[test]
+    fn drop_without_shutdown_leaves_no_process() {
+        let sup = Supervisor::start(
+            vec![sh("a", "exec sleep 30", RestartPolicy::Always, 1)],
+            &[],
+        )
+        .unwrap();
+        let pid = sup.pids()[0].1.unwrap();
+        drop(sup);
+        assert!(!alive(pid));
+    }
+
+    #[test]
+    fn failed_start_stops_the_processes_already_started() {
+        let dir = tempdir();
+        let pidfile = dir.join("pid");
+        let ok = sh(
+            "ok",
+            &format!("echo $$ > '{}'; exec sleep 30", pidfile.display()),
+            RestartPolicy::Always,
+            1,
+        );
+        let mut missing = sh("missing", "", RestartPolicy::Always, 1);
+        missing.program = "/nonexistent/sge-nothing".into();
+        let err = Supervisor::start(vec![ok, missing], &[]).unwrap_err();
+        assert!(err.to_string().contains("cannot start missing"), "{err}");
+        // The first one may not have written its pid before it was killed;
+        // if it did, that pid is gone.
+        if let Ok(text) = std::fs::read_to_string(&pidfile) {
+            if let Ok(pid) = text.trim().parse::<u32>() {
+                assert!(!alive(pid));
+            }
+        }
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn stable_run_resets_the_backoff() {
+        let mut l = sh("s", "sleep 0.3; exit 1", RestartPolicy::OnFailure, 5);
+        l.backoff.stable_after = Duration::from_millis(200);
+        let mut sup = Supervisor::start(vec![l], &[]).unwrap();
+        let events = poll_until(&mut sup, Duration::from_secs(5), |_, ev| {
+            ev.iter()
+                .filter(|e| matches!(e, Event::Exited { .. }))
+                .count()
+                >= 3
+        });
+        let delays: Vec<Option<Duration>> = events
+            .iter()
+            .filter_map(|e| match e {
+                Event::Exited { restart_in, .. } => Some(*restart_in),
+                _ => None,
+            })
+            .collect();
+        // Each run lasts 300 ms > 200 ms: always the base delay.
+        assert!(
+            delays.iter().all(|d| *d == Some(Duration::from_millis(50))),
+            "{delays:?}"
+        );
+    }
+
+    fn tempdir() -> PathBuf {
+        static N: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+        let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let d = std::env::temp_dir().join(format!("sge-sup-test-{}-{n}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+}
