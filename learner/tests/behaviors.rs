@@ -42,13 +42,7 @@ fn explore_picks_among_the_least_executed_actions() {
 fn a_pending_suggestion_is_done_first_then_the_robot_looks_to_the_human() {
     // R7.3, R8: "Try to Act-Y the Obj-Z" taken → look to the human after the action.
     let mut s = Session::new(explore_only(), 5);
-    s.leo.hear(
-        0.0,
-        Scaffold::SuggestAction {
-            action: "Turn".into(),
-        },
-    );
-    s.actions(1, |_, _, _| {});
+    s.suggest("Turn");
     assert_eq!(s.decisions[0].action, 1);
     assert!(s.decisions[0].suggested);
     let cues = s.cues();
@@ -166,13 +160,7 @@ fn a_label_names_the_latest_change_with_a_nod_and_creates_the_labelled_task() {
         ..explore_only()
     };
     let mut s = Session::new(cfg, 2);
-    s.leo.hear(
-        0.0,
-        Scaffold::SuggestAction {
-            action: "Toggle".into(),
-        },
-    );
-    s.actions(1, |_, _, _| {});
+    s.suggest("Toggle");
     assert!(s.world.lamp);
     s.leo.hear(
         s.now,
@@ -203,13 +191,7 @@ fn a_task_test_executes_the_labelled_task_and_reports_success() {
         ..explore_only()
     };
     let mut s = Session::new(cfg, 4);
-    s.leo.hear(
-        0.0,
-        Scaffold::SuggestAction {
-            action: "Toggle".into(),
-        },
-    );
-    s.actions(1, |_, _, _| {});
+    s.suggest("Toggle");
     s.leo.hear(
         s.now,
         Scaffold::Label {
@@ -217,13 +199,7 @@ fn a_task_test_executes_the_labelled_task_and_reports_success() {
         },
     );
     // Turn the lamp off again, so "bright" can be tested.
-    s.leo.hear(
-        s.now,
-        Scaffold::SuggestAction {
-            action: "Toggle".into(),
-        },
-    );
-    s.actions(1, |_, _, _| {});
+    s.suggest("Toggle");
     assert!(!s.world.lamp);
     s.leo.hear(
         s.now,
@@ -283,13 +259,7 @@ fn social_boost_changes_selection_frequencies() {
             ..LearnerConfig::default()
         };
         let mut s = Session::new(cfg, 99);
-        s.leo.hear(
-            0.0,
-            Scaffold::SuggestAction {
-                action: "Toggle".into(),
-            },
-        );
-        s.actions(1, |_, _, _| {});
+        s.suggest("Toggle");
         s.teach_label(&["bright"]);
         s.events.clear();
         s.actions(600, |leo, now, world| {
@@ -387,13 +357,7 @@ fn glance_to_human_during_an_unconfident_multi_step_execution() {
     };
     let mut s = Session::new(cfg, 4);
     let turn = |s: &mut Session| {
-        s.leo.hear(
-            s.now,
-            Scaffold::SuggestAction {
-                action: "Turn".into(),
-            },
-        );
-        s.actions(1, |_, _, _| {});
+        s.suggest("Turn");
     };
     // "two" = the dial at 2, taught on the change 1 → 2.
     turn(&mut s);
@@ -427,50 +391,29 @@ fn glance_to_human_during_an_unconfident_multi_step_execution() {
 #[test]
 fn feedback_during_an_action_shapes_the_executed_task() {
     // R9.2: ±w added to the reward of that experience for the task being executed.
-    fn run(feedback: Option<Polarity>) -> f64 {
+    // The value of Toggle with the lamp off after the same three actions, no feedback.
+    fn run() -> f64 {
         let cfg = LearnerConfig {
             novelty_enabled: false,
             p_terminate: 0.0,
             ..explore_only()
         };
         let mut s = Session::new(cfg, 4);
-        s.leo.hear(
-            0.0,
-            Scaffold::SuggestAction {
-                action: "Toggle".into(),
-            },
-        );
-        s.actions(1, |_, _, _| {});
+        s.suggest("Toggle");
         s.leo.hear(
             s.now,
             Scaffold::Label {
                 labels: vec!["bright".into()],
             },
         );
-        s.leo.hear(
-            s.now,
-            Scaffold::SuggestAction {
-                action: "Toggle".into(),
-            },
-        );
-        s.actions(1, |_, _, _| {});
+        s.suggest("Toggle");
         s.leo.hear(
             s.now,
             Scaffold::Test {
                 label: "bright".into(),
             },
         );
-        let mut said = false;
-        s.actions(1, |leo, now, _| {
-            if !leo.is_idle() && !said {
-                if let Some(p) = feedback {
-                    leo.hear(now, Scaffold::Feedback(p));
-                }
-                said = true;
-            }
-        });
-        // Feedback heard while the robot is still idle before acting is not
-        // "during the action"; feed it during by stepping manually:
+        s.actions(1, |_, _, _| {});
         let t = s
             .leo
             .tasks()
@@ -487,7 +430,7 @@ fn feedback_during_an_action_shapes_the_executed_task() {
             .0;
         s.leo.task_set().q(t, off).unwrap()[0]
     }
-    let base = run(None);
+    let base = run();
     // Drive the shaping through a decision directly: hear during action.
     let cfg = LearnerConfig {
         novelty_enabled: false,
@@ -495,26 +438,14 @@ fn feedback_during_an_action_shapes_the_executed_task() {
         ..explore_only()
     };
     let mut s = Session::new(cfg, 4);
-    s.leo.hear(
-        0.0,
-        Scaffold::SuggestAction {
-            action: "Toggle".into(),
-        },
-    );
-    s.actions(1, |_, _, _| {});
+    s.suggest("Toggle");
     s.leo.hear(
         s.now,
         Scaffold::Label {
             labels: vec!["bright".into()],
         },
     );
-    s.leo.hear(
-        s.now,
-        Scaffold::SuggestAction {
-            action: "Toggle".into(),
-        },
-    );
-    s.actions(1, |_, _, _| {});
+    s.suggest("Toggle");
     s.leo.hear(
         s.now,
         Scaffold::Test {
@@ -553,7 +484,6 @@ fn feedback_during_an_action_shapes_the_executed_task() {
         .hear(s.now + 0.5, Scaffold::Feedback(Polarity::Negative));
     let task = s.leo.task_set().get(t).unwrap();
     assert_eq!((task.attempts, task.successes), (1, 0));
-    let _ = run(Some(Polarity::Positive));
 }
 
 #[test]
@@ -570,13 +500,7 @@ fn a_pre_label_names_the_next_change_the_teacher_confirms() {
             label: "bright".into(),
         },
     );
-    s.leo.hear(
-        0.0,
-        Scaffold::SuggestAction {
-            action: "Toggle".into(),
-        },
-    );
-    s.actions(1, |_, _, _| {});
+    s.suggest("Toggle");
     s.leo.hear(s.now, Scaffold::Feedback(Polarity::Positive));
     s.actions(1, |_, _, _| {});
     let t = s
@@ -686,21 +610,9 @@ fn mastery_drive_moves_toward_the_mean_confidence_of_relevant_tasks() {
         ..explore_only()
     };
     let mut s = Session::new(cfg, 4);
-    s.leo.hear(
-        0.0,
-        Scaffold::SuggestAction {
-            action: "Toggle".into(),
-        },
-    );
-    s.actions(1, |_, _, _| {});
+    s.suggest("Toggle");
     s.teach_label(&["bright"]);
-    s.leo.hear(
-        s.now,
-        Scaffold::SuggestAction {
-            action: "Toggle".into(),
-        },
-    );
-    s.actions(1, |_, _, _| {});
+    s.suggest("Toggle");
     s.leo.hear(
         s.now,
         Scaffold::Test {

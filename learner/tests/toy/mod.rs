@@ -119,6 +119,17 @@ impl Session {
         self.events.extend(self.leo.drain_events());
     }
 
+    /// Hears a suggestion of `action` and runs until one more action completed.
+    pub fn suggest(&mut self, action: &str) {
+        self.leo.hear(
+            self.now,
+            sge_learner::Scaffold::SuggestAction {
+                action: action.into(),
+            },
+        );
+        self.actions(1, |_, _, _| {});
+    }
+
     /// Hears `labels` and waits, suggesting the no-op `Wave`, until the
     /// Novelty behavior has attached every label (R7.4: a label raises
     /// Novelty's weight but does not force it).
