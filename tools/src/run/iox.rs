@@ -314,6 +314,49 @@ impl<T: std::fmt::Debug + ZeroCopySend + 'static> Topic<T> {
     }
 }
 
+/// A topic the monitor only counts.
+trait Counted {
+    fn try_open(&mut self, node: &Node<ipc::Service>);
+    fn count(&mut self) -> Result<(), MonitorError>;
+    fn service(&self) -> &'static str;
+    fn received(&self) -> u64;
+    fn connected(&self) -> bool;
+}
+
+impl<T: std::fmt::Debug + ZeroCopySend + 'static> Counted for Topic<T> {
+    fn try_open(&mut self, node: &Node<ipc::Service>) {
+        Topic::try_open(self, node);
+    }
+    fn count(&mut self) -> Result<(), MonitorError> {
+        self.drain(|_| {})
+    }
+    fn service(&self) -> &'static str {
+        Topic::service(self)
+    }
+    fn received(&self) -> u64 {
+        self.received
+    }
+    fn connected(&self) -> bool {
+        self.sub.is_some()
+    }
+}
+
+/// The fixed-size topics the monitor counts without reading them.
+fn counted_topics() -> Vec<Box<dyn Counted>> {
+    use sge_ipc::topic as t;
+    vec![
+        Box::new(Topic::new(t::MOCAP_FRAME)),
+        Box::new(Topic::new(t::CAMERA_DETECTIONS)),
+        Box::new(Topic::new(t::BELIEF_STATE)),
+        Box::new(Topic::new(t::MOTOR_COMMAND)),
+        Box::new(Topic::new(t::CORE_HEARTBEAT)),
+        Box::new(Topic::new(t::SIM_ACTUATION)),
+        Box::new(Topic::new(t::SIM_ACTUATION_DONE)),
+        Box::new(Topic::new(t::SIM_SOUND)),
+        Box::new(Topic::new(t::SPEECH_TEXT)),
+    ]
+}
+
 /// Why the monitor failed.
 #[derive(Debug, Clone, thiserror::Error)]
 pub enum MonitorError {
@@ -332,13 +375,18 @@ pub enum MonitorError {
 
 /// The supervisor's node (`sge-run`) with one subscriber on each of
 /// `sge/learner/event`, `sge/motor/status`, `sge/speech/utterance` and
-/// `sge/face/cue`, opened as soon as the services exist.
+/// `sge/face/cue` (read for the progress line), and one on every other
+/// fixed-size topic (counted only), opened as soon as the services exist.
+/// The camera frame topic is not subscribed (its subscriber slots are kept
+/// for the frame's real consumers); `sge/camera/detections` counts one
+/// sample per processed frame.
 pub struct Monitor {
     node: Node<ipc::Service>,
     events: Topic<LearnerEvent>,
     status: Topic<MotorStatus>,
     utterances: Topic<Utterance>,
     cues: Topic<FaceCue>,
+    counted: Vec<Box<dyn Counted>>,
     last_open: Option<Instant>,
 }
 
@@ -369,6 +417,7 @@ impl Monitor {
             status: Topic::new(sge_ipc::topic::MOTOR_STATUS),
             utterances: Topic::new(sge_ipc::topic::SPEECH_UTTERANCE),
             cues: Topic::new(sge_ipc::topic::FACE_CUE),
+            counted: counted_topics(),
             last_open: None,
         };
         m.open_missing();
@@ -381,6 +430,9 @@ impl Monitor {
         self.status.try_open(&self.node);
         self.utterances.try_open(&self.node);
         self.cues.try_open(&self.node);
+        for c in &mut self.counted {
+            c.try_open(&self.node);
+        }
     }
 
     /// Retries the subscribers that could not be created (at most every
@@ -400,17 +452,22 @@ impl Monitor {
         self.status.drain(|s| progress.motor_status(s))?;
         self.utterances.drain(|u| progress.utterance(u))?;
         self.cues.drain(|c| progress.face_cue(c))?;
+        for c in &mut self.counted {
+            c.count()?;
+        }
         Ok(())
     }
 
     /// Samples received per topic.
     pub fn samples(&self) -> Vec<(&'static str, u64)> {
-        vec![
+        let mut v = vec![
             (self.events.service(), self.events.received),
             (self.status.service(), self.status.received),
             (self.utterances.service(), self.utterances.received),
             (self.cues.service(), self.cues.received),
-        ]
+        ];
+        v.extend(self.counted.iter().map(|c| (c.service(), c.received())));
+        v
     }
 
     /// The topics not (yet) connected.
@@ -428,6 +485,12 @@ impl Monitor {
         if self.cues.sub.is_none() {
             v.push(self.cues.service());
         }
+        v.extend(
+            self.counted
+                .iter()
+                .filter(|c| !c.connected())
+                .map(|c| c.service()),
+        );
         v
     }
 }
