@@ -8,8 +8,9 @@
 //! 2) are chosen deterministically, spread evenly over the candidates sorted by
 //! (distance, description). A task set reaches the goal from a state when an
 //! agent using only its tasks gets there: in each state it executes the
-//! greedy action of the task related to the goal (R10.4) that is relevant
-//! there and has the highest value there (then the most confident), up to
+//! action with the highest value among the tasks related to the goal (R10.4)
+//! that are relevant there (then the most confident task), never repeating an
+//! action already tried in the same state (it changed nothing), up to
 //! `max_actions`.
 //!
 //! # Examples
@@ -148,6 +149,7 @@ pub fn evaluate(
         let mut obs = Vec::new();
         let mut now = 1e9; // after the session: beliefs are refreshed at once
         let mut reached = None;
+        let mut tried: Vec<(sge_learner::state::StateId, usize)> = Vec::new();
         for step in 0..=max_actions {
             world.observe_into(&mut obs);
             leo.perceive(now, &glue::readings(&obs));
@@ -160,26 +162,38 @@ pub fn evaluate(
             }
             let s = leo.current_state();
             let tasks = leo.task_set();
-            // The related, relevant task with the highest value here (ties: confidence, then the older task).
-            let value = |id| {
-                tasks.q(id, s).map_or(f64::NEG_INFINITY, |q| {
-                    q.iter().copied().fold(f64::NEG_INFINITY, f64::max)
-                })
-            };
-            let best = tasks
+            // Over the related tasks relevant here, the action with the
+            // highest value (ties: the more confident task, then the older
+            // one, then the lower action index), leaving out actions already
+            // tried in this very state: they changed nothing.
+            let mut best: Option<(f64, f64, std::cmp::Reverse<u32>, std::cmp::Reverse<usize>)> =
+                None;
+            for t in tasks
                 .tasks()
                 .iter()
-                .filter(|t| glue::related(spec, &leo, t, goal) && tasks.relevant(t.id, s))
-                .max_by(|a, b| {
-                    value(a.id)
-                        .total_cmp(&value(b.id))
-                        .then(a.confidence().total_cmp(&b.confidence()))
-                        .then(b.id.cmp(&a.id))
-                })
-                .map(|t| t.id);
-            let Some(a) = best.and_then(|t| leo.greedy_action(t, s)) else {
+                .filter(|t| glue::related(spec, &leo, t, goal))
+            {
+                let Some(q) = tasks.q(t.id, s) else { continue };
+                for (a, v) in q.iter().enumerate() {
+                    if tried.contains(&(s, a)) {
+                        continue;
+                    }
+                    let key = (
+                        *v,
+                        t.confidence(),
+                        std::cmp::Reverse(t.id.0),
+                        std::cmp::Reverse(a),
+                    );
+                    if best.is_none_or(|b| key.partial_cmp(&b) == Some(std::cmp::Ordering::Greater))
+                    {
+                        best = Some(key);
+                    }
+                }
+            }
+            let Some((_, _, _, std::cmp::Reverse(a))) = best else {
                 break;
             };
+            tried.push((s, a));
             world.apply_index(a)?;
             now += 1.0;
         }
