@@ -13,9 +13,13 @@
 //! assert!(out.log.actions.len() >= 13); // 60 s at 3 s per action + 1.5 s pause
 //! ```
 
+pub mod diag_camera;
+pub mod diag_speech;
+pub mod diag_vicon;
 pub mod evaluation;
 pub mod experiment;
 pub mod glue;
+pub mod mock;
 pub mod report;
 pub mod run;
 pub mod session;

@@ -36,6 +36,14 @@ enum Command {
     /// The multi-process runtime: start the service graph, supervise it, show progress, sum up.
     // Owned by tools/src/run.rs (`sge run`); keep this variant and its match arm.
     Run(sge_tools::run::cli::RunArgs),
+    /// Mock sensor publishers with one misbehaviour each (docs/ingest.md; tools/src/mock.rs).
+    Mock(sge_tools::mock::MockArgs),
+    /// Vicon diagnostics: `sge vicon listen` (tools/src/diag_vicon.rs).
+    Vicon(sge_tools::diag_vicon::ViconCli),
+    /// Camera diagnostics: `sge camera probe` (tools/src/diag_camera.rs).
+    Camera(sge_tools::diag_camera::CameraCli),
+    /// Speech diagnostics: recognize a WAV with CMU Sphinx, speak text with espeak-ng (docs/speech.md).
+    Speech(sge_tools::diag_speech::SpeechDiagArgs),
     /// The paper's experiment: N SELF and N GUIDE sessions, post-evaluation, Table 2.
     Experiment {
         /// Sessions per condition.
@@ -115,6 +123,10 @@ fn main() -> Result<()> {
                 std::process::exit(1);
             }
         }
+        Command::Mock(args) => sge_tools::mock::command(&args)?,
+        Command::Vicon(args) => sge_tools::diag_vicon::command(&args)?,
+        Command::Camera(args) => sge_tools::diag_camera::command(&args)?,
+        Command::Speech(args) => sge_tools::diag_speech::command(&args)?,
         Command::Experiment {
             sessions,
             seed,

@@ -864,7 +864,8 @@ impl Grammar {
              <task_label> = look [<robot>] <its> <label> {more};\n\
              <more_label> = (and [<its>] | <its>) <label>;\n\
              <task_test> = [<robot>] try to make it <goal>;\n\
-             <pre_label> = ([<robot>] [now] | now <robot>) (let's | let us) make it <goal>;\n\
+             <pre_label> = [<robot>] <lets> make it <goal> | [<robot>] now <lets> make it <goal> | now <robot> <lets> make it <goal>;\n\
+             <lets> = let's | let us;\n\
              <query> = [<robot>] is it <label>;\n\
              <feedback> = good <robot> | good job | well done | no | not quite;\n"
         )

@@ -31,8 +31,11 @@
 //!
 //! The Vicon Tracker **UDP Object Stream**: its packet format, a pure
 //! parser and encoder ([`parse`], [`encode`]), a stateful receiver
-//! ([`ViconReceiver`]: frame order, gaps, rate, error counts) and a plain
-//! `std` UDP socket wrapper ([`ViconUdpSource`]).
+//! ([`ViconReceiver`]: frame order, gaps, rate, error counts), a plain
+//! `std` UDP socket wrapper ([`ViconUdpSource`]), packet files for recording
+//! and replaying datagrams ([`record`]) and deliberately malformed datagrams
+//! for fault-injection tests ([`faults`]). `docs/ingest.md` describes the
+//! format, the error kinds and the tools built on them.
 //!
 //! # The format
 //!
@@ -70,7 +73,9 @@
 //! - Parsing never panics and never allocates: [`ViconPacket`] is a
 //!   fixed-size value.
 
+pub mod faults;
 mod receiver;
+pub mod record;
 mod udp;
 
 #[cfg(test)]

@@ -382,3 +382,261 @@ proptest! {
         prop_assert_eq!(e.kind_name(), ViconParseError::KIND_NAMES[expect]);
     }
 }
+
+// ---- packet files (record.rs) ----
+
+mod packet_files {
+    use super::super::record::*;
+    use super::*;
+
+    fn sample_file(n: u32) -> (Vec<u8>, Vec<RecordedPacket>) {
+        let mut file = Vec::new();
+        let mut w = PacketWriter::new(&mut file).unwrap();
+        let mut expect = Vec::new();
+        for i in 0..n {
+            // Valid packets and deliberately broken ones: both are stored as is.
+            let mut bytes = encode(&packet(i + 1, &["button", "lid"]));
+            if i % 3 == 2 {
+                bytes.truncate(17);
+            }
+            let offset_ns = u64::from(i) * 10_000_000;
+            w.write_packet(offset_ns, &bytes).unwrap();
+            expect.push(RecordedPacket { offset_ns, bytes });
+        }
+        assert_eq!(w.packets(), u64::from(n));
+        w.finish().unwrap();
+        (file, expect)
+    }
+
+    #[test]
+    fn a_packet_file_round_trips() {
+        let (file, expect) = sample_file(50);
+        assert_eq!(&file[..8], b"SGEVPKT\0");
+        assert_eq!(&file[8..12], &1u32.to_le_bytes());
+        let got: Vec<_> = PacketReader::new(&file[..])
+            .unwrap()
+            .collect::<Result<_, _>>()
+            .unwrap();
+        assert_eq!(got, expect);
+        // An empty recording is a header only.
+        let mut empty = Vec::new();
+        PacketWriter::new(&mut empty).unwrap().finish().unwrap();
+        assert_eq!(empty.len(), PACKET_FILE_HEADER_LEN);
+        assert_eq!(PacketReader::new(&empty[..]).unwrap().count(), 0);
+    }
+
+    #[test]
+    fn a_packet_file_round_trips_through_the_file_system() {
+        let dir = std::env::temp_dir().join(format!("sge-vicon-pkt-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("rec.sgevpkt");
+        let (bytes, expect) = sample_file(7);
+        std::fs::write(&path, &bytes).unwrap();
+        let f = std::io::BufReader::new(std::fs::File::open(&path).unwrap());
+        let got: Vec<_> = PacketReader::new(f).unwrap().map(|r| r.unwrap()).collect();
+        assert_eq!(got, expect);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn broken_packet_files_say_what_is_wrong() {
+        let (file, _) = sample_file(3);
+        assert!(matches!(
+            PacketReader::new(&file[..5]),
+            Err(PacketFileError::TruncatedHeader { got: 5 })
+        ));
+        let mut bad = file.clone();
+        bad[0] = b'X';
+        let e = PacketReader::new(&bad[..]).unwrap_err();
+        assert!(matches!(e, PacketFileError::BadMagic { .. }));
+        assert!(e.to_string().contains("not a Vicon packet file"), "{e}");
+        let mut bad = file.clone();
+        bad[8] = 2;
+        assert!(matches!(
+            PacketReader::new(&bad[..]),
+            Err(PacketFileError::UnsupportedVersion {
+                found: 2,
+                supported: 1
+            })
+        ));
+        // Cut inside the last record: two good records, then the error.
+        let cut = &file[..file.len() - 3];
+        let got: Vec<_> = PacketReader::new(cut).unwrap().collect();
+        assert_eq!(got.len(), 3);
+        assert!(got[0].is_ok() && got[1].is_ok());
+        match &got[2] {
+            Err(PacketFileError::TruncatedRecord {
+                index: 2,
+                missing: 3,
+                ..
+            }) => {}
+            other => panic!("{other:?}"),
+        }
+        // Cut inside a record header.
+        let first_len = PACKET_FILE_HEADER_LEN + RECORD_HEADER_LEN + 155;
+        let got: Vec<_> = PacketReader::new(&file[..first_len + 4]).unwrap().collect();
+        assert!(matches!(
+            got[1],
+            Err(PacketFileError::TruncatedRecord {
+                index: 1,
+                missing: 8,
+                ..
+            })
+        ));
+        // A corrupt length.
+        let mut bad = file.clone();
+        bad[PACKET_FILE_HEADER_LEN + 8..PACKET_FILE_HEADER_LEN + 12]
+            .copy_from_slice(&u32::MAX.to_le_bytes());
+        let got: Vec<_> = PacketReader::new(&bad[..]).unwrap().collect();
+        assert!(matches!(
+            got[0],
+            Err(PacketFileError::TooLong { index: 0, .. })
+        ));
+        // Time going backwards.
+        let mut f = Vec::new();
+        let mut w = PacketWriter::new(&mut f).unwrap();
+        w.write_packet(5, b"x").unwrap();
+        assert!(matches!(
+            w.write_packet(4, b"y"),
+            Err(PacketWriteError::OffsetBackwards { .. })
+        ));
+        assert!(matches!(
+            w.write_packet(6, &vec![0u8; 70_000]),
+            Err(PacketWriteError::TooLong { len: 70_000 })
+        ));
+    }
+
+    #[test]
+    fn record_and_replay_over_loopback() {
+        let rx = ViconUdpSource::bind(
+            "127.0.0.1:0".parse().unwrap(),
+            std::time::Duration::from_millis(20),
+        )
+        .unwrap();
+        let to = rx.local_addr().unwrap();
+        let (file, expect) = sample_file(20);
+        let sender = std::thread::spawn(move || {
+            let sock = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+            // Give the recorder a moment, then replay at 10× (20 packets, ~20 ms).
+            std::thread::sleep(std::time::Duration::from_millis(50));
+            replay(
+                PacketReader::new(&file[..]).unwrap(),
+                &sock,
+                to,
+                10.0,
+                &|| false,
+            )
+            .unwrap()
+        });
+        let mut out = Vec::new();
+        let mut w = PacketWriter::new(&mut out).unwrap();
+        let stats = record(&rx, &mut w, std::time::Duration::from_millis(600), &|| {
+            false
+        })
+        .unwrap();
+        w.finish().unwrap();
+        let sent = sender.join().unwrap();
+        assert_eq!(sent.packets, 20);
+        assert!(sent.elapsed_s >= 0.015, "{sent:?}");
+        assert_eq!(stats.packets, 20);
+        let got: Vec<_> = PacketReader::new(&out[..])
+            .unwrap()
+            .map(|r| r.unwrap())
+            .collect();
+        for (g, e) in got.iter().zip(&expect) {
+            assert_eq!(g.bytes, e.bytes);
+        }
+        assert_eq!(got[0].offset_ns, 0);
+        // 19 gaps of 1 ms at 10× speed: at least ~15 ms in total.
+        assert!(got[19].offset_ns >= 15_000_000, "{}", got[19].offset_ns);
+    }
+}
+
+// ---- fault injection (faults.rs) ----
+
+#[test]
+fn every_injected_malformation_is_its_own_kind() {
+    use super::faults::{malformed, Malformation};
+    let good = packet(100, &["button", "lid", "slider"]);
+    for m in Malformation::ALL {
+        assert_eq!(Malformation::from_cli_name(m.cli_name()), Some(m));
+        for variant in 0..200 {
+            let mut rx = ViconReceiver::new();
+            rx.receive(&encode(&good), 0).unwrap();
+            let e = rx
+                .receive(&malformed(m, &good, variant), 1)
+                .expect_err("malformed");
+            assert_eq!(
+                e.kind_name(),
+                m.kind_name(),
+                "{m:?} variant {variant}: {e:?}"
+            );
+            assert_eq!(rx.stats().errors.get(m.kind_name()), Some(1));
+            // The next good frame is still accepted.
+            let next = packet(101, &["button"]);
+            rx.receive(&encode(&next), 2).unwrap();
+        }
+    }
+}
+
+proptest! {
+    /// A stream of arbitrary datagrams: every one is either accepted or
+    /// counted as exactly one error.
+    #[test]
+    fn receiver_counts_add_up(
+        stream in prop::collection::vec(
+            prop_oneof![
+                prop::collection::vec(any::<u8>(), 0..200),
+                packet_strategy().prop_map(|p| encode(&p)),
+            ],
+            0..40,
+        )
+    ) {
+        let mut rx = ViconReceiver::new();
+        let mut ok = 0u64;
+        for (i, d) in stream.iter().enumerate() {
+            if rx.receive(d, i as u64 * 1_000).is_ok() {
+                ok += 1;
+            }
+        }
+        let s = rx.stats();
+        prop_assert_eq!(s.datagrams, stream.len() as u64);
+        prop_assert_eq!(s.accepted, ok);
+        prop_assert_eq!(s.accepted + s.errors.total(), s.datagrams);
+    }
+}
+
+/// Parse throughput (a figure for docs/ingest.md, not a check):
+/// `cargo test -p sge-hal --release --lib -- --ignored parse_throughput --nocapture`.
+#[test]
+#[ignore = "a measurement; run explicitly in release"]
+fn parse_throughput() {
+    let b = encode(&super::faults::sample_packet(1));
+    let n = 2_000_000u32;
+    let start = std::time::Instant::now();
+    let mut objects = 0usize;
+    for i in 0..n {
+        let mut d = b.clone();
+        d[..4].copy_from_slice(&i.to_le_bytes());
+        objects += parse(std::hint::black_box(&d)).unwrap().objects().len();
+    }
+    let s = start.elapsed().as_secs_f64();
+    let mut rx = ViconReceiver::new();
+    let start = std::time::Instant::now();
+    let mut d = b.clone();
+    for i in 0..n {
+        d[..4].copy_from_slice(&(i + 1).to_le_bytes());
+        rx.receive(std::hint::black_box(&d), u64::from(i) * 1_000_000)
+            .unwrap();
+    }
+    let r = start.elapsed().as_secs_f64();
+    eprintln!(
+        "parse: {:.2} M datagrams/s ({} B, 4 objects; {:.0} ns each, {objects} objects); \
+         receiver: {:.2} M datagrams/s ({:.0} ns each)",
+        f64::from(n) / s / 1e6,
+        b.len(),
+        s / f64::from(n) * 1e9,
+        f64::from(n) / r / 1e6,
+        r / f64::from(n) * 1e9
+    );
+}

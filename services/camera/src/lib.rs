@@ -18,7 +18,13 @@
 //! 4. sends the loaned frame (subscribers map the same pages: no further
 //!    copy), then the detections, both with the raw frame's `born_at_ns`.
 //!
-//! `--source v4l` is a later issue; this build says so.
+//! With `--source v4l` (cargo feature `v4l`; without it the option is a
+//! clear error) frames come from a V4L2 device (`--device`, `--width`,
+//! `--height`, `--pixel-format yuyv|mjpeg`): for each frame the pipeline
+//! loans `width × height × 3` bytes, and the capture converts the driver's
+//! buffer (YUYV or MJPEG, [`convert`]) **into the loaned slice** — the one
+//! write, as with the simulator's copy — then detects and sends the same
+//! way.
 //!
 //! # Examples
 //!
@@ -38,6 +44,10 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod convert;
+#[cfg(feature = "v4l")]
+pub mod v4l_source;
+
 use std::time::Duration;
 
 use iceoryx2::prelude::*;
@@ -53,8 +63,17 @@ use sge_types::{CameraDetections, Detection, FixedStr};
 pub enum Source {
     /// The simulator's `sge/sim/camera_raw`.
     Sim,
-    /// A V4L2 device (not built yet).
+    /// A V4L2 device (cargo feature `v4l`).
     V4l,
+}
+
+/// The pixel format asked of a V4L2 device; both are converted to RGB8.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PixelFormat {
+    /// YUV 4:2:2 (`YUYV`), what every UVC webcam offers.
+    Yuyv,
+    /// Motion JPEG (`MJPG`), for large sizes at full rate.
+    Mjpeg,
 }
 
 /// Command-line arguments of `sge-camera`.
@@ -90,6 +109,12 @@ pub struct CameraArgs {
     /// `source_id` stamped into every sample header.
     #[arg(long, default_value_t = 0)]
     pub source_id: u32,
+    /// V4L2 device (`--source v4l`).
+    #[arg(long, default_value = "/dev/video0")]
+    pub device: std::path::PathBuf,
+    /// V4L2 pixel format (`--source v4l`).
+    #[arg(long, value_enum, default_value_t = PixelFormat::Yuyv)]
+    pub pixel_format: PixelFormat,
 }
 
 /// Parses `x,y,w,h`.
@@ -119,8 +144,11 @@ pub fn parse_region(s: &str) -> Result<Region, String> {
 #[derive(Debug, thiserror::Error)]
 pub enum CameraError {
     /// `--source v4l` in a build without it.
-    #[error("--source v4l: this sge-camera was built without the v4l feature (V4L2 capture is not implemented yet); use --source sim")]
+    #[error("--source v4l: this sge-camera was built without the v4l feature; rebuild with `cargo build -p sge-camera --features v4l` (needs libclang: apt-get install libclang-dev) or use --source sim")]
     V4lNotBuilt,
+    /// The V4L2 device could not be opened.
+    #[error("camera device: {0}")]
+    Device(String),
     /// The prefix.
     #[error(transparent)]
     Prefix(#[from] sge_ipc::PrefixError),
@@ -184,12 +212,8 @@ impl CameraPipeline {
     /// Opens the ports on `node`.
     ///
     /// # Errors
-    /// [`CameraError::V4lNotBuilt`] for `--source v4l`, or the port that
-    /// failed.
+    /// The port that failed.
     pub fn new(node: &sge_ipc::IpcNode, args: &CameraArgs) -> Result<Self, CameraError> {
-        if args.source == Source::V4l {
-            return Err(CameraError::V4lNotBuilt);
-        }
         let initial = args.width as usize * args.height as usize * 3;
         Ok(Self {
             frames: FramePublisher::create(node, &topic::CAMERA_FRAME, initial, args.source_id)?,
@@ -214,6 +238,75 @@ impl CameraPipeline {
             self.last_log[kind] = now;
             tracing::warn!(counters = ?self.counters, "{msg}: {detail} (logged at most once per second)");
         }
+    }
+
+    /// Captures one frame from `source` **into a slice loaned from
+    /// `sge/camera/frame`** (the source converts straight into shared
+    /// memory), runs the detector on it and sends frame and detections.
+    /// `format` is what `source.open()` returned. `Ok(true)` if forwarded.
+    ///
+    /// # Errors
+    /// The source's read error (the loan is returned unsent).
+    pub fn capture(
+        &mut self,
+        source: &mut dyn sge_hal::camera::FrameSource,
+        format: sge_hal::camera::FrameFormat,
+    ) -> Result<bool, sge_hal::camera::FrameReadError> {
+        let len = format.frame_len();
+        if len as u64 > self.max_frame_bytes {
+            self.counters.oversized += 1;
+            let d = format!("{len} bytes > --max-frame-bytes {}", self.max_frame_bytes);
+            self.warn_limited(KIND_OVERSIZED, "oversized capture format", &d);
+            return Ok(false);
+        }
+        let loan = match self.frames.loan(len) {
+            Ok(l) => l,
+            Err(e) => {
+                self.counters.ipc_errors += 1;
+                self.warn_limited(KIND_IPC, "cannot loan a frame", &format!("{e:?}"));
+                return Ok(false);
+            }
+        };
+        // Initialise the loaned bytes (a memset, no copy), then the source
+        // writes the pixels in place.
+        let mut sample = loan.write_from_fn(|_| 0);
+        let info = source.read(sample.payload_mut())?;
+        let born = sge_ipc::now_ns();
+        self.counters.received += 1;
+        let (width, height, stride) = (format.width, format.height, format.stride());
+        let mut detections = CameraDetections::new(info.frame_number);
+        match self.detect(sample.payload(), width, height, stride) {
+            Ok(Some(d)) => {
+                self.counters.leds_found += 1;
+                let _ = detections.try_push(d);
+            }
+            Ok(None) => {}
+            Err(e) => {
+                self.counters.detect_errors += 1;
+                self.warn_limited(KIND_DETECT, "LED detection failed", &e);
+            }
+        }
+        let frame_info = FrameInfo {
+            width,
+            height,
+            stride: stride as u32,
+            pixel_format: PIXEL_FORMAT_RGB3,
+            frame_number: info.frame_number,
+        };
+        if let Err(e) = self.frames.send(sample, frame_info, born) {
+            self.counters.ipc_errors += 1;
+            self.warn_limited(KIND_IPC, "cannot send a frame", &e);
+            return Ok(false);
+        }
+        self.counters.forwarded += 1;
+        match self.detections.send_copy(detections, born) {
+            Ok(_) => self.counters.detection_samples += 1,
+            Err(e) => {
+                self.counters.ipc_errors += 1;
+                self.warn_limited(KIND_IPC, "cannot send detections", &e);
+            }
+        }
+        Ok(true)
     }
 
     /// Processes every raw frame available on `raw` now; returns how many
@@ -364,7 +457,7 @@ pub fn open_raw_subscriber(node: &sge_ipc::IpcNode) -> Result<FrameSubscriber, C
 /// [`CameraError`].
 pub fn run(args: &CameraArgs, stop: &dyn Fn() -> bool) -> Result<CameraCounters, CameraError> {
     if args.source == Source::V4l {
-        return Err(CameraError::V4lNotBuilt);
+        return run_v4l(args, stop);
     }
     let prefix = sge_ipc::Prefix::resolve(args.prefix.as_deref())?;
     let node = sge_ipc::node("sge-camera", &prefix.config())?;
@@ -404,5 +497,45 @@ pub fn run(args: &CameraArgs, stop: &dyn Fn() -> bool) -> Result<CameraCounters,
     }
     let counters = pipeline.counters();
     tracing::info!(?counters, "camera stopped");
+    Ok(counters)
+}
+
+/// `--source v4l` without the feature.
+#[cfg(not(feature = "v4l"))]
+fn run_v4l(_args: &CameraArgs, _stop: &dyn Fn() -> bool) -> Result<CameraCounters, CameraError> {
+    Err(CameraError::V4lNotBuilt)
+}
+
+/// `--source v4l`: node `sge-camera`, capture in a loop (the device's
+/// dequeue blocks until the next frame, at most 2 s), until SIGINT/SIGTERM
+/// or `stop()`.
+#[cfg(feature = "v4l")]
+fn run_v4l(args: &CameraArgs, stop: &dyn Fn() -> bool) -> Result<CameraCounters, CameraError> {
+    use sge_hal::camera::FrameSource;
+    let prefix = sge_ipc::Prefix::resolve(args.prefix.as_deref())?;
+    let node = sge_ipc::node("sge-camera", &prefix.config())?;
+    let mut camera =
+        v4l_source::V4lCamera::new(&args.device, args.width, args.height, args.pixel_format);
+    let format = camera
+        .open()
+        .map_err(|e| CameraError::Device(e.to_string()))?;
+    let mut pipeline = CameraPipeline::new(&node, args)?;
+    tracing::info!(prefix = %prefix, device = %args.device.display(), ?format, "camera ready (source: v4l)");
+    let mut read_errors = 0u64;
+    while !stop() && node.wait(Duration::ZERO).is_ok() {
+        if let Err(e) = pipeline.capture(&mut camera, format) {
+            read_errors += 1;
+            pipeline.warn_limited(KIND_IPC, "V4L2 capture failed", &e);
+            if read_errors > 10 && pipeline.counters.forwarded == 0 {
+                return Err(CameraError::Device(format!(
+                    "{}: no frame after {read_errors} tries: {e}",
+                    args.device.display()
+                )));
+            }
+        }
+    }
+    camera.close();
+    let counters = pipeline.counters();
+    tracing::info!(?counters, read_errors, "camera stopped");
     Ok(counters)
 }

@@ -249,6 +249,7 @@ fn bad_frames_are_counted_and_not_forwarded() {
     assert_eq!(n, 1, "a detections sample with no detections");
 }
 
+#[cfg(not(feature = "v4l"))]
 #[test]
 fn v4l_source_is_a_clear_error() {
     let args = CameraArgs::parse_from(["sge-camera", "--source", "v4l"]);

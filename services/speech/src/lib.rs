@@ -8,6 +8,16 @@
 //! not parse becomes a `DidNotParse` act carrying the text — never dropped
 //! (R9.1: the learner shows confusion). Counters by kind are logged at exit.
 //!
+//! The Sphinx backend (`--backend sphinx`, cargo feature `sphinx`): audio
+//! from `--audio` (`mic`, `-` for raw 16 kHz PCM on stdin, or a WAV file) is
+//! cut into utterances by PocketSphinx's voice activity detector and decoded
+//! against the JSGF generated from the same grammar (module `sphinx`); every
+//! hypothesis goes through the same [`Grammar::parse`] and is published the
+//! same way (out-of-grammar speech is rejected to `DidNotParse`). The text
+//! topic keeps working. [`audio`] reads and writes the audio, [`synth`]
+//! speaks text with espeak-ng for tests and the mock teacher. See
+//! docs/speech.md.
+//!
 //! # Examples
 //!
 //! ```
@@ -29,6 +39,11 @@
 //! assert_eq!(u.text, "Leo, dance!");
 //! ```
 #![deny(missing_docs)]
+
+pub mod audio;
+#[cfg(feature = "sphinx")]
+pub mod sphinx;
+pub mod synth;
 
 use std::io::{BufRead, IsTerminal};
 use std::path::PathBuf;
@@ -54,6 +69,16 @@ pub enum StdinMode {
     Off,
 }
 
+/// Where utterances come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Backend {
+    /// Text lines only (topic and stdin).
+    Text,
+    /// Audio through CMU Sphinx (`--audio`), plus the text topic. Needs the
+    /// `sphinx` cargo feature.
+    Sphinx,
+}
+
 /// Command-line arguments of `sge-speech`.
 #[derive(Debug, Clone, clap::Parser)]
 #[command(
@@ -76,6 +101,28 @@ pub struct SpeechArgs {
     /// `source_id` stamped into every sample header.
     #[arg(long, default_value_t = 0)]
     pub source_id: u32,
+    /// `text`: lines from the topic and stdin; `sphinx`: audio (`--audio`)
+    /// recognized by CMU Sphinx, plus the topic.
+    #[arg(long, value_enum, default_value_t = Backend::Text)]
+    pub backend: Backend,
+    /// Sphinx audio: `mic` (default microphone via `sox -d` or `arecord`),
+    /// `-` (raw 16 kHz mono s16le PCM on stdin), or a WAV file.
+    #[arg(long, default_value = "mic")]
+    pub audio: audio::AudioSource,
+    /// Sphinx model directory (with `en-us/` and `cmudict-en-us.dict`);
+    /// default env SGE_SPHINX_MODEL, else Debian's
+    /// /usr/share/pocketsphinx/model/en-us.
+    #[arg(long, value_name = "DIR")]
+    pub model: Option<PathBuf>,
+    /// Sphinx rejection threshold: per-frame score advantage of the free
+    /// phone search over the grammar above which speech is "did not parse".
+    /// Lower rejects more out-of-grammar speech and more real sentences
+    /// (docs/speech.md has the measured trade-off).
+    #[arg(long, default_value_t = 12.0)]
+    pub reject_margin: f64,
+    /// Sphinx: no rejection (every sound is forced onto a sentence).
+    #[arg(long)]
+    pub no_reject: bool,
 }
 
 /// Why the speech service could not start or stopped with an error.
@@ -102,6 +149,23 @@ pub enum SpeechError {
     /// The WaitSet.
     #[error("iceoryx2 WaitSet failed: {0}")]
     WaitSet(String),
+    /// `--backend sphinx` in a build without the feature.
+    #[error(
+        "this sge-speech was built without CMU Sphinx; rebuild with \
+         `cargo build -p sge-speech --features sphinx` (needs apt-get install \
+         libpocketsphinx-dev pocketsphinx-en-us), or use --backend text"
+    )]
+    SphinxNotBuilt,
+    /// The Sphinx model.
+    #[cfg(feature = "sphinx")]
+    #[error(transparent)]
+    SphinxModel(#[from] sphinx::SphinxModelError),
+    /// The Sphinx decoder.
+    #[error("cannot start CMU Sphinx: {0}")]
+    SphinxInit(String),
+    /// The audio source.
+    #[error(transparent)]
+    Audio(#[from] audio::AudioOpenError),
 }
 
 /// Counters of the speech service.
@@ -111,6 +175,8 @@ pub struct SpeechCounters {
     pub topic_lines: u64,
     /// Lines from stdin.
     pub stdin_lines: u64,
+    /// Utterances recognized from audio (Sphinx backend).
+    pub audio_utterances: u64,
     /// Utterances published, by `ScaffoldKind` value.
     pub by_kind: [u64; 9],
     /// Lines whose bytes were not valid UTF-8 (published as `DidNotParse`
@@ -232,6 +298,8 @@ pub enum LineSource {
     Topic,
     /// Standard input.
     Stdin,
+    /// The speech recognizer (Sphinx backend).
+    Audio,
 }
 
 impl SpeechService {
@@ -268,10 +336,10 @@ impl SpeechService {
         source: LineSource,
     ) -> ScaffoldKind {
         match raw_text.try_as_str() {
-            Ok(t) => self.handle_str(t, false, spoken_at_ns, source),
+            Ok(t) => self.handle_str(t, false, 1.0, spoken_at_ns, source),
             Err(_) => {
                 self.counters.bad_utf8 += 1;
-                self.handle_str(raw_text.as_str(), true, spoken_at_ns, source)
+                self.handle_str(raw_text.as_str(), true, 1.0, spoken_at_ns, source)
             }
         }
     }
@@ -283,19 +351,33 @@ impl SpeechService {
         spoken_at_ns: u64,
         source: LineSource,
     ) -> ScaffoldKind {
-        self.handle_str(text, false, spoken_at_ns, source)
+        self.handle_str(text, false, 1.0, spoken_at_ns, source)
+    }
+
+    /// Handles one recognized utterance (Sphinx backend): its text goes
+    /// through the same [`Grammar::parse`] as typed text; `confidence` is
+    /// the recognizer's.
+    pub fn handle_recognized(
+        &mut self,
+        text: &str,
+        confidence: f32,
+        spoken_at_ns: u64,
+    ) -> ScaffoldKind {
+        self.handle_str(text, false, confidence, spoken_at_ns, LineSource::Audio)
     }
 
     fn handle_str(
         &mut self,
         text: &str,
         force_did_not_parse: bool,
+        confidence: f32,
         spoken_at_ns: u64,
         source: LineSource,
     ) -> ScaffoldKind {
         match source {
             LineSource::Topic => self.counters.topic_lines += 1,
             LineSource::Stdin => self.counters.stdin_lines += 1,
+            LineSource::Audio => self.counters.audio_utterances += 1,
         }
         let now = sge_ipc::now_ns();
         let spoken = if spoken_at_ns == 0 { now } else { spoken_at_ns };
@@ -327,7 +409,7 @@ impl SpeechService {
         }
         let u = Utterance {
             spoken_at_ns: spoken,
-            confidence: 1.0,
+            confidence,
             act,
             text: fixed,
         };
@@ -381,10 +463,16 @@ pub fn run(args: &SpeechArgs, stop: &dyn Fn() -> bool) -> Result<SpeechCounters,
     let node = sge_ipc::node("sge-speech", &prefix.config())?;
     let mut service = SpeechService::new(&node, args)?;
     let text = Subscriber::create(&node, &topic::SPEECH_TEXT)?;
-    let read_stdin = match args.stdin {
-        StdinMode::On => true,
-        StdinMode::Off => false,
-        StdinMode::Auto => std::io::stdin().is_terminal(),
+    let audio_on_stdin = args.backend == Backend::Sphinx && args.audio == audio::AudioSource::Stdin;
+    let read_stdin = !audio_on_stdin
+        && match args.stdin {
+            StdinMode::On => true,
+            StdinMode::Off => false,
+            StdinMode::Auto => std::io::stdin().is_terminal(),
+        };
+    let mut recognized = match args.backend {
+        Backend::Text => None,
+        Backend::Sphinx => Some(start_recognizer(args)?),
     };
     let mut stdin = read_stdin.then(spawn_stdin_reader);
     tracing::info!(prefix = %prefix, stdin = read_stdin, "speech ready");
@@ -396,7 +484,11 @@ pub fn run(args: &SpeechArgs, stop: &dyn Fn() -> bool) -> Result<SpeechCounters,
         .map_err(|e| SpeechError::WaitSet(format!("{e:?}")))?;
     // Poll stdin's channel every 20 ms; otherwise wake on the topic or every
     // 100 ms to check `stop`.
-    let timeout = Duration::from_millis(if stdin.is_some() { 20 } else { 100 });
+    let timeout = Duration::from_millis(if stdin.is_some() || recognized.is_some() {
+        20
+    } else {
+        100
+    });
     let mut lines: Vec<(FixedStr<128>, u64)> = Vec::new();
     loop {
         if stop() {
@@ -435,10 +527,126 @@ pub fn run(args: &SpeechArgs, stop: &dyn Fn() -> bool) -> Result<SpeechCounters,
                 }
             }
         }
+        if let Some(rx) = &recognized {
+            loop {
+                match rx.try_recv() {
+                    Ok(r) => {
+                        service.handle_recognized(&r.text, r.confidence, r.spoken_at_ns);
+                    }
+                    Err(mpsc::TryRecvError::Empty) => break,
+                    Err(mpsc::TryRecvError::Disconnected) => {
+                        tracing::info!("audio ended; reading only sge/speech/text");
+                        recognized = None;
+                        break;
+                    }
+                }
+            }
+        }
     }
     let counters = service.counters();
     tracing::info!(?counters, "speech stopped");
     Ok(counters)
+}
+
+/// One utterance from the recognizer thread.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recognized {
+    /// The hypothesis (or the rejection text).
+    pub text: String,
+    /// The recognizer's confidence.
+    pub confidence: f32,
+    /// When the utterance started (CLOCK_MONOTONIC ns).
+    pub spoken_at_ns: u64,
+}
+
+/// Starts the Sphinx recognizer thread on `args.audio`; its utterances
+/// arrive on the returned channel (closed at the end of the audio).
+///
+/// # Errors
+/// [`SpeechError::SphinxNotBuilt`] without the `sphinx` feature; a missing
+/// model, a grammar word missing from the dictionary, or an audio source
+/// that cannot be opened.
+#[cfg(not(feature = "sphinx"))]
+pub fn start_recognizer(_args: &SpeechArgs) -> Result<mpsc::Receiver<Recognized>, SpeechError> {
+    Err(SpeechError::SphinxNotBuilt)
+}
+
+/// Starts the Sphinx recognizer thread on `args.audio`; its utterances
+/// arrive on the returned channel (closed at the end of the audio).
+///
+/// # Errors
+/// [`SpeechError::SphinxNotBuilt`] without the `sphinx` feature; a missing
+/// model, a grammar word missing from the dictionary, or an audio source
+/// that cannot be opened.
+#[cfg(feature = "sphinx")]
+pub fn start_recognizer(args: &SpeechArgs) -> Result<mpsc::Receiver<Recognized>, SpeechError> {
+    let model = sphinx::SphinxModel::locate(args.model.as_deref())?;
+    let spec = match &args.box_file {
+        Some(p) => BoxSpec::load(p)?,
+        None => BoxSpec::paper(),
+    };
+    let grammar = Grammar::from_box(&spec, &args.robot_name)?;
+    let options = sphinx::SphinxOptions {
+        reject_margin: (!args.no_reject).then_some(args.reject_margin),
+        ..sphinx::SphinxOptions::default()
+    };
+    let mut stream = audio::AudioStream::open(&args.audio)?;
+    let (tx, rx) = mpsc::channel();
+    let (ready_tx, ready_rx) = mpsc::channel::<Result<(), String>>();
+    let source = args.audio.clone();
+    std::thread::Builder::new()
+        .name("sge-speech-sphinx".into())
+        .spawn(move || {
+            // The decoder is not Send: it lives on this thread.
+            let mut recognizer = match sphinx::Recognizer::new(&grammar, &model, &options) {
+                Ok(r) => {
+                    let _ = ready_tx.send(Ok(()));
+                    r
+                }
+                Err(e) => {
+                    let _ = ready_tx.send(Err(e.to_string()));
+                    return;
+                }
+            };
+            tracing::info!(?source, "sphinx listening");
+            let mut chunk = Vec::new();
+            let mut send = |h: sphinx::Hypothesis| {
+                let dur_ns = h.samples as u64 * 1_000_000_000 / u64::from(audio::SAMPLE_RATE);
+                let r = Recognized {
+                    text: h.text,
+                    confidence: h.confidence,
+                    spoken_at_ns: sge_ipc::now_ns().saturating_sub(dur_ns),
+                };
+                tracing::debug!(text = %r.text, rejected = h.rejected, margin = ?h.garbage_margin, "sphinx utterance");
+                let _ = tx.send(r);
+            };
+            loop {
+                match stream.next_chunk(&mut chunk) {
+                    Ok(true) => {
+                        if let Err(e) = recognizer.feed(&chunk, &mut send) {
+                            tracing::warn!(error = %e, "sphinx decode failed; audio stopped");
+                            return;
+                        }
+                    }
+                    Ok(false) => break,
+                    Err(e) => {
+                        tracing::warn!(error = %e, "audio read failed; audio stopped");
+                        break;
+                    }
+                }
+            }
+            if let Err(e) = recognizer.finish(&mut send) {
+                tracing::warn!(error = %e, "sphinx decode failed at the end of the audio");
+            }
+        })
+        .map_err(|e| SpeechError::SphinxInit(e.to_string()))?;
+    match ready_rx.recv() {
+        Ok(Ok(())) => Ok(rx),
+        Ok(Err(e)) => Err(SpeechError::SphinxInit(e)),
+        Err(_) => Err(SpeechError::SphinxInit(
+            "the recognizer thread stopped".into(),
+        )),
+    }
 }
 
 /// A text line for `sge/speech/text` (cut to 128 bytes at a character

@@ -84,10 +84,14 @@ pub enum ViconServiceError {
     Recv(std::io::Error),
 }
 
-/// Logs each error kind at most once per `interval_ns`.
+/// The [`KindLimiter`] slot of publish failures (after the 8 parse kinds).
+pub const PUBLISH_ERROR_KIND: usize = 8;
+
+/// Logs each error kind at most once per `interval_ns`: the 8 kinds of
+/// [`ViconParseError::KIND_NAMES`] and [`PUBLISH_ERROR_KIND`].
 #[derive(Debug, Clone)]
 pub struct KindLimiter {
-    last: [Option<u64>; 8],
+    last: [Option<u64>; 9],
     interval_ns: u64,
 }
 
@@ -95,7 +99,7 @@ impl KindLimiter {
     /// A limiter of one log per kind per `interval_ns`.
     pub fn new(interval_ns: u64) -> Self {
         Self {
-            last: [None; 8],
+            last: [None; 9],
             interval_ns,
         }
     }
@@ -129,6 +133,27 @@ pub fn fill_frame(frame: &mut MocapFrame, packet: &ViconPacket) {
             o.euler_xyz_rad,
         ));
     }
+}
+
+/// What a [`ViconService`] did: the receiver's statistics (datagrams,
+/// accepted, frames, gaps, rate, errors by kind) plus the publishing side.
+///
+/// Every datagram read from the socket is counted once in
+/// `receiver.datagrams` and ends as exactly one of: accepted
+/// (`receiver.accepted`) or an error of one kind (`receiver.errors`); every
+/// accepted one is either published or a publish error. Datagrams the
+/// kernel dropped before the socket read them (a full receive buffer) are
+/// not seen here: compare with the sender's count.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ViconServiceStats {
+    /// The receiver's counters.
+    pub receiver: ViconStats,
+    /// Samples sent on `sge/mocap/frame`.
+    pub published: u64,
+    /// Accepted datagrams that could not be published.
+    pub publish_errors: u64,
+    /// Wall time of the run, seconds.
+    pub elapsed_s: f64,
 }
 
 /// The vicon process: socket, receiver and publisher.
@@ -170,15 +195,29 @@ impl ViconService {
     }
 
     /// Receives and publishes until SIGINT/SIGTERM or `stop()`; returns the
-    /// receiver's statistics.
+    /// receiver's statistics ([`run_with_stats`](Self::run_with_stats) also
+    /// returns the publishing side).
     ///
     /// # Errors
     /// [`ViconServiceError::Recv`] if the socket fails.
-    pub fn run(mut self, stop: &dyn Fn() -> bool) -> Result<ViconStats, ViconServiceError> {
+    pub fn run(self, stop: &dyn Fn() -> bool) -> Result<ViconStats, ViconServiceError> {
+        Ok(self.run_with_stats(stop)?.receiver)
+    }
+
+    /// Like [`run`](Self::run), returning [`ViconServiceStats`].
+    ///
+    /// # Errors
+    /// [`ViconServiceError::Recv`] if the socket fails.
+    pub fn run_with_stats(
+        mut self,
+        stop: &dyn Fn() -> bool,
+    ) -> Result<ViconServiceStats, ViconServiceError> {
         let mut buf = [0u8; MAX_DATAGRAM];
         let mut limiter = KindLimiter::new(1_000_000_000);
-        let mut next_stats = sge_ipc::now_ns() + self.stats_period_ns;
+        let started = sge_ipc::now_ns();
+        let mut next_stats = started + self.stats_period_ns;
         let mut publish_errors = 0u64;
+        let mut published = 0u64;
         loop {
             // node.wait(0) also installs and checks iceoryx2's SIGINT/SIGTERM
             // handling.
@@ -196,10 +235,13 @@ impl ViconService {
                         let sent = self
                             .publisher
                             .send_with(now, |frame| fill_frame(frame, &packet));
-                        if let Err(e) = sent {
-                            publish_errors += 1;
-                            if limiter.allow(7, now) {
-                                tracing::warn!(error = %e, publish_errors, "cannot publish a mocap frame");
+                        match sent {
+                            Ok(_) => published += 1,
+                            Err(e) => {
+                                publish_errors += 1;
+                                if limiter.allow(PUBLISH_ERROR_KIND, now) {
+                                    tracing::warn!(error = %e, publish_errors, "cannot publish a mocap frame");
+                                }
                             }
                         }
                     }
@@ -216,12 +258,18 @@ impl ViconService {
                     gap_events = s.gap_events,
                     largest_gap = s.largest_gap,
                     errors = s.errors.total(),
+                    published,
                     publish_errors,
                     "vicon stream"
                 );
             }
         }
-        let stats = *self.receiver.stats();
+        let stats = ViconServiceStats {
+            receiver: *self.receiver.stats(),
+            published,
+            publish_errors,
+            elapsed_s: sge_ipc::now_ns().saturating_sub(started) as f64 / 1e9,
+        };
         tracing::info!(?stats, "vicon stopped");
         Ok(stats)
     }

@@ -1,0 +1,265 @@
+//! `sge speech`: the speech diagnostics (docs/speech.md).
+//!
+//! - `sge speech recognize FILE.wav [--json]`: CMU Sphinx's hypothesis for a
+//!   recording and the scaffolding act it parses to (needs the `sphinx`
+//!   feature: `cargo build -p sge-tools --features sphinx`).
+//! - `sge speech say "TEXT" [--voice V] [--speed S] [--out FILE.wav | --raw]`:
+//!   the mock teacher's voice (espeak-ng → 16 kHz mono). `--out` writes a WAV
+//!   file, `--raw` writes raw PCM to stdout for
+//!   `sge-speech --backend sphinx --audio -`; with neither the audio is
+//!   recognized in-process and printed like `recognize`.
+//!
+//! # Examples
+//!
+//! ```
+//! use clap::Parser;
+//! use sge_tools::diag_speech::{SpeechCommand, SpeechDiagArgs};
+//!
+//! #[derive(Parser)]
+//! struct Cli {
+//!     #[command(flatten)]
+//!     speech: SpeechDiagArgs,
+//! }
+//! let cli = Cli::parse_from(["sge", "say", "good job", "--voice", "en", "--out", "a.wav"]);
+//! match cli.speech.command {
+//!     SpeechCommand::Say { text, voice, .. } => {
+//!         assert_eq!(text, "good job");
+//!         assert_eq!(voice, "en");
+//!     }
+//!     _ => unreachable!(),
+//! }
+//! ```
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use sge_hal::puzzle_box::BoxSpec;
+use sge_hal::speech::grammar::Grammar;
+use sge_speech::audio;
+use sge_speech::synth::{self, Voice};
+
+/// `sge speech …`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SpeechDiagArgs {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: SpeechCommand,
+}
+
+/// Options shared by the recognizing commands.
+#[derive(Debug, Clone, clap::Args)]
+pub struct RecognizeOptions {
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Sphinx model directory (default env SGE_SPHINX_MODEL, else Debian's).
+    #[arg(long, value_name = "DIR")]
+    pub model: Option<PathBuf>,
+    /// Box file whose grammar to use; default: the paper box.
+    #[arg(long = "box", value_name = "FILE")]
+    pub box_file: Option<PathBuf>,
+    /// The robot's name in the grammar.
+    #[arg(long, default_value = "Leo")]
+    pub robot_name: String,
+    /// No rejection of out-of-grammar speech.
+    #[arg(long)]
+    pub no_reject: bool,
+}
+
+/// The `sge speech` subcommands.
+#[derive(Debug, Clone, clap::Subcommand)]
+pub enum SpeechCommand {
+    /// Recognize a WAV file (16 kHz mono 16-bit; other formats through sox).
+    Recognize {
+        /// The recording.
+        file: PathBuf,
+        /// Options.
+        #[command(flatten)]
+        options: RecognizeOptions,
+    },
+    /// Speak TEXT with espeak-ng (16 kHz mono).
+    Say {
+        /// What to say.
+        text: String,
+        /// espeak-ng voice.
+        #[arg(long, default_value = "en-us")]
+        voice: String,
+        /// Words per minute.
+        #[arg(long, default_value_t = 160)]
+        speed: u32,
+        /// Write a WAV file.
+        #[arg(long, value_name = "FILE.wav", conflicts_with = "raw")]
+        out: Option<PathBuf>,
+        /// Write raw 16 kHz mono s16le PCM to stdout.
+        #[arg(long)]
+        raw: bool,
+        /// Options of the in-process recognition (neither --out nor --raw).
+        #[command(flatten)]
+        options: RecognizeOptions,
+    },
+}
+
+/// Runs `sge speech …`.
+///
+/// # Errors
+/// Missing programs or model, unreadable audio, a build without `sphinx`.
+pub fn command(args: &SpeechDiagArgs) -> Result<()> {
+    match &args.command {
+        SpeechCommand::Recognize { file, options } => {
+            let samples = audio::read_wav(file)?;
+            recognize(&file.display().to_string(), &samples, options)
+        }
+        SpeechCommand::Say {
+            text,
+            voice,
+            speed,
+            out,
+            raw,
+            options,
+        } => {
+            synth::available().map_err(anyhow::Error::msg)?;
+            let voice = Voice {
+                name: voice.clone(),
+                speed: *speed,
+            };
+            let samples = synth::say(text, &voice)?;
+            if let Some(path) = out {
+                audio::write_wav(path, &samples, audio::SAMPLE_RATE)
+                    .with_context(|| format!("cannot write {}", path.display()))?;
+                eprintln!(
+                    "wrote {} ({:.2} s, 16 kHz mono)",
+                    path.display(),
+                    samples.len() as f64 / f64::from(audio::SAMPLE_RATE)
+                );
+                Ok(())
+            } else if *raw {
+                let bytes: Vec<u8> = samples.iter().flat_map(|s| s.to_le_bytes()).collect();
+                let mut stdout = std::io::stdout().lock();
+                stdout.write_all(&bytes)?;
+                stdout.flush()?;
+                Ok(())
+            } else {
+                recognize(&format!("say {text:?}"), &samples, options)
+            }
+        }
+    }
+}
+
+// Used only with the `sphinx` feature.
+#[cfg_attr(not(feature = "sphinx"), allow(dead_code))]
+fn grammar_of(options: &RecognizeOptions) -> Result<(BoxSpec, Grammar)> {
+    let spec = match &options.box_file {
+        Some(p) => BoxSpec::load(p)?,
+        None => BoxSpec::paper(),
+    };
+    let grammar = Grammar::from_box(&spec, &options.robot_name)?;
+    Ok((spec, grammar))
+}
+
+/// What `recognize` prints.
+#[cfg_attr(not(feature = "sphinx"), allow(dead_code))]
+#[derive(Debug, serde::Serialize)]
+struct Report<'a> {
+    source: &'a str,
+    hypothesis: String,
+    rejected: bool,
+    garbage_margin: Option<f64>,
+    confidence: f32,
+    seconds: f64,
+    /// The scaffolding act's kind (`DidNotParse` when it does not parse).
+    act: String,
+    action: String,
+    labels: Vec<String>,
+    point_target: String,
+}
+
+#[cfg_attr(not(feature = "sphinx"), allow(dead_code))]
+fn print_report(r: &Report<'_>, json: bool) -> Result<()> {
+    if json {
+        println!("{}", serde_json::to_string(r)?);
+    } else {
+        println!("{}: {:.2} s", r.source, r.seconds);
+        match r.garbage_margin {
+            Some(m) => println!(
+                "hypothesis: {:?} (rejected: {}, garbage margin {m:.2}/frame, confidence {:.2})",
+                r.hypothesis, r.rejected, r.confidence
+            ),
+            None => println!("hypothesis: {:?} (rejected: {})", r.hypothesis, r.rejected),
+        }
+        let mut act = r.act.clone();
+        if !r.action.is_empty() {
+            act += &format!(" action={}", r.action);
+        }
+        if !r.labels.is_empty() {
+            act += &format!(" labels={}", r.labels.join(","));
+        }
+        if !r.point_target.is_empty() {
+            act += &format!(" target={}", r.point_target);
+        }
+        println!("act: {act}");
+    }
+    Ok(())
+}
+
+#[cfg(feature = "sphinx")]
+fn recognize(source: &str, samples: &[i16], options: &RecognizeOptions) -> Result<()> {
+    use sge_speech::sphinx::{Recognizer, SphinxModel, SphinxOptions};
+    let (spec, grammar) = grammar_of(options)?;
+    let model = SphinxModel::locate(options.model.as_deref())?;
+    let sphinx_options = SphinxOptions {
+        reject_margin: if options.no_reject {
+            None
+        } else {
+            SphinxOptions::default().reject_margin
+        },
+        ..SphinxOptions::default()
+    };
+    let mut recognizer = Recognizer::new(&grammar, &model, &sphinx_options)?;
+    let h = recognizer.recognize(samples)?;
+    let u = sge_speech::utterance_from_text(&grammar, &spec, &h.text, 0);
+    let kind = u
+        .act
+        .kind()
+        .map_or_else(|e| format!("{e:?}"), |k| format!("{k:?}"));
+    print_report(
+        &Report {
+            source,
+            hypothesis: h.text.clone(),
+            rejected: h.rejected,
+            garbage_margin: h.garbage_margin,
+            confidence: h.confidence,
+            seconds: samples.len() as f64 / f64::from(audio::SAMPLE_RATE),
+            act: kind,
+            action: u.act.action.as_str().to_string(),
+            labels: u
+                .act
+                .labels()
+                .iter()
+                .map(|l| l.as_str().to_string())
+                .collect(),
+            point_target: u.act.point_target.as_str().to_string(),
+        },
+        options.json,
+    )
+}
+
+#[cfg(not(feature = "sphinx"))]
+fn recognize(_source: &str, _samples: &[i16], _options: &RecognizeOptions) -> Result<()> {
+    anyhow::bail!(
+        "this sge was built without CMU Sphinx: rebuild with `cargo build -p sge-tools \
+         --features sphinx` (needs apt-get install libpocketsphinx-dev pocketsphinx-en-us); \
+         `sge speech say` with --out or --raw works without it"
+    )
+}
+
+/// Writes `text` spoken by `voice` as a 16 kHz mono WAV file (the mock
+/// teacher's recording for `sge speech recognize` or `sge-speech --audio`).
+///
+/// # Errors
+/// espeak-ng/sox missing or failing; the file's I/O error.
+pub fn say_to_wav(text: &str, voice: &Voice, path: &Path) -> Result<()> {
+    let samples = synth::say(text, voice)?;
+    audio::write_wav(path, &samples, audio::SAMPLE_RATE)
+        .with_context(|| format!("cannot write {}", path.display()))
+}
