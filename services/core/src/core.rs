@@ -263,7 +263,8 @@ pub struct Core {
     next_command_seq: u64,
     pending: Option<Pending>,
     behavior: Option<Behavior>,
-    last_state_id: Option<u64>,
+    /// The learner state last published on `sge/belief/state`.
+    published_state: Option<sge_learner::state::StateId>,
     next_heartbeat_ns: u64,
     heartbeat_seq: u64,
     heartbeat_period_ns: u64,
@@ -359,7 +360,7 @@ impl Core {
             next_command_seq: start_ns,
             pending: None,
             behavior: None,
-            last_state_id: None,
+            published_state: None,
             next_heartbeat_ns: start_ns,
             heartbeat_seq: 0,
             heartbeat_period_ns: duration_ns(opts.heartbeat_period).max(1),
@@ -756,12 +757,15 @@ impl Core {
     }
 
     fn publish_belief_state(&mut self, now_ns: u64) {
-        let t = self.learner_time(now_ns);
-        let stats = wire::snapshot(&self.learner, t, &mut self.belief);
-        let id = self.belief.state_id;
-        if self.last_state_id == Some(id) {
+        // The learner interns its state by value (R1.4) and has just been
+        // advanced to now: an unchanged id means an unchanged snapshot, so
+        // the 8 KB snapshot is only built when there is something to send.
+        let state = self.learner.current_state();
+        if self.published_state == Some(state) {
             return;
         }
+        let t = self.learner_time(now_ns);
+        let stats = wire::snapshot(&self.learner, t, &mut self.belief);
         self.counters.snapshot_overflow +=
             u64::from(stats.beliefs_dropped) + u64::from(stats.percepts_dropped);
         let born = self.obs.newest_born_ns().max(1);
@@ -773,7 +777,7 @@ impl Core {
         {
             Ok(_) | Err(PublishError::Notify { .. }) => {
                 self.counters.belief_states += 1;
-                self.last_state_id = Some(id);
+                self.published_state = Some(state);
             }
             Err(e) => self.publish_failed("sge/belief/state", &e, now_ns),
         }
