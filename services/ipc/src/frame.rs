@@ -47,9 +47,11 @@ use iceoryx2::service::port_factory::publish_subscribe;
 use sge_types::camera::PIXEL_FORMAT_RGB3;
 use sge_types::{CameraFrameHeader, SampleHeader};
 
-use crate::pubsub::{open_event, service_name, EventService, PublishError, ServiceOpenError};
+use crate::pubsub::{
+    open_listener, open_notifier, service_name, EventService, PublishError, ServiceOpenError,
+};
 use crate::pubsub::{PublisherOpenError, SubscriberOpenError};
-use crate::topic::{FrameTopic, SAMPLE_EVENT};
+use crate::topic::FrameTopic;
 use crate::IpcNode;
 
 /// The pub-sub service of a camera frame topic.
@@ -149,7 +151,7 @@ impl FramePublisher {
         source_id: u32,
     ) -> Result<Self, PublisherOpenError> {
         let service = open_frames(node, topic)?;
-        let event = open_event(node, topic.name, &topic.qos)?;
+        let (event, notifier) = open_notifier(node, topic.name, &topic.qos)?;
         let publisher = service
             .publisher_builder()
             .initial_max_slice_len(initial_max_slice_len.max(1))
@@ -157,14 +159,6 @@ impl FramePublisher {
             .max_loaned_samples(topic.qos.publisher_max_loaned_samples)
             .create()
             .map_err(|source| PublisherOpenError::Publisher {
-                name: topic.name,
-                source,
-            })?;
-        let notifier = event
-            .notifier_builder()
-            .default_event_id(SAMPLE_EVENT)
-            .create()
-            .map_err(|source| PublisherOpenError::Notifier {
                 name: topic.name,
                 source,
             })?;
@@ -233,7 +227,7 @@ impl FrameSubscriber {
     /// [`SubscriberOpenError`] if a service or port cannot be created.
     pub fn create(node: &IpcNode, topic: &FrameTopic) -> Result<Self, SubscriberOpenError> {
         let service = open_frames(node, topic)?;
-        let event = open_event(node, topic.name, &topic.qos)?;
+        let (event, listener) = open_listener(node, topic.name, &topic.qos)?;
         let subscriber = service
             .subscriber_builder()
             .buffer_size(topic.qos.subscriber_max_buffer_size)
@@ -242,14 +236,6 @@ impl FrameSubscriber {
                 name: topic.name,
                 source,
             })?;
-        let listener =
-            event
-                .listener_builder()
-                .create()
-                .map_err(|source| SubscriberOpenError::Listener {
-                    name: topic.name,
-                    source,
-                })?;
         Ok(Self {
             subscriber,
             listener,

@@ -219,6 +219,37 @@ pub(crate) fn service_name(name: &'static str) -> Result<ServiceName, ServiceOpe
     ServiceName::new(name).map_err(|_| ServiceOpenError::InvalidName(name))
 }
 
+/// The event service of a topic and a notifier on it that sends
+/// [`SAMPLE_EVENT`] (shared by the typed and the frame publishers).
+pub(crate) fn open_notifier(
+    node: &IpcNode,
+    name: &'static str,
+    qos: &Qos,
+) -> Result<(EventService, Notifier<ipc::Service>), PublisherOpenError> {
+    let event = open_event(node, name, qos)?;
+    let notifier = event
+        .notifier_builder()
+        .default_event_id(SAMPLE_EVENT)
+        .create()
+        .map_err(|source| PublisherOpenError::Notifier { name, source })?;
+    Ok((event, notifier))
+}
+
+/// The event service of a topic and a listener on it (shared by the typed
+/// and the frame subscribers).
+pub(crate) fn open_listener(
+    node: &IpcNode,
+    name: &'static str,
+    qos: &Qos,
+) -> Result<(EventService, Listener<ipc::Service>), SubscriberOpenError> {
+    let event = open_event(node, name, qos)?;
+    let listener = event
+        .listener_builder()
+        .create()
+        .map_err(|source| SubscriberOpenError::Listener { name, source })?;
+    Ok((event, listener))
+}
+
 /// A publisher of topic `T` that stamps headers and notifies after sending.
 #[derive(Debug)]
 pub struct Publisher<T: Debug + ZeroCopySend + 'static> {
@@ -245,20 +276,12 @@ impl<T: Debug + ZeroCopySend + 'static> Publisher<T> {
         source_id: u32,
     ) -> Result<Self, PublisherOpenError> {
         let service = open_pubsub(node, topic)?;
-        let event = open_event(node, topic.name, &topic.qos)?;
+        let (event, notifier) = open_notifier(node, topic.name, &topic.qos)?;
         let publisher = service
             .publisher_builder()
             .max_loaned_samples(topic.qos.publisher_max_loaned_samples)
             .create()
             .map_err(|source| PublisherOpenError::Publisher {
-                name: topic.name,
-                source,
-            })?;
-        let notifier = event
-            .notifier_builder()
-            .default_event_id(SAMPLE_EVENT)
-            .create()
-            .map_err(|source| PublisherOpenError::Notifier {
                 name: topic.name,
                 source,
             })?;
@@ -352,7 +375,7 @@ impl<T: Debug + ZeroCopySend + 'static> Subscriber<T> {
     /// [`SubscriberOpenError`] if a service or port cannot be created.
     pub fn create(node: &IpcNode, topic: &Topic<T>) -> Result<Self, SubscriberOpenError> {
         let service = open_pubsub(node, topic)?;
-        let event = open_event(node, topic.name, &topic.qos)?;
+        let (event, listener) = open_listener(node, topic.name, &topic.qos)?;
         let subscriber = service
             .subscriber_builder()
             .buffer_size(topic.qos.subscriber_max_buffer_size)
@@ -361,14 +384,6 @@ impl<T: Debug + ZeroCopySend + 'static> Subscriber<T> {
                 name: topic.name,
                 source,
             })?;
-        let listener =
-            event
-                .listener_builder()
-                .create()
-                .map_err(|source| SubscriberOpenError::Listener {
-                    name: topic.name,
-                    source,
-                })?;
         Ok(Self {
             name: topic.name,
             subscriber,
