@@ -62,6 +62,9 @@ pub struct PerceptionReport {
     pub rejected: u32,
     /// Beliefs created by this update.
     pub new_beliefs: u32,
+    /// The belief set changed: a percept value, a new belief, or a stale
+    /// belief refreshed (an update that only confirms what is known is not a change).
+    pub changed: bool,
 }
 
 /// An object belief: a collection of percept histories (R1.2).
@@ -199,21 +202,24 @@ impl BeliefStore {
             let src = vocab.intern(source);
             let idx = self.find_or_create(vocab, src, location, &fired, &mut report);
             let loc_value = location.map(|l| self.location_value(l));
+            let was_stale = now - self.beliefs[idx].refreshed_at > self.timeout_s;
             let b = &mut self.beliefs[idx];
+            let mut changed = was_stale;
             for r in &fired {
                 let k = vocab.intern(r.percept);
                 let v = vocab.intern(r.value);
-                b.features.set(k, v);
+                changed |= b.features.set(k, v);
             }
             if let Some(l) = location {
                 b.location_mm = Some(l);
                 if self.location_feature {
                     let k = vocab.intern(&self.location_percept);
                     let v = vocab.intern(loc_value.as_deref().unwrap_or_default());
-                    b.features.set(k, v);
+                    changed |= b.features.set(k, v);
                 }
             }
             b.refreshed_at = now;
+            report.changed |= changed;
         }
         self.totals.fired += report.fired;
         self.totals.below_threshold += report.below_threshold;
@@ -351,6 +357,23 @@ mod tests {
             &[reading("camera:hand", [10.0, 0.0, 0.0], "type", "hand")],
         );
         assert_eq!(s.beliefs().len(), 3);
+    }
+
+    #[test]
+    fn only_news_counts_as_a_change() {
+        // A reading that confirms the known value is not a change of the
+        // belief set; a new value, a new belief and a stale belief's return are.
+        let cfg = LearnerConfig::default();
+        let mut v = Vocabulary::default();
+        let mut s = BeliefStore::new(&cfg);
+        let r = |value| reading("a", [0.0; 3], "state", value);
+        assert!(s.update(&mut v, 0.0, &[r("on")]).changed, "new belief");
+        assert!(!s.update(&mut v, 0.5, &[r("on")]).changed, "confirmation");
+        assert!(s.update(&mut v, 0.6, &[r("off")]).changed, "new value");
+        assert!(
+            s.update(&mut v, 5.0, &[r("off")]).changed,
+            "stale belief refreshed"
+        );
     }
 
     #[test]

@@ -45,11 +45,14 @@ impl FeatureMap {
         m
     }
 
-    /// Sets `key` to `value`.
-    pub fn set(&mut self, key: Symbol, value: Symbol) {
+    /// Sets `key` to `value`; returns whether the map changed.
+    pub fn set(&mut self, key: Symbol, value: Symbol) -> bool {
         match self.0.binary_search_by_key(&key, |f| f.0) {
-            Ok(i) => self.0[i].1 = value,
-            Err(i) => self.0.insert(i, (key, value)),
+            Ok(i) => std::mem::replace(&mut self.0[i].1, value) != value,
+            Err(i) => {
+                self.0.insert(i, (key, value));
+                true
+            }
         }
     }
 

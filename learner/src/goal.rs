@@ -85,8 +85,12 @@ impl Goal {
             let mut expt = FeatureMap::new();
             for &(k, v) in bi.features.iter() {
                 match bj.features.get(k) {
-                    Some(v2) if v2 == v => crit.set(k, v),
-                    Some(v2) => expt.set(k, v2),
+                    Some(v2) if v2 == v => {
+                        crit.set(k, v);
+                    }
+                    Some(v2) => {
+                        expt.set(k, v2);
+                    }
                     None => {}
                 }
             }

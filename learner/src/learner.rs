@@ -379,7 +379,9 @@ impl Learner {
     pub fn perceive(&mut self, now: f64, readings: &[PerceptReading<'_>]) -> PerceptionReport {
         self.set_now(now);
         let rep = self.beliefs.update(&mut self.vocab, self.now, readings);
-        if rep.fired > 0 {
+        if rep.changed {
+            // A confirmation of the known state needs no new snapshot; a
+            // belief about to go stale is caught by `next_stale_at`.
             self.state_dirty = true;
         }
         self.refresh_state();
