@@ -100,3 +100,56 @@ pub fn fast_default_graph(g: &graph::Graph) -> std::path::PathBuf {
     std::fs::write(&path, text).expect("write graph.toml");
     path
 }
+
+/// The files of one `sge run` started by [`spawn_guide_run`].
+#[derive(Debug, Clone)]
+pub struct RunFiles {
+    /// The `--json` summary.
+    pub json: std::path::PathBuf,
+    /// The core's checkpoint.
+    pub checkpoint: std::path::PathBuf,
+    /// The `--run-dir` (one log per process).
+    pub run_dir: std::path::PathBuf,
+}
+
+/// Starts `sge run` (process name `run` in `g`) on the fast default graph in
+/// GUIDE for `seconds`, with this graph's prefix, a free Vicon port, and the
+/// already built binaries. Returns the run's pid and its files.
+pub fn spawn_guide_run(g: &mut graph::Graph, seconds: u64) -> (u32, RunFiles) {
+    let files = RunFiles {
+        json: g.path("summary.json"),
+        checkpoint: g.path("core.ckpt"),
+        run_dir: g.path("run"),
+    };
+    let bin_dir = build::profile_dir();
+    let graph = fast_default_graph(g);
+    let sge = build::bin("sge-tools", "sge");
+    let prefix = g.prefix().to_string();
+    let seconds = seconds.to_string();
+    let path = |p: &std::path::Path| p.to_str().expect("UTF-8 test path").to_owned();
+    let args = [
+        "run".to_owned(),
+        "--graph".to_owned(),
+        path(&graph),
+        "--condition".to_owned(),
+        "guide".to_owned(),
+        "--seconds".to_owned(),
+        seconds,
+        "--prefix".to_owned(),
+        prefix,
+        "--vicon-port".to_owned(),
+        "0".to_owned(),
+        "--checkpoint".to_owned(),
+        path(&files.checkpoint),
+        "--json".to_owned(),
+        path(&files.json),
+        "--run-dir".to_owned(),
+        path(&files.run_dir),
+        "--bin-dir".to_owned(),
+        path(&bin_dir),
+        "--no-build".to_owned(),
+    ];
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let pid = g.spawn("run", &sge, &args);
+    (pid, files)
+}

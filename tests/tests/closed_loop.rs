@@ -48,38 +48,8 @@ fn guide_run() -> &'static GuideRun {
         let node = g.node("sge-test-observer");
         let done = sge_ipc::Subscriber::create(&node, &topic::SIM_ACTUATION_DONE).unwrap();
         let status = sge_ipc::Subscriber::create(&node, &topic::MOTOR_STATUS).unwrap();
-        let (json, ckpt, run_dir) = (g.path("summary.json"), g.path("core.ckpt"), g.path("run"));
-        let bin_dir = build::profile_dir();
-        let graph = sge_tests::fast_default_graph(&g);
-        let sge = build::bin("sge-tools", "sge");
-        let prefix = g.prefix().to_string();
-        let seconds = SECONDS.to_string();
-        g.spawn(
-            "run",
-            &sge,
-            &[
-                "run",
-                "--graph",
-                graph.to_str().unwrap(),
-                "--condition",
-                "guide",
-                "--seconds",
-                &seconds,
-                "--prefix",
-                &prefix,
-                "--vicon-port",
-                "0",
-                "--checkpoint",
-                ckpt.to_str().unwrap(),
-                "--json",
-                json.to_str().unwrap(),
-                "--run-dir",
-                run_dir.to_str().unwrap(),
-                "--bin-dir",
-                bin_dir.to_str().unwrap(),
-                "--no-build",
-            ],
-        );
+        let (_run, files) = sge_tests::spawn_guide_run(&mut g, SECONDS);
+        let (json, ckpt, run_dir) = (files.json, files.checkpoint, files.run_dir);
         let mut world_completed = Vec::new();
         let mut motor_completed = Vec::new();
         let end = Instant::now() + Duration::from_secs(SECONDS + 30);

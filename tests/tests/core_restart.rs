@@ -36,37 +36,8 @@ fn core_child(run_pid: u32) -> Option<u32> {
 fn a_sigkilled_core_is_restarted_and_restores_every_task() {
     build::ensure_built(build::GRAPH_PACKAGES);
     let mut g = Graph::new("core_kill");
-    let (json, ckpt, run_dir) = (g.path("summary.json"), g.path("core.ckpt"), g.path("run"));
-    let bin_dir = build::profile_dir();
-    let graph = sge_tests::fast_default_graph(&g);
-    let sge = build::bin("sge-tools", "sge");
-    let prefix = g.prefix().to_string();
-    let run = g.spawn(
-        "run",
-        &sge,
-        &[
-            "run",
-            "--graph",
-            graph.to_str().unwrap(),
-            "--condition",
-            "guide",
-            "--seconds",
-            "120",
-            "--prefix",
-            &prefix,
-            "--vicon-port",
-            "0",
-            "--checkpoint",
-            ckpt.to_str().unwrap(),
-            "--json",
-            json.to_str().unwrap(),
-            "--run-dir",
-            run_dir.to_str().unwrap(),
-            "--bin-dir",
-            bin_dir.to_str().unwrap(),
-            "--no-build",
-        ],
-    );
+    let (run, files) = sge_tests::spawn_guide_run(&mut g, 120);
+    let (json, ckpt, run_dir) = (files.json, files.checkpoint, files.run_dir);
     let logs = |g: &Graph| format!("{}\n{}", g.log("run"), tail_logs(&run_dir, 20));
 
     // Wait for learned tasks on disk.
