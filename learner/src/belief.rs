@@ -80,6 +80,8 @@ pub struct Belief {
     pub location_mm: Option<[f64; 3]>,
     /// Learner-clock time of the last refresh (s).
     pub refreshed_at: f64,
+    /// The grid cell of `location_mm` whose `location` value the features hold (R1.3).
+    pub cell: Option<[i64; 3]>,
 }
 
 /// The belief set `B`.
@@ -140,9 +142,8 @@ impl BeliefStore {
     }
 
     /// Quantises a location to the grid (R1.3) and renders it as a value.
-    fn location_value(&self, loc: [f64; 3]) -> String {
-        let q = |x: f64| (x / self.grid_mm).round() as i64;
-        format!("({},{},{})", q(loc[0]), q(loc[1]), q(loc[2]))
+    fn cell(&self, loc: [f64; 3]) -> [i64; 3] {
+        loc.map(|x| (x / self.grid_mm).round() as i64)
     }
 
     /// Merges one update's readings at learner time `now` (R1.1–R1.3).
@@ -201,7 +202,7 @@ impl BeliefStore {
             }
             let src = vocab.intern(source);
             let idx = self.find_or_create(vocab, src, location, &fired, &mut report);
-            let loc_value = location.map(|l| self.location_value(l));
+            let cell = location.map(|l| self.cell(l));
             let was_stale = now - self.beliefs[idx].refreshed_at > self.timeout_s;
             let b = &mut self.beliefs[idx];
             let mut changed = was_stale;
@@ -210,12 +211,15 @@ impl BeliefStore {
                 let v = vocab.intern(r.value);
                 changed |= b.features.set(k, v);
             }
-            if let Some(l) = location {
+            if let (Some(l), Some(c)) = (location, cell) {
                 b.location_mm = Some(l);
-                if self.location_feature {
+                // The value is rendered and interned only when the cell
+                // changes: not once per sample.
+                if self.location_feature && b.cell != Some(c) {
                     let k = vocab.intern(&self.location_percept);
-                    let v = vocab.intern(loc_value.as_deref().unwrap_or_default());
+                    let v = vocab.intern(&format!("({},{},{})", c[0], c[1], c[2]));
                     changed |= b.features.set(k, v);
+                    b.cell = Some(c);
                 }
             }
             b.refreshed_at = now;
@@ -281,6 +285,7 @@ impl BeliefStore {
             sources: vec![src],
             location_mm: location,
             refreshed_at: f64::NEG_INFINITY,
+            cell: None,
         });
         self.beliefs.len() - 1
     }
