@@ -65,6 +65,14 @@ pub struct RecognizeOptions {
     /// No rejection of out-of-grammar speech.
     #[arg(long)]
     pub no_reject: bool,
+    /// Rejection threshold: the phone search's per-frame score advantage
+    /// over the grammar (docs/speech.md).
+    #[arg(long, default_value_t = sge_speech::DEFAULT_REJECT_MARGIN)]
+    pub reject_margin: f64,
+    /// Rejection threshold: the fraction of the phone search's speech the
+    /// grammar search explains as silence (docs/speech.md).
+    #[arg(long, default_value_t = sge_speech::DEFAULT_REJECT_HIDDEN, value_parser = sge_speech::parse_fraction)]
+    pub reject_hidden: f64,
 }
 
 /// The `sge speech` subcommands.
@@ -163,8 +171,11 @@ fn grammar_of(options: &RecognizeOptions) -> Result<(BoxSpec, Grammar)> {
 struct Report<'a> {
     source: &'a str,
     hypothesis: String,
+    /// The grammar search's words, also when rejected.
+    heard: String,
     rejected: bool,
     garbage_margin: Option<f64>,
+    hidden_speech: Option<f64>,
     confidence: f32,
     seconds: f64,
     /// The scaffolding act's kind (`DidNotParse` when it does not parse).
@@ -180,12 +191,17 @@ fn print_report(r: &Report<'_>, json: bool) -> Result<()> {
         println!("{}", serde_json::to_string(r)?);
     } else {
         println!("{}: {:.2} s", r.source, r.seconds);
-        match r.garbage_margin {
-            Some(m) => println!(
-                "hypothesis: {:?} (rejected: {}, garbage margin {m:.2}/frame, confidence {:.2})",
-                r.hypothesis, r.rejected, r.confidence
+        match (r.garbage_margin, r.hidden_speech) {
+            (Some(m), Some(h)) => println!(
+                "hypothesis: {:?} (heard {:?}; rejected: {}, garbage margin {m:.2}/frame, \
+                 hidden speech {:.0} %, confidence {:.2})",
+                r.hypothesis,
+                r.heard,
+                r.rejected,
+                100.0 * h,
+                r.confidence
             ),
-            None => println!("hypothesis: {:?} (rejected: {})", r.hypothesis, r.rejected),
+            _ => println!("hypothesis: {:?} (rejected: {})", r.hypothesis, r.rejected),
         }
         let mut act = r.act.clone();
         if !r.action.is_empty() {
@@ -204,15 +220,14 @@ fn print_report(r: &Report<'_>, json: bool) -> Result<()> {
 
 #[cfg(feature = "sphinx")]
 fn recognize(source: &str, samples: &[i16], options: &RecognizeOptions) -> Result<()> {
-    use sge_speech::sphinx::{Recognizer, SphinxModel, SphinxOptions};
+    use sge_speech::sphinx::{Recognizer, Rejection, SphinxModel, SphinxOptions};
     let (spec, grammar) = grammar_of(options)?;
     let model = SphinxModel::locate(options.model.as_deref())?;
     let sphinx_options = SphinxOptions {
-        reject_margin: if options.no_reject {
-            None
-        } else {
-            SphinxOptions::default().reject_margin
-        },
+        rejection: (!options.no_reject).then_some(Rejection {
+            margin: options.reject_margin,
+            hidden_speech: options.reject_hidden,
+        }),
         ..SphinxOptions::default()
     };
     let mut recognizer = Recognizer::new(&grammar, &model, &sphinx_options)?;
@@ -226,8 +241,10 @@ fn recognize(source: &str, samples: &[i16], options: &RecognizeOptions) -> Resul
         &Report {
             source,
             hypothesis: h.text.clone(),
+            heard: h.words.clone(),
             rejected: h.rejected,
-            garbage_margin: h.garbage_margin,
+            garbage_margin: h.evidence.map(|e| e.margin()),
+            hidden_speech: h.evidence.map(|e| e.hidden_speech()),
             confidence: h.confidence,
             seconds: samples.len() as f64 / f64::from(audio::SAMPLE_RATE),
             act: kind,

@@ -57,6 +57,28 @@ use sge_hal::speech::grammar::{Feedback, Grammar, GrammarBuildError, Utterance a
 use sge_ipc::{iceoryx2, topic, Publisher, Subscriber};
 use sge_types::{FixedStr, ScaffoldAct, ScaffoldKind, TextLine, Utterance};
 
+/// The default Sphinx rejection margin (`--reject-margin`; tuned on
+/// espeak-ng speech, docs/speech.md).
+pub const DEFAULT_REJECT_MARGIN: f64 = 9.0;
+
+/// The default Sphinx hidden-speech threshold (`--reject-hidden`; tuned on
+/// espeak-ng speech, docs/speech.md).
+pub const DEFAULT_REJECT_HIDDEN: f64 = 0.3;
+
+/// Parses a fraction in 0..=1 (command-line values such as
+/// `--reject-hidden`).
+///
+/// # Errors
+/// Not a number, or outside 0..=1.
+pub fn parse_fraction(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|e| format!("{s:?}: {e}"))?;
+    if (0.0..=1.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{v} is not a fraction in 0..=1"))
+    }
+}
+
 /// When to read standard input.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum StdinMode {
@@ -118,8 +140,13 @@ pub struct SpeechArgs {
     /// phone search over the grammar above which speech is "did not parse".
     /// Lower rejects more out-of-grammar speech and more real sentences
     /// (docs/speech.md has the measured trade-off).
-    #[arg(long, default_value_t = 12.0)]
+    #[arg(long, default_value_t = DEFAULT_REJECT_MARGIN)]
     pub reject_margin: f64,
+    /// Sphinx rejection threshold: the fraction of the phone search's speech
+    /// that the grammar search explains as silence above which speech is
+    /// "did not parse" (0..=1; docs/speech.md).
+    #[arg(long, default_value_t = DEFAULT_REJECT_HIDDEN, value_parser = parse_fraction)]
+    pub reject_hidden: f64,
     /// Sphinx: no rejection (every sound is forced onto a sentence).
     #[arg(long)]
     pub no_reject: bool,
@@ -587,7 +614,10 @@ pub fn start_recognizer(args: &SpeechArgs) -> Result<mpsc::Receiver<Recognized>,
     };
     let grammar = Grammar::from_box(&spec, &args.robot_name)?;
     let options = sphinx::SphinxOptions {
-        reject_margin: (!args.no_reject).then_some(args.reject_margin),
+        rejection: (!args.no_reject).then_some(sphinx::Rejection {
+            margin: args.reject_margin,
+            hidden_speech: args.reject_hidden,
+        }),
         ..sphinx::SphinxOptions::default()
     };
     let mut stream = audio::AudioStream::open(&args.audio)?;
@@ -617,7 +647,14 @@ pub fn start_recognizer(args: &SpeechArgs) -> Result<mpsc::Receiver<Recognized>,
                     confidence: h.confidence,
                     spoken_at_ns: sge_ipc::now_ns().saturating_sub(dur_ns),
                 };
-                tracing::debug!(text = %r.text, rejected = h.rejected, margin = ?h.garbage_margin, "sphinx utterance");
+                tracing::debug!(
+                    text = %r.text,
+                    words = %h.words,
+                    rejected = h.rejected,
+                    margin = ?h.evidence.map(|e| e.margin()),
+                    hidden_speech = ?h.evidence.map(|e| e.hidden_speech()),
+                    "sphinx utterance"
+                );
                 let _ = tx.send(r);
             };
             loop {
@@ -658,6 +695,16 @@ pub fn text_line(text: &str, spoken_at_ns: u64) -> TextLine {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn fractions_outside_0_1_are_refused() {
+        assert_eq!(parse_fraction("0.3"), Ok(0.3));
+        assert_eq!(parse_fraction("1"), Ok(1.0));
+        assert!(parse_fraction("1.5").unwrap_err().contains("0..=1"));
+        assert!(parse_fraction("-0.1").is_err());
+        assert!(parse_fraction("NaN").is_err());
+        assert!(parse_fraction("x").is_err());
+    }
 
     #[test]
     fn text_is_cut_at_a_character_boundary() {

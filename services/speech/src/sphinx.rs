@@ -19,24 +19,49 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
-//! Rejection: a grammar-constrained decoder forces every sound onto some
-//! sentence. So each utterance is decoded twice: by the grammar search, and
-//! by a garbage search: PocketSphinx's phone recognizer (`allphone` with the
-//! model's phone language model `en-us-phone.lm.bin`), or, without that
-//! file, a free JSGF loop over the model's 39 phones (one-phone pseudo-words
-//! `sge_aa`, `sge_b`, … added to the dictionary). In-grammar speech scores
-//! better under the grammar; other speech tends to score better under the
-//! free phones (the separation is only partial: docs/speech.md has the
-//! measured trade-off). When the garbage score beats the grammar's by more
-//! than [`SphinxOptions::reject_margin`] per frame (10 ms), or the grammar
-//! search reaches no final state, the hypothesis is
-//! [`Hypothesis::rejected`] (published as `DidNotParse`). (A single search
-//! with a weighted `/1/ <utterance> | /w/ <garbage>` alternative did not
-//! work with this PocketSphinx: the weight had no visible effect, and the
-//! phone loop won for every `w` tried.)
+//! # Rejection
+//!
+//! A grammar-constrained decoder forces every sound onto some sentence. So
+//! each utterance is decoded twice: by the grammar search, and by a garbage
+//! search, a free JSGF loop over the model's 39 phones (one-phone
+//! pseudo-words `sge_aa`, `sge_b`, … added to the dictionary). Two measures
+//! of the pair ([`Evidence`]) decide:
+//!
+//! - the **margin**: how much better the phone loop scored than the grammar,
+//!   per 10 ms frame. In-grammar speech fits a sentence almost as well as
+//!   free phones; other speech fits it worse.
+//! - the **hidden speech**: the fraction of the frames the phone loop hears
+//!   as speech that the grammar search explains as silence. Forced onto a
+//!   short sentence, a longer out-of-grammar phrase leaves whole words to
+//!   the grammar's optional silences ("Leo, please dance" → "leo <sil>
+//!   dance").
+//!
+//! The hypothesis is [`Hypothesis::rejected`] (published as `DidNotParse`)
+//! when the grammar search reaches no final state, or either measure passes
+//! its [`Rejection`] threshold. The thresholds were tuned on espeak-ng
+//! speech (`examples/reject_tune.rs`, docs/speech.md has the measured
+//! trade-off); tune them again for a real microphone and teacher.
+//!
+//! Tried and dropped (docs/speech.md): one search with a weighted
+//! `/1/ <utterance> | /w/ <garbage>` alternative (JSGF weights have no
+//! visible effect in this PocketSphinx); PocketSphinx's `allphone` phone
+//! recognizer as the garbage search (worse separation); the general English
+//! trigram LM (five times slower, and poor on synthetic speech).
+//!
+//! # Process-wide state
+//!
+//! PocketSphinx's log file is one global of the C library: a decoder created
+//! with `-logfn` closes the previous log file, which other decoders may be
+//! writing to at that moment (heap corruption when several threads create
+//! decoders). So decoders are created one at a time (a global lock), and
+//! only the first decoder of the process that asks for silence
+//! ([`SphinxOptions::decoder_log`] off) sends the log to `/dev/null`; the
+//! setting then holds for every decoder of the process.
 
 use std::collections::{BTreeMap, BTreeSet};
+use std::ffi::{c_char, c_int, c_void, CStr};
 use std::path::{Path, PathBuf};
+use std::sync::{Mutex, PoisonError};
 
 use pocketsphinx::{CmdLn, PsDecoder, PsDecoderSearchExt};
 use sge_hal::speech::grammar::Grammar;
@@ -64,9 +89,6 @@ pub struct SphinxModel {
     pub hmm: PathBuf,
     /// The pronunciation dictionary.
     pub dict: PathBuf,
-    /// The phone language model (`en-us-phone.lm.bin`), the garbage model
-    /// of the rejection when present.
-    pub phone_lm: Option<PathBuf>,
 }
 
 /// Why the model could not be found.
@@ -107,42 +129,56 @@ impl SphinxModel {
                 return Err(SphinxModelError::Missing { dir, missing: f });
             }
         }
-        let phone_lm = Some(dir.join("en-us-phone.lm.bin")).filter(|p| p.is_file());
-        Ok(SphinxModel {
-            hmm,
-            dict,
-            phone_lm,
-        })
+        Ok(SphinxModel { hmm, dict })
+    }
+}
+
+/// The rejection thresholds (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rejection {
+    /// Reject when the phone loop's score beats the grammar's by more than
+    /// this per frame (PocketSphinx's scaled log units).
+    pub margin: f64,
+    /// Reject when more than this fraction of the phone loop's speech frames
+    /// are silence to the grammar search (0..=1).
+    pub hidden_speech: f64,
+}
+
+pub use crate::{DEFAULT_REJECT_HIDDEN, DEFAULT_REJECT_MARGIN};
+
+impl Default for Rejection {
+    fn default() -> Self {
+        Rejection {
+            margin: DEFAULT_REJECT_MARGIN,
+            hidden_speech: DEFAULT_REJECT_HIDDEN,
+        }
     }
 }
 
 /// Decoder options.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SphinxOptions {
-    /// Reject when the garbage (free phone loop) search's score beats the
-    /// grammar's by more than this per frame (PocketSphinx's scaled log
-    /// units); `None` turns rejection off (every sound is forced onto a
-    /// sentence, and only one search runs).
-    pub reject_margin: Option<f64>,
+    /// Out-of-grammar rejection; `None` turns it off (every sound is forced
+    /// onto a sentence, and only the grammar search runs).
+    pub rejection: Option<Rejection>,
     /// Keep the temporary JSGF and dictionary files (for debugging).
     pub keep_files: bool,
-    /// Let PocketSphinx log to stderr (it is verbose; off: `-logfn /dev/null`).
+    /// Let PocketSphinx log to stderr (it is verbose). Process-wide: the
+    /// first decoder created without it silences the log of every decoder
+    /// of the process (module docs).
     pub decoder_log: bool,
 }
 
 impl Default for SphinxOptions {
+    /// Rejection on with the default thresholds; no files kept, no log.
     fn default() -> Self {
         SphinxOptions {
-            reject_margin: Some(DEFAULT_REJECT_MARGIN),
+            rejection: Some(Rejection::default()),
             keep_files: false,
             decoder_log: false,
         }
     }
 }
-
-/// The default [`SphinxOptions::reject_margin`] (tuned on espeak-ng speech,
-/// docs/speech.md).
-pub const DEFAULT_REJECT_MARGIN: f64 = 12.0;
 
 /// Why a recognizer could not be built.
 #[derive(Debug, thiserror::Error)]
@@ -189,20 +225,119 @@ pub struct DecodeError(&'static str);
 pub struct Hypothesis {
     /// The grammar search's words, or [`REJECTED_TEXT`] when rejected.
     pub text: String,
+    /// The grammar search's words even when rejected (empty when it reached
+    /// no final state): for diagnostics and tuning.
+    pub words: String,
     /// Out-of-grammar speech (see the module docs): published as
     /// `DidNotParse`.
     pub rejected: bool,
     /// The grammar search's path score (scaled log, larger is better; 0
     /// when it reached no final state).
     pub score: i32,
-    /// How much better the garbage loop scored, per frame (`None` without
-    /// rejection or without a grammar hypothesis).
-    pub garbage_margin: Option<f64>,
-    /// 1 − margin / (2 × [`SphinxOptions::reject_margin`]), clamped to 0..=1:
-    /// 0.5 at the rejection threshold; 1 without rejection.
+    /// What the rejection measured (`None` without rejection, or when the
+    /// grammar search reached no final state).
+    pub evidence: Option<Evidence>,
+    /// How far the utterance is from rejection: the smaller of
+    /// 1 − margin / (2 × [`Rejection::margin`]) and
+    /// 1 − hidden / (2 × [`Rejection::hidden_speech`]), clamped to 0..=1, so
+    /// 0.5 at a threshold; 1 without rejection, 0 without a grammar path.
     pub confidence: f32,
     /// Audio samples in the utterance.
     pub samples: usize,
+}
+
+/// The two searches' results over one utterance, from which the rejection
+/// measures are computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Evidence {
+    /// The grammar search's path score.
+    pub grammar_score: i32,
+    /// The phone loop's path score.
+    pub garbage_score: i32,
+    /// Frames (10 ms) in the utterance.
+    pub frames: u32,
+    /// Frames the phone loop labels as speech (a phone, not silence).
+    pub speech_frames: u32,
+    /// Of those, frames the grammar search labels as silence.
+    pub hidden_frames: u32,
+}
+
+impl Evidence {
+    /// How much better the phone loop scored than the grammar, per frame.
+    pub fn margin(&self) -> f64 {
+        (f64::from(self.garbage_score) - f64::from(self.grammar_score))
+            / f64::from(self.frames.max(1))
+    }
+
+    /// The fraction of the phone loop's speech that the grammar search
+    /// explains as silence (0 when the phone loop heard no speech).
+    pub fn hidden_speech(&self) -> f64 {
+        f64::from(self.hidden_frames) / f64::from(self.speech_frames.max(1))
+    }
+
+    /// Whether `rejection` rejects this utterance.
+    pub fn rejects(&self, rejection: &Rejection) -> bool {
+        self.margin() > rejection.margin || self.hidden_speech() > rejection.hidden_speech
+    }
+
+    /// The confidence (see [`Hypothesis::confidence`]).
+    pub fn confidence(&self, rejection: &Rejection) -> f32 {
+        let by_margin = 1.0 - self.margin() / (2.0 * rejection.margin);
+        let by_hidden = 1.0 - self.hidden_speech() / (2.0 * rejection.hidden_speech);
+        by_margin.min(by_hidden).clamp(0.0, 1.0) as f32
+    }
+}
+
+/// One word of a search's best path: the word and its first and last frame
+/// (inclusive).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Segment {
+    /// The word (`<sil>`, `<s>`, `</s>` for silence, `(NULL)` for a
+    /// grammar's empty transition).
+    pub word: String,
+    /// First frame.
+    pub start: i32,
+    /// Last frame.
+    pub end: i32,
+}
+
+/// Marks `frames` frames: `true` where a segment whose word passes `keep`
+/// lies.
+fn frame_mask(segments: &[Segment], frames: u32, keep: impl Fn(&str) -> bool) -> Vec<bool> {
+    let mut mask = vec![false; frames as usize];
+    for s in segments.iter().filter(|s| keep(&s.word)) {
+        let start = usize::try_from(s.start.max(0)).unwrap_or(0);
+        let end = usize::try_from(s.end.saturating_add(1).max(0)).unwrap_or(0);
+        for m in mask.iter_mut().take(end).skip(start) {
+            *m = true;
+        }
+    }
+    mask
+}
+
+/// Whether a segment's word is speech (not silence, not an empty
+/// transition).
+fn is_speech_word(word: &str) -> bool {
+    !matches!(word, "<sil>" | "<s>" | "</s>" | "(NULL)" | "")
+}
+
+/// The rejection measures from the two searches' scores and best paths.
+pub fn evidence(grammar: (i32, &[Segment]), garbage: (i32, &[Segment]), frames: u32) -> Evidence {
+    let heard = frame_mask(garbage.1, frames, |w| w.starts_with(GARBAGE_PREFIX));
+    let explained = frame_mask(grammar.1, frames, is_speech_word);
+    let speech_frames = heard.iter().filter(|&&h| h).count();
+    let hidden_frames = heard
+        .iter()
+        .zip(&explained)
+        .filter(|&(&h, &e)| h && !e)
+        .count();
+    Evidence {
+        grammar_score: grammar.0,
+        garbage_score: garbage.0,
+        frames,
+        speech_frames: u32::try_from(speech_frames).unwrap_or(u32::MAX),
+        hidden_frames: u32::try_from(hidden_frames).unwrap_or(u32::MAX),
+    }
 }
 
 /// Words of a JSGF grammar's rule bodies (no rule names, operators, weights
@@ -273,6 +408,56 @@ pub fn dictionary_entries(
     Ok((lines, missing))
 }
 
+/// The PocketSphinx calls the `pocketsphinx` crate does not wrap correctly
+/// for the linked library. Debian ships PocketSphinx 5prealpha, whose
+/// `ps_seg_iter` takes only the decoder (the crate's bindings declare the
+/// 0.8 signature), and the crate's `SegIter` reads each segment after
+/// advancing, i.e. after the last one was freed (a crash).
+mod ffi {
+    use std::ffi::{c_char, c_int, c_void};
+    extern "C" {
+        pub fn ps_seg_iter(ps: *mut c_void) -> *mut c_void;
+        pub fn ps_seg_next(seg: *mut c_void) -> *mut c_void;
+        pub fn ps_seg_word(seg: *mut c_void) -> *const c_char;
+        pub fn ps_seg_frames(seg: *mut c_void, sf: *mut c_int, ef: *mut c_int);
+    }
+}
+
+// `PsDecoder` is a struct of one field, the `ps_decoder_t` pointer.
+const _: () = assert!(std::mem::size_of::<PsDecoder>() == std::mem::size_of::<*mut c_void>());
+
+/// The C decoder behind `d`.
+fn raw_decoder(d: &PsDecoder) -> *mut c_void {
+    // SAFETY: `PsDecoder`'s only field is the decoder pointer (the size is
+    // asserted above); reading it copies the pointer, ownership stays in `d`.
+    unsafe { std::ptr::read((d as *const PsDecoder).cast::<*mut c_void>()) }
+}
+
+/// The current search's best path after an utterance, word by word.
+fn best_path(d: &PsDecoder) -> Vec<Segment> {
+    let raw = raw_decoder(d);
+    let mut out = Vec::new();
+    // SAFETY: `raw` is the live decoder, borrowed for the whole walk; the
+    // iterator is walked to its end, where `ps_seg_next` frees it and
+    // returns null; each word is copied out before advancing.
+    unsafe {
+        let mut seg = ffi::ps_seg_iter(raw);
+        while !seg.is_null() {
+            let w: *const c_char = ffi::ps_seg_word(seg);
+            let word = if w.is_null() {
+                String::new()
+            } else {
+                CStr::from_ptr(w).to_string_lossy().into_owned()
+            };
+            let (mut start, mut end): (c_int, c_int) = (0, 0);
+            ffi::ps_seg_frames(seg, &mut start, &mut end);
+            out.push(Segment { word, start, end });
+            seg = ffi::ps_seg_next(seg);
+        }
+    }
+    out
+}
+
 /// Temporary files that live as long as the decoder.
 struct TempFiles {
     paths: Vec<PathBuf>,
@@ -292,12 +477,32 @@ impl Drop for TempFiles {
 /// Name of the garbage search.
 const GARBAGE_SEARCH: &str = "sge_garbage";
 
+/// PocketSphinx's log file, a global of the C library (module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum LogState {
+    /// No decoder has set `-logfn`: the log goes to stderr.
+    Stderr,
+    /// A decoder set `-logfn /dev/null`; no other decoder may set it again.
+    Silenced,
+}
+
+/// Held while a decoder is created (module docs).
+static DECODER_INIT: Mutex<LogState> = Mutex::new(LogState::Stderr);
+
+/// One search's result over an utterance.
+struct Decoded {
+    words: String,
+    score: i32,
+    frames: u32,
+    path: Vec<Segment>,
+}
+
 /// A PocketSphinx decoder constrained by the R9 grammar, with the garbage
 /// search for rejection. Not `Send` (the C decoder): make one per thread.
 pub struct Recognizer {
     decoder: PsDecoder,
     grammar_search: String,
-    reject_margin: Option<f64>,
+    rejection: Option<Rejection>,
     _files: TempFiles,
     in_utterance: bool,
     heard_speech: bool,
@@ -386,22 +591,28 @@ impl Recognizer {
             "-samprate".into(),
             "16000".into(),
             // Wider beams than the defaults (1e-48, 1e-48, 7e-29): with them
-            // the grammar search loses "… make it <goal>" paths (93 % → 95 %
-            // right acts on the espeak-ng test set, docs/speech.md).
+            // the grammar search loses "… make it <goal>" paths
+            // (docs/speech.md).
             "-beam".into(),
             "1e-80".into(),
             "-pbeam".into(),
             "1e-80".into(),
             "-wbeam".into(),
             "1e-60".into(),
-            // The garbage (allphone) search: context-independent phones, fast.
-            "-allphone_ci".into(),
-            "yes".into(),
+            // A bonus per phone (default 1: none). Without it the grammar
+            // search prefers short sentences whose optional silences swallow
+            // words ("leo, let's make it blue" heard as "leo is it blue":
+            // 95 % → 99 % right acts without rejection, docs/speech.md).
+            "-pip".into(),
+            "5".into(),
         ];
-        if !options.decoder_log {
+        let mut log = DECODER_INIT.lock().unwrap_or_else(PoisonError::into_inner);
+        let silence_log = !options.decoder_log && *log == LogState::Stderr;
+        if silence_log {
             args.extend(["-logfn".into(), "/dev/null".into()]);
+        } else if options.decoder_log && *log == LogState::Silenced {
+            tracing::warn!("PocketSphinx's log was already silenced by an earlier decoder of this process (it is process-wide)");
         }
-
         let refs: Vec<&str> = args.iter().map(String::as_str).collect();
         let config =
             CmdLn::init(true, &refs).map_err(|_| RecognizerInitError::Config(args.clone()))?;
@@ -410,25 +621,27 @@ impl Recognizer {
         let mut decoder =
             std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| PsDecoder::init(config)))
                 .map_err(|_| RecognizerInitError::Config(args.clone()))?;
+        if silence_log {
+            *log = LogState::Silenced;
+        }
         let grammar_search = decoder
             .get_search()
             .map(str::to_string)
             .ok_or_else(|| RecognizerInitError::Config(args.clone()))?;
-        if options.reject_margin.is_some() {
-            let added = match &model.phone_lm {
-                Some(lm) => decoder.set_allphone_file(GARBAGE_SEARCH, lm.as_os_str()),
-                None => decoder.set_jsgf_file(GARBAGE_SEARCH, garbage_path.as_os_str()),
-            };
-            added.map_err(|_| RecognizerInitError::Config(args.clone()))?;
+        if options.rejection.is_some() {
+            decoder
+                .set_jsgf_file(GARBAGE_SEARCH, garbage_path.as_os_str())
+                .map_err(|_| RecognizerInitError::Config(args.clone()))?;
             // Adding a search does not switch to it; make sure.
             decoder
                 .set_search(&grammar_search)
                 .map_err(|_| RecognizerInitError::Config(args))?;
         }
+        drop(log);
         Ok(Recognizer {
             decoder,
             grammar_search,
-            reject_margin: options.reject_margin,
+            rejection: options.rejection,
             _files: files,
             in_utterance: false,
             heard_speech: false,
@@ -436,9 +649,8 @@ impl Recognizer {
         })
     }
 
-    /// Runs the current search over a whole utterance: (hypothesis, score,
-    /// frames).
-    fn decode_whole(&mut self, samples: &[i16]) -> Result<(String, i32, i32), DecodeError> {
+    /// Runs the current search over a whole utterance.
+    fn decode_whole(&mut self, samples: &[i16]) -> Result<Decoded, DecodeError> {
         self.decoder
             .start_utt(None)
             .map_err(|_| DecodeError("start_utt"))?;
@@ -446,58 +658,74 @@ impl Recognizer {
             .process_raw(samples, false, true)
             .map_err(|_| DecodeError("process_raw"))?;
         self.decoder.end_utt().map_err(|_| DecodeError("end_utt"))?;
-        Ok(self.current_hyp())
+        Ok(self.current_result())
     }
 
-    fn current_hyp(&self) -> (String, i32, i32) {
-        let (text, score) = match self.decoder.get_hyp() {
+    /// The current search's result after `end_utt`.
+    fn current_result(&self) -> Decoded {
+        let (words, score) = match self.decoder.get_hyp() {
             Some((h, _, s)) => (h.split_whitespace().collect::<Vec<_>>().join(" "), s),
             None => (String::new(), 0),
         };
-        (text, score, self.decoder.get_n_frames())
+        let path = if words.is_empty() {
+            Vec::new()
+        } else {
+            best_path(&self.decoder)
+        };
+        Decoded {
+            words,
+            score,
+            frames: u32::try_from(self.decoder.get_n_frames().max(0)).unwrap_or(0),
+            path,
+        }
     }
 
-    /// The garbage search's score over `samples`, then back to the grammar.
-    fn garbage_score(&mut self, samples: &[i16]) -> Result<i32, DecodeError> {
+    /// The garbage search over `samples`, then back to the grammar.
+    fn garbage(&mut self, samples: &[i16]) -> Result<Decoded, DecodeError> {
         self.decoder
             .set_search(GARBAGE_SEARCH)
             .map_err(|_| DecodeError("set_search garbage"))?;
         let decoded = self.decode_whole(samples);
         let back = self.decoder.set_search(&self.grammar_search);
-        let (_, score, _) = decoded?;
-
+        let decoded = decoded?;
         back.map_err(|_| DecodeError("set_search grammar"))?;
-        Ok(score)
+        Ok(decoded)
     }
 
     /// Builds the hypothesis from the grammar search's result, running the
     /// garbage search over the same samples for rejection.
-    fn judge(
-        &mut self,
-        (text, score, frames): (String, i32, i32),
-        samples: &[i16],
-    ) -> Result<Hypothesis, DecodeError> {
+    fn judge(&mut self, grammar: Decoded, samples: &[i16]) -> Result<Hypothesis, DecodeError> {
         let mut h = Hypothesis {
-            text,
+            text: grammar.words.clone(),
+            words: grammar.words,
             rejected: false,
-            score,
-            garbage_margin: None,
+            score: grammar.score,
+            evidence: None,
             confidence: 1.0,
             samples: samples.len(),
         };
-        if h.text.is_empty() {
+        if h.words.is_empty() {
             // No final state reached (or nothing but silence): not a sentence.
             h.rejected = true;
             h.confidence = 0.0;
-        } else if let Some(threshold) = self.reject_margin {
-            let garbage = self.garbage_score(samples)?;
-            let margin = f64::from(garbage.saturating_sub(score)) / f64::from(frames.max(1));
-            h.garbage_margin = Some(margin);
-            h.confidence = (1.0 - margin / (2.0 * threshold)).clamp(0.0, 1.0) as f32;
-            h.rejected = margin > threshold;
+        } else if let Some(rejection) = self.rejection {
+            let garbage = self.garbage(samples)?;
+            let e = evidence(
+                (grammar.score, &grammar.path),
+                (garbage.score, &garbage.path),
+                grammar.frames,
+            );
+            h.evidence = Some(e);
+            h.confidence = e.confidence(&rejection);
+            h.rejected = e.rejects(&rejection);
         }
         if h.rejected {
-            tracing::debug!(words = %h.text, margin = ?h.garbage_margin, "sphinx hypothesis rejected");
+            tracing::debug!(
+                words = %h.words,
+                margin = ?h.evidence.map(|e| e.margin()),
+                hidden_speech = ?h.evidence.map(|e| e.hidden_speech()),
+                "sphinx hypothesis rejected"
+            );
             h.text = REJECTED_TEXT.to_string();
         }
         Ok(h)
@@ -555,7 +783,7 @@ impl Recognizer {
     fn end_stream_utterance(&mut self) -> Result<Hypothesis, DecodeError> {
         self.decoder.end_utt().map_err(|_| DecodeError("end_utt"))?;
         self.in_utterance = false;
-        let result = self.current_hyp();
+        let result = self.current_result();
         let samples = std::mem::take(&mut self.buffer);
         let h = self.judge(result, &samples);
         self.buffer = samples;
@@ -578,6 +806,78 @@ impl Recognizer {
         }
         Ok(())
     }
+}
+
+/// Why [`recognize_spoken`] stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum SpokenError {
+    /// A recognizer could not be built.
+    #[error(transparent)]
+    Init(#[from] RecognizerInitError),
+    /// espeak-ng or sox failed.
+    #[error(transparent)]
+    Synth(#[from] crate::synth::SynthError),
+    /// Decoding failed.
+    #[error(transparent)]
+    Decode(#[from] DecodeError),
+}
+
+/// Speaks every `(text, voice)` job with espeak-ng ([`crate::synth::say`])
+/// and recognizes it, on `threads` recognizers in parallel (one per thread,
+/// at least one); the hypotheses come back in job order. For measuring
+/// recognition and rejection rates (tests/sphinx_rate.rs,
+/// examples/reject_tune.rs).
+///
+/// # Errors
+/// The first [`SpokenError`] any thread met (the others then stop).
+pub fn recognize_spoken(
+    grammar: &Grammar,
+    model: &SphinxModel,
+    options: &SphinxOptions,
+    jobs: &[(String, crate::synth::Voice)],
+    threads: usize,
+) -> Result<Vec<Hypothesis>, SpokenError> {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let next = AtomicUsize::new(0);
+    let out: Mutex<Vec<Option<Hypothesis>>> = Mutex::new(vec![None; jobs.len()]);
+    let failed: Mutex<Option<SpokenError>> = Mutex::new(None);
+    let stop = || {
+        next.store(jobs.len(), Ordering::Relaxed);
+    };
+    std::thread::scope(|s| {
+        for _ in 0..threads.max(1) {
+            s.spawn(|| {
+                let run = || -> Result<(), SpokenError> {
+                    let mut rec = Recognizer::new(grammar, model, options)?;
+                    loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        let Some((text, voice)) = jobs.get(i) else {
+                            return Ok(());
+                        };
+                        let samples = crate::synth::say(text, voice)?;
+                        let h = rec.recognize(&samples)?;
+                        out.lock().unwrap_or_else(PoisonError::into_inner)[i] = Some(h);
+                    }
+                };
+                if let Err(e) = run() {
+                    stop();
+                    failed
+                        .lock()
+                        .unwrap_or_else(PoisonError::into_inner)
+                        .get_or_insert(e);
+                }
+            });
+        }
+    });
+    if let Some(e) = failed.into_inner().unwrap_or_else(PoisonError::into_inner) {
+        return Err(e);
+    }
+    Ok(out
+        .into_inner()
+        .unwrap_or_else(PoisonError::into_inner)
+        .into_iter()
+        .flatten()
+        .collect())
 }
 
 #[cfg(test)]
@@ -611,6 +911,60 @@ mod tests {
         assert_eq!(lines.len(), 3);
         assert_eq!(missing, vec!["zork".to_string()]);
         std::fs::remove_file(&p).unwrap();
+    }
+
+    fn seg(word: &str, start: i32, end: i32) -> Segment {
+        Segment {
+            word: word.into(),
+            start,
+            end,
+        }
+    }
+
+    #[test]
+    fn hidden_speech_is_phone_loop_speech_the_grammar_calls_silence() {
+        // 100 frames; the phone loop hears speech in 10..=69 (60 frames);
+        // the grammar explains 10..=39 as words and 40..=69 as silence.
+        let garbage = [
+            seg("<sil>", 0, 9),
+            seg("sge_l", 10, 29),
+            seg("sge_iy", 30, 69),
+            seg("<sil>", 70, 99),
+        ];
+        let grammar = [
+            seg("<s>", 0, 9),
+            seg("leo", 10, 39),
+            seg("(NULL)", 40, 40),
+            seg("<sil>", 40, 69),
+            seg("</s>", 70, 99),
+        ];
+        let e = evidence((-5000, &grammar), (-4000, &garbage), 100);
+        assert_eq!((e.speech_frames, e.hidden_frames), (60, 30));
+        assert_eq!(e.hidden_speech(), 0.5);
+        assert_eq!(e.margin(), 10.0);
+        let r = Rejection {
+            margin: 12.0,
+            hidden_speech: 0.6,
+        };
+        assert!(!e.rejects(&r));
+        assert!(e.rejects(&Rejection { margin: 9.0, ..r }));
+        assert!(e.rejects(&Rejection {
+            hidden_speech: 0.4,
+            ..r
+        }));
+        // The smaller of 1 − 10/24 and 1 − 0.5/1.2.
+        let c = e.confidence(&r);
+        assert!((c - (1.0 - 10.0 / 24.0) as f32).abs() < 1e-6, "{c}");
+    }
+
+    #[test]
+    fn segments_outside_the_utterance_are_clamped() {
+        let garbage = [seg("sge_aa", -5, 3), seg("sge_b", 8, 500)];
+        let e = evidence((0, &[]), (0, &garbage), 10);
+        assert_eq!((e.frames, e.speech_frames, e.hidden_frames), (10, 6, 6));
+        assert_eq!(e.hidden_speech(), 1.0);
+        let silent = evidence((0, &[]), (0, &[]), 0);
+        assert_eq!((silent.hidden_speech(), silent.margin()), (0.0, 0.0));
     }
 
     #[test]

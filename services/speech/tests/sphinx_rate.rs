@@ -10,26 +10,57 @@
 //! `SGE_REQUIRE_SPHINX=1` (CI) a missing prerequisite fails instead.
 #![cfg(feature = "sphinx")]
 
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
-
 use sge_hal::speech::grammar::{Grammar, Utterance as Parsed};
-use sge_speech::sphinx::{Hypothesis, Recognizer, SphinxModel, SphinxOptions};
+use sge_speech::sphinx::{recognize_spoken, Hypothesis, SphinxModel, SphinxOptions};
 use sge_speech::synth::{self, Voice};
 
 const VOICES: [&str; 2] = ["en-us", "en"];
 const SPEEDS: [u32; 2] = [140, 175];
-/// The target is 95 %; measured 95.4 % (docs/speech.md), varying by about
-/// one point between runs, so the assertion is a regression floor below it
-/// and the report marks a run below the target.
-const REQUIRED_RATE: f64 = 0.90;
+/// The target is 95 % right acts with the default rejection; measured
+/// 96.6 % (docs/speech.md). Runs vary by about a point (the decoder's running
+/// cepstral mean depends on which thread takes which sentence), so the
+/// assertion is a regression floor below the target and the report marks a
+/// run below it.
+const REQUIRED_RATE: f64 = 0.93;
 const TARGET_RATE: f64 = 0.95;
-/// The rejection test runs with this stricter margin than the default (12):
-/// the default rejects only a few out-of-grammar utterances.
-const STRICT_REJECT_MARGIN: f64 = 6.0;
-/// Regression floor of the rejection at [`STRICT_REJECT_MARGIN`] (measured
-/// 65 %; the target is 100 %).
-const REQUIRED_REJECTION: f64 = 0.5;
+/// Out-of-grammar phrases that were not used to tune the rejection
+/// (examples/out_of_grammar.txt was): everyday speech, robot commands outside
+/// the grammar, and phrases that share the grammar's words.
+const HELD_OUT: [&str; 30] = [
+    "good morning everyone",
+    "Leo, bring me the red cup",
+    "the button on the left is broken",
+    "what are you doing",
+    "Leo, jump up and down",
+    "I need to go home now",
+    "can we try something different",
+    "Leo, turn off the lights",
+    "this is a very long sentence about nothing at all",
+    "do you want to play a game",
+    "Leo, count to ten",
+    "where is the bathroom",
+    "switch the channel please",
+    "the slider is stuck",
+    "Leo, how old are you",
+    "let me think about it",
+    "it was nice talking to you",
+    "I forgot my password again",
+    "Leo, say hello to my friend",
+    "pick up the yellow block",
+    "why is the sky blue",
+    "we should take a break",
+    "Leo, do a little dance",
+    "my phone is ringing",
+    "please repeat that",
+    "Leo, shake my hand",
+    "thank you very much",
+    "the green light means go",
+    "open the door for me",
+    "see you tomorrow",
+];
+/// Regression floor of the held-out rejection with the default thresholds
+/// (measured in docs/speech.md; the target is every phrase).
+const REQUIRED_REJECTION: f64 = 0.95;
 
 /// Appends a line to `target/sphinx-rate.txt`, prefixed with the run's time.
 fn append_report(text: &str) {
@@ -73,38 +104,14 @@ fn threads() -> usize {
 
 /// Speaks and decodes every `(text, voice)` job on one decoder per thread.
 fn decode_all(model: &SphinxModel, jobs: &[(String, Voice)]) -> Vec<Hypothesis> {
-    decode_all_with(model, jobs, &SphinxOptions::default())
-}
-
-fn decode_all_with(
-    model: &SphinxModel,
-    jobs: &[(String, Voice)],
-    options: &SphinxOptions,
-) -> Vec<Hypothesis> {
-    let grammar = Grammar::paper();
-    let next = AtomicUsize::new(0);
-    let out: Mutex<Vec<Option<Hypothesis>>> = Mutex::new(vec![None; jobs.len()]);
-    std::thread::scope(|s| {
-        for _ in 0..threads() {
-            s.spawn(|| {
-                let mut rec = Recognizer::new(&grammar, model, options).expect("recognizer");
-                loop {
-                    let i = next.fetch_add(1, Ordering::Relaxed);
-                    let Some((text, voice)) = jobs.get(i) else {
-                        return;
-                    };
-                    let samples = synth::say(text, voice).expect("espeak-ng");
-                    let hyp = rec.recognize(&samples).expect("decode");
-                    out.lock().unwrap()[i] = Some(hyp);
-                }
-            });
-        }
-    });
-    out.into_inner()
-        .unwrap()
-        .into_iter()
-        .map(|h| h.expect("every job decoded"))
-        .collect()
+    recognize_spoken(
+        &Grammar::paper(),
+        model,
+        &SphinxOptions::default(),
+        jobs,
+        threads(),
+    )
+    .expect("speak and decode")
 }
 
 fn voices() -> Vec<Voice> {
@@ -198,41 +205,34 @@ fn out_of_grammar_speech_is_rejected() {
         return;
     };
     let grammar = Grammar::paper();
-    let phrases = [
-        "Leo, please dance",
-        "what a lovely day",
-        "Leo, open the window",
-        "hello there",
-        "press it now",
-    ];
+    for p in HELD_OUT {
+        assert!(grammar.parse(p).is_err(), "{p:?} is in the grammar");
+    }
     let mut jobs = Vec::new();
     for v in voices() {
-        for p in phrases {
+        for p in HELD_OUT {
             jobs.push((p.to_string(), v.clone()));
         }
     }
-    let options = SphinxOptions {
-        reject_margin: Some(STRICT_REJECT_MARGIN),
-        ..SphinxOptions::default()
-    };
-    let hyps = decode_all_with(&model, &jobs, &options);
+    let hyps = decode_all(&model, &jobs);
     let mut rejected = 0;
     for ((text, v), h) in jobs.iter().zip(&hyps) {
         let ok = grammar.parse(&h.text).is_err();
         rejected += usize::from(ok);
         eprintln!(
-            "  [{} {}] {text:?} -> {:?} (margin {:?}){}",
+            "  [{} {}] {text:?} -> {:?} (heard {:?}, margin {:?}, hidden speech {:?}){}",
             v.name,
             v.speed,
             h.text,
-            h.garbage_margin,
+            h.words,
+            h.evidence.map(|e| e.margin()),
+            h.evidence.map(|e| e.hidden_speech()),
             if ok { "" } else { "  WRONG ACT" }
         );
     }
     let rate = rejected as f64 / jobs.len() as f64;
     let line = format!(
-        "out-of-grammar rejected at margin {STRICT_REJECT_MARGIN}: {rejected}/{} = {:.1} % \
-         (target 100 %)\n",
+        "held-out out-of-grammar rejected: {rejected}/{} = {:.1} % (target 100 %)\n",
         jobs.len(),
         100.0 * rate
     );
@@ -261,7 +261,8 @@ fn a_stream_is_cut_into_utterances() {
     stream.extend(&silence);
     stream.extend(synth::say("good job", &v).unwrap());
     stream.extend(&silence);
-    let mut rec = Recognizer::new(&grammar, &model, &SphinxOptions::default()).unwrap();
+    let mut rec =
+        sge_speech::sphinx::Recognizer::new(&grammar, &model, &SphinxOptions::default()).unwrap();
     let mut heard = Vec::new();
     for chunk in stream.chunks(1024) {
         rec.feed(chunk, &mut |h| heard.push(h)).unwrap();
