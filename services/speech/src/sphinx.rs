@@ -33,8 +33,7 @@
 //! - the **hidden speech**: the fraction of the frames the phone loop hears
 //!   as speech that the grammar search explains as silence. Forced onto a
 //!   short sentence, a longer out-of-grammar phrase leaves whole words to
-//!   the grammar's optional silences ("Leo, please dance" → "leo <sil>
-//!   dance").
+//!   the grammar's optional silences.
 //!
 //! The hypothesis is [`Hypothesis::rejected`] (published as `DidNotParse`)
 //! when the grammar search reaches no final state, or either measure passes
@@ -610,6 +609,9 @@ impl Recognizer {
         let silence_log = !options.decoder_log && *log == LogState::Stderr;
         if silence_log {
             args.extend(["-logfn".into(), "/dev/null".into()]);
+            // Whether or not the decoder then starts, the log may point at
+            // the new file: never close it again.
+            *log = LogState::Silenced;
         } else if options.decoder_log && *log == LogState::Silenced {
             tracing::warn!("PocketSphinx's log was already silenced by an earlier decoder of this process (it is process-wide)");
         }
@@ -621,9 +623,6 @@ impl Recognizer {
         let mut decoder =
             std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| PsDecoder::init(config)))
                 .map_err(|_| RecognizerInitError::Config(args.clone()))?;
-        if silence_log {
-            *log = LogState::Silenced;
-        }
         let grammar_search = decoder
             .get_search()
             .map(str::to_string)
@@ -667,7 +666,8 @@ impl Recognizer {
             Some((h, _, s)) => (h.split_whitespace().collect::<Vec<_>>().join(" "), s),
             None => (String::new(), 0),
         };
-        let path = if words.is_empty() {
+        // The path is only needed for the rejection's hidden speech.
+        let path = if words.is_empty() || self.rejection.is_none() {
             Vec::new()
         } else {
             best_path(&self.decoder)
