@@ -62,17 +62,9 @@ pub struct RecognizeOptions {
     /// The robot's name in the grammar.
     #[arg(long, default_value = "Leo")]
     pub robot_name: String,
-    /// No rejection of out-of-grammar speech.
-    #[arg(long)]
-    pub no_reject: bool,
-    /// Rejection threshold: the phone search's per-frame score advantage
-    /// over the grammar (docs/speech.md).
-    #[arg(long, default_value_t = sge_speech::DEFAULT_REJECT_MARGIN)]
-    pub reject_margin: f64,
-    /// Rejection threshold: the fraction of the phone search's speech the
-    /// grammar search explains as silence (docs/speech.md).
-    #[arg(long, default_value_t = sge_speech::DEFAULT_REJECT_HIDDEN, value_parser = sge_speech::parse_fraction)]
-    pub reject_hidden: f64,
+    /// Rejection of out-of-grammar speech.
+    #[command(flatten)]
+    pub reject: sge_speech::RejectArgs,
 }
 
 /// The `sge speech` subcommands.
@@ -220,14 +212,11 @@ fn print_report(r: &Report<'_>, json: bool) -> Result<()> {
 
 #[cfg(feature = "sphinx")]
 fn recognize(source: &str, samples: &[i16], options: &RecognizeOptions) -> Result<()> {
-    use sge_speech::sphinx::{Recognizer, Rejection, SphinxModel, SphinxOptions};
+    use sge_speech::sphinx::{Recognizer, SphinxModel, SphinxOptions};
     let (spec, grammar) = grammar_of(options)?;
     let model = SphinxModel::locate(options.model.as_deref())?;
     let sphinx_options = SphinxOptions {
-        rejection: (!options.no_reject).then_some(Rejection {
-            margin: options.reject_margin,
-            hidden_speech: options.reject_hidden,
-        }),
+        rejection: options.reject.rejection(),
         ..SphinxOptions::default()
     };
     let mut recognizer = Recognizer::new(&grammar, &model, &sphinx_options)?;

@@ -19,9 +19,7 @@
 //! Needs the model (apt-get install pocketsphinx-en-us), espeak-ng and sox.
 
 use sge_hal::speech::grammar::Grammar;
-#[allow(unused_imports)] // for the doc link
-use sge_speech::sphinx::Evidence;
-use sge_speech::sphinx::{recognize_spoken, Rejection, SphinxModel, SphinxOptions};
+use sge_speech::sphinx::{recognize_spoken, Evidence, Rejection, SphinxModel, SphinxOptions};
 use sge_speech::synth::Voice;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -40,7 +38,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         return Err(format!("{p:?} is in the grammar").into());
     }
     let sentences = grammar.sentences();
-    // (text, in grammar, voice)
+    // (text, voice), and the act each should give (None: out of grammar).
     let mut jobs: Vec<(String, Voice)> = Vec::new();
     let mut expected = Vec::new();
     for name in ["en-us", "en"] {
@@ -61,8 +59,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
     let hyps = recognize_spoken(&grammar, &model, &SphinxOptions::default(), &jobs, threads)?;
-    // (in grammar, act right or any act, margin, hidden)
-    let mut rows = Vec::new();
+    // (in grammar, right act or any act, the measures; None: no grammar path)
+    let mut rows: Vec<(bool, bool, Option<Evidence>)> = Vec::new();
     for (((text, voice), want), h) in jobs.iter().zip(&expected).zip(&hyps) {
         let got = grammar.parse(&h.words).ok();
         let hit = match want {
@@ -85,7 +83,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             voice.speed,
             h.words,
         );
-        rows.push((want.is_some(), hit, m, hid));
+        rows.push((want.is_some(), hit, h.evidence));
     }
     let n_in = rows.iter().filter(|r| r.0).count();
     let n_out = rows.len() - n_in;
@@ -106,15 +104,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 margin,
                 hidden_speech,
             };
-            let rejects = |m: f64, h: f64| m > r.margin || h > r.hidden_speech;
+            let rejects = |e: &Option<Evidence>| e.is_none_or(|e| e.rejects(&r));
             let right = rows
                 .iter()
-                .filter(|(i, hit, m, h)| *i && *hit && !rejects(*m, *h))
+                .filter(|(i, hit, e)| *i && *hit && !rejects(e))
                 .count();
-            let rejected = rows
-                .iter()
-                .filter(|(i, _, m, h)| !*i && rejects(*m, *h))
-                .count();
+            let rejected = rows.iter().filter(|(i, _, e)| !*i && rejects(e)).count();
             eprint!(
                 "\t{:>5.1}/{:>5.1}",
                 100.0 * right as f64 / n_in.max(1) as f64,

@@ -65,12 +65,8 @@ pub const DEFAULT_REJECT_MARGIN: f64 = 9.0;
 /// espeak-ng speech, docs/speech.md).
 pub const DEFAULT_REJECT_HIDDEN: f64 = 0.3;
 
-/// Parses a fraction in 0..=1 (command-line values such as
-/// `--reject-hidden`).
-///
-/// # Errors
-/// Not a number, or outside 0..=1.
-pub fn parse_fraction(s: &str) -> Result<f64, String> {
+/// Parses a fraction in 0..=1 (`--reject-hidden`).
+fn parse_fraction(s: &str) -> Result<f64, String> {
     let v: f64 = s.parse().map_err(|e| format!("{s:?}: {e}"))?;
     if (0.0..=1.0).contains(&v) {
         Ok(v)
@@ -136,6 +132,14 @@ pub struct SpeechArgs {
     /// /usr/share/pocketsphinx/model/en-us.
     #[arg(long, value_name = "DIR")]
     pub model: Option<PathBuf>,
+    /// Sphinx rejection of out-of-grammar speech.
+    #[command(flatten)]
+    pub reject: RejectArgs,
+}
+
+/// The Sphinx rejection options (`sge-speech`, `sge speech recognize|say`).
+#[derive(Debug, Clone, PartialEq, clap::Args)]
+pub struct RejectArgs {
     /// Sphinx rejection threshold: per-frame score advantage of the free
     /// phone search over the grammar above which speech is "did not parse".
     /// Lower rejects more out-of-grammar speech and more real sentences
@@ -150,6 +154,17 @@ pub struct SpeechArgs {
     /// Sphinx: no rejection (every sound is forced onto a sentence).
     #[arg(long)]
     pub no_reject: bool,
+}
+
+#[cfg(feature = "sphinx")]
+impl RejectArgs {
+    /// The recognizer's rejection (`None` with `--no-reject`).
+    pub fn rejection(&self) -> Option<sphinx::Rejection> {
+        (!self.no_reject).then_some(sphinx::Rejection {
+            margin: self.reject_margin,
+            hidden_speech: self.reject_hidden,
+        })
+    }
 }
 
 /// Why the speech service could not start or stopped with an error.
@@ -614,10 +629,7 @@ pub fn start_recognizer(args: &SpeechArgs) -> Result<mpsc::Receiver<Recognized>,
     };
     let grammar = Grammar::from_box(&spec, &args.robot_name)?;
     let options = sphinx::SphinxOptions {
-        rejection: (!args.no_reject).then_some(sphinx::Rejection {
-            margin: args.reject_margin,
-            hidden_speech: args.reject_hidden,
-        }),
+        rejection: args.reject.rejection(),
         ..sphinx::SphinxOptions::default()
     };
     let mut stream = audio::AudioStream::open(&args.audio)?;

@@ -290,14 +290,14 @@ impl Evidence {
 /// One word of a search's best path: the word and its first and last frame
 /// (inclusive).
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Segment {
+struct Segment {
     /// The word (`<sil>`, `<s>`, `</s>` for silence, `(NULL)` for a
     /// grammar's empty transition).
-    pub word: String,
+    word: String,
     /// First frame.
-    pub start: i32,
+    start: i32,
     /// Last frame.
-    pub end: i32,
+    end: i32,
 }
 
 /// Marks `frames` frames: `true` where a segment whose word passes `keep`
@@ -321,7 +321,7 @@ fn is_speech_word(word: &str) -> bool {
 }
 
 /// The rejection measures from the two searches' scores and best paths.
-pub fn evidence(grammar: (i32, &[Segment]), garbage: (i32, &[Segment]), frames: u32) -> Evidence {
+fn evidence(grammar: (i32, &[Segment]), garbage: (i32, &[Segment]), frames: u32) -> Evidence {
     let heard = frame_mask(garbage.1, frames, |w| w.starts_with(GARBAGE_PREFIX));
     let explained = frame_mask(grammar.1, frames, is_speech_word);
     let speech_frames = heard.iter().filter(|&&h| h).count();
@@ -841,9 +841,6 @@ pub fn recognize_spoken(
     let next = AtomicUsize::new(0);
     let out: Mutex<Vec<Option<Hypothesis>>> = Mutex::new(vec![None; jobs.len()]);
     let failed: Mutex<Option<SpokenError>> = Mutex::new(None);
-    let stop = || {
-        next.store(jobs.len(), Ordering::Relaxed);
-    };
     std::thread::scope(|s| {
         for _ in 0..threads.max(1) {
             s.spawn(|| {
@@ -860,7 +857,8 @@ pub fn recognize_spoken(
                     }
                 };
                 if let Err(e) = run() {
-                    stop();
+                    // The other threads take no further job.
+                    next.store(jobs.len(), Ordering::Relaxed);
                     failed
                         .lock()
                         .unwrap_or_else(PoisonError::into_inner)
@@ -872,12 +870,13 @@ pub fn recognize_spoken(
     if let Some(e) = failed.into_inner().unwrap_or_else(PoisonError::into_inner) {
         return Err(e);
     }
+    // No thread failed, so every job was decoded.
     Ok(out
         .into_inner()
         .unwrap_or_else(PoisonError::into_inner)
         .into_iter()
-        .flatten()
-        .collect())
+        .collect::<Option<Vec<_>>>()
+        .expect("every job decoded when no thread failed"))
 }
 
 #[cfg(test)]

@@ -11,7 +11,7 @@
 #![cfg(feature = "sphinx")]
 
 use sge_hal::speech::grammar::{Grammar, Utterance as Parsed};
-use sge_speech::sphinx::{recognize_spoken, Hypothesis, SphinxModel, SphinxOptions};
+use sge_speech::sphinx::{recognize_spoken, Hypothesis, Recognizer, SphinxModel, SphinxOptions};
 use sge_speech::synth::{self, Voice};
 
 const VOICES: [&str; 2] = ["en-us", "en"];
@@ -261,8 +261,7 @@ fn a_stream_is_cut_into_utterances() {
     stream.extend(&silence);
     stream.extend(synth::say("good job", &v).unwrap());
     stream.extend(&silence);
-    let mut rec =
-        sge_speech::sphinx::Recognizer::new(&grammar, &model, &SphinxOptions::default()).unwrap();
+    let mut rec = Recognizer::new(&grammar, &model, &SphinxOptions::default()).unwrap();
     let mut heard = Vec::new();
     for chunk in stream.chunks(1024) {
         rec.feed(chunk, &mut |h| heard.push(h)).unwrap();
