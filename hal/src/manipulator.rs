@@ -99,6 +99,12 @@ pub enum ExecuteError {
     Device(String),
 }
 
+/// The action name of a stop request on the simulator's actuation topic
+/// (`sge/sim/actuation`): the world cancels the executing action with that
+/// `command_seq` (any, for `command_seq` 0) without applying it and answers
+/// `Stopped`. Not a box action name (those have no `!`).
+pub const SIM_STOP_ACTION: &str = "!stop";
+
 /// [`Manipulator::stop`] could not confirm the stop.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("manipulator did not confirm the stop: {0}; use the emergency stop")]

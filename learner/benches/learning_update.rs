@@ -5,6 +5,9 @@
 //! side-by-side pass measures all sizes in the same run and prints the cost
 //! per task relative to 10 tasks (1.0 = perfectly linear).
 
+// criterion's macros generate undocumented public items.
+#![allow(missing_docs)]
+
 use std::time::Instant;
 
 use criterion::{black_box, criterion_group, BenchmarkId, Criterion, Throughput};

@@ -4,8 +4,10 @@
 //! observation, with its match value `m`. A reading fires when `m` reaches the
 //! threshold (R1.1). Fired readings are grouped by their source (a rigid body
 //! name, a camera track, …) and merged into beliefs: a source keeps the belief it
-//! had; a new source joins the nearest belief within the merge radius that agrees
-//! on the identity percepts (R1.2), or starts a new belief with a fresh id.
+//! had; a new source joins the nearest belief within the merge radius that
+//! reports at least one identity percept it reports too and agrees on every
+//! such percept (R1.2), or starts a new belief with a fresh id. A missing
+//! identity percept is no evidence: sources that share none stay apart.
 //! Locations become a quantised `location` percept (R1.3). A belief not
 //! refreshed for longer than its timeout is stale and leaves the state (R1.5).
 //!
@@ -30,11 +32,7 @@ use crate::feature::FeatureMap;
 use crate::state::{State, StateBelief};
 use crate::vocab::{Symbol, Vocabulary};
 
-/// A belief's stable id (R1.2): the same object keeps its id across time.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
-)]
-pub struct BeliefId(pub u32);
+pub use crate::belief_id::BeliefId;
 
 /// One percept's evaluation of one observation (R1.1).
 #[derive(Debug, Clone, Copy)]
@@ -58,7 +56,7 @@ pub struct PerceptionReport {
     pub fired: u32,
     /// Readings whose match value was below the threshold.
     pub below_threshold: u32,
-    /// Readings rejected as invalid (NaN/inf match or location, match outside [0,1], empty names).
+    /// Readings rejected as invalid (NaN/inf match or location, match outside `[0, 1]`, empty names).
     pub rejected: u32,
     /// Beliefs created by this update.
     pub new_beliefs: u32,
@@ -97,6 +95,18 @@ pub struct BeliefStore {
     location_percept: String,
     identity_percepts: Vec<String>,
     totals: PerceptionReport,
+    /// Reused by every [`update`](Self::update): no allocation per call
+    /// once they have grown to the largest update seen.
+    scratch: Scratch,
+}
+
+/// The working buffers of [`BeliefStore::update`].
+#[derive(Debug, Clone, Default)]
+struct Scratch {
+    /// Readings already grouped.
+    done: Vec<bool>,
+    /// The fired readings of the source at hand (indices into the readings).
+    fired: Vec<usize>,
 }
 
 impl BeliefStore {
@@ -113,6 +123,7 @@ impl BeliefStore {
             location_percept: cfg.location_percept.clone(),
             identity_percepts: cfg.identity_percepts.clone(),
             totals: PerceptionReport::default(),
+            scratch: Scratch::default(),
         }
     }
 
@@ -155,13 +166,18 @@ impl BeliefStore {
     ) -> PerceptionReport {
         let mut report = PerceptionReport::default();
         // Group by source in the order sources first appear: deterministic.
-        let mut done = vec![false; readings.len()];
+        let Scratch {
+            mut done,
+            mut fired,
+        } = std::mem::take(&mut self.scratch);
+        done.clear();
+        done.resize(readings.len(), false);
         for i in 0..readings.len() {
             if done[i] {
                 continue;
             }
             let source = readings[i].source;
-            let mut fired: Vec<&PerceptReading<'_>> = Vec::new();
+            fired.clear();
             let mut location = None;
             for (j, r) in readings.iter().enumerate().skip(i) {
                 if done[j] || r.source != source {
@@ -189,24 +205,24 @@ impl BeliefStore {
                     location = r.location_mm;
                 }
                 // Keep only the best-matching reading per percept.
-                if let Some(k) = fired.iter().position(|f| f.percept == r.percept) {
-                    if r.match_value > fired[k].match_value {
-                        fired[k] = r;
+                if let Some(k) = fired.iter().position(|&f| readings[f].percept == r.percept) {
+                    if r.match_value > readings[fired[k]].match_value {
+                        fired[k] = j;
                     }
                 } else {
-                    fired.push(r);
+                    fired.push(j);
                 }
             }
             if fired.is_empty() {
                 continue;
             }
             let src = vocab.intern(source);
-            let idx = self.find_or_create(vocab, src, location, &fired, &mut report);
+            let idx = self.find_or_create(vocab, src, location, readings, &fired, &mut report);
             let cell = location.map(|l| self.cell(l));
             let was_stale = now - self.beliefs[idx].refreshed_at > self.timeout_s;
             let b = &mut self.beliefs[idx];
             let mut changed = was_stale;
-            for r in &fired {
+            for r in fired.iter().map(|&f| &readings[f]) {
                 let k = vocab.intern(r.percept);
                 let v = vocab.intern(r.value);
                 changed |= b.features.set(k, v);
@@ -225,6 +241,7 @@ impl BeliefStore {
             b.refreshed_at = now;
             report.changed |= changed;
         }
+        self.scratch = Scratch { done, fired };
         self.totals.fired += report.fired;
         self.totals.below_threshold += report.below_threshold;
         self.totals.rejected += report.rejected;
@@ -237,7 +254,8 @@ impl BeliefStore {
         vocab: &mut Vocabulary,
         src: Symbol,
         location: Option<[f64; 3]>,
-        fired: &[&PerceptReading<'_>],
+        readings: &[PerceptReading<'_>],
+        fired: &[usize],
         report: &mut PerceptionReport,
     ) -> usize {
         if let Some(i) = self.beliefs.iter().position(|b| b.sources.contains(&src)) {
@@ -255,19 +273,29 @@ impl BeliefStore {
                 if d > self.merge_radius_mm {
                     continue;
                 }
+                // Proximity alone never merges: both must report at least
+                // one identity percept, and agree on every one both report.
+                // A percept missing on either side is no evidence either
+                // way, so sources sharing no identity percept (a box whose
+                // parts have no `type`) stay apart, whatever the names.
+                let mut shared = 0usize;
                 let agrees = self.identity_percepts.iter().all(|p| {
                     let Some(k) = vocab.get(p) else { return true };
                     let mine = b.features.get(k);
                     let theirs = fired
                         .iter()
+                        .map(|&f| &readings[f])
                         .find(|r| r.percept == p)
                         .map(|r| vocab.get(r.value));
                     match (mine, theirs) {
-                        (Some(m), Some(t)) => Some(m) == t,
+                        (Some(m), Some(t)) => {
+                            shared += 1;
+                            Some(m) == t
+                        }
                         _ => true,
                     }
                 });
-                if agrees && best.is_none_or(|(_, bd)| d < bd) {
+                if agrees && shared > 0 && best.is_none_or(|(_, bd)| d < bd) {
                     best = Some((i, d));
                 }
             }
@@ -362,6 +390,57 @@ mod tests {
             &[reading("camera:hand", [10.0, 0.0, 0.0], "type", "hand")],
         );
         assert_eq!(s.beliefs().len(), 3);
+    }
+
+    #[test]
+    fn parts_without_an_identity_percept_stay_apart() {
+        // R1.2: five parts 40 mm apart (inside the 100 mm merge radius), none
+        // with a `type` percept: five beliefs, not one.
+        let cfg = LearnerConfig::default();
+        let mut v = Vocabulary::default();
+        let mut s = BeliefStore::new(&cfg);
+        let names = ["knob", "dial", "lamp", "door", "bell"];
+        let readings: Vec<PerceptReading<'_>> = names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| reading(n, [40.0 * i as f64, 0.0, 0.0], "state", "off"))
+            .collect();
+        s.update(&mut v, 0.0, &readings);
+        assert_eq!(s.beliefs().len(), 5);
+        let ids: std::collections::BTreeSet<_> = names
+            .iter()
+            .map(|n| s.belief_of_source(&v, n).unwrap())
+            .collect();
+        assert_eq!(ids.len(), 5);
+        // Another identity percept works the same way: agreeing on `shape`
+        // merges when `shape` is what the configuration names; a source
+        // without it stays apart.
+        let cfg = LearnerConfig {
+            identity_percepts: vec!["shape".into()],
+            ..LearnerConfig::default()
+        };
+        let mut s = BeliefStore::new(&cfg);
+        s.update(
+            &mut v,
+            0.0,
+            &[reading("vicon:a", [0.0; 3], "shape", "round")],
+        );
+        s.update(
+            &mut v,
+            0.1,
+            &[
+                reading("camera:a", [10.0, 0.0, 0.0], "shape", "round"),
+                reading("camera:b", [20.0, 0.0, 0.0], "color", "red"),
+            ],
+        );
+        assert_eq!(
+            s.belief_of_source(&v, "vicon:a"),
+            s.belief_of_source(&v, "camera:a")
+        );
+        assert_ne!(
+            s.belief_of_source(&v, "vicon:a"),
+            s.belief_of_source(&v, "camera:b")
+        );
     }
 
     #[test]

@@ -10,8 +10,11 @@
 //! learner already knows.
 //!
 //! The file is `b"SGECKPT\0"`, a little-endian `u32` format version
-//! ([`CHECKPOINT_VERSION`]), then the checkpoint in bincode 2 (serde,
-//! `bincode::config::standard()`). [`TaskCheckpoint::save_atomic`] writes a
+//! ([`CHECKPOINT_VERSION`]), the body's length (`u64` LE) and its CRC-32C
+//! (`u32` LE), then the body: the checkpoint in bincode 2 (serde,
+//! `bincode::config::standard()`). A body whose checksum does not match is
+//! refused ([`CheckpointLoadError::Checksum`]): a flipped bit never loads as a
+//! different task. Version 1 files (no length, no checksum) are still read. [`TaskCheckpoint::save_atomic`] writes a
 //! temporary file in the same directory, fsyncs it, renames it over the
 //! target and fsyncs the directory: a crash leaves the old or the new file,
 //! never a torn one.
@@ -66,12 +69,18 @@ use crate::vocab::{Symbol, Vocabulary};
 /// The first eight bytes of a checkpoint file.
 pub const CHECKPOINT_MAGIC: [u8; 8] = *b"SGECKPT\0";
 /// The format version this build writes and reads.
-pub const CHECKPOINT_VERSION: u32 = 1;
+pub const CHECKPOINT_VERSION: u32 = 2;
 /// Checkpoints larger than this are refused (a corrupt length field must not
 /// make the decoder allocate without bound).
 pub const MAX_CHECKPOINT_BYTES: usize = 256 << 20;
 
 const HEADER_LEN: usize = CHECKPOINT_MAGIC.len() + 4;
+/// Version 2's header: magic, version, body length, body CRC-32C.
+const HEADER_V2_LEN: usize = HEADER_LEN + 8 + 4;
+
+mod crc32c;
+#[cfg(test)]
+mod format_tests;
 
 /// A learner's task set, independent of its vocabulary's numbering.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
@@ -112,6 +121,18 @@ pub enum CheckpointLoadError {
     /// The payload is truncated or corrupt.
     #[error("corrupt or truncated checkpoint: {0}")]
     Decode(#[from] bincode::error::DecodeError),
+    /// The body's CRC-32C is not the one stored in the header: the file was
+    /// damaged on disk or in a copy (a flipped bit, a torn write).
+    #[error(
+        "checkpoint checksum mismatch (stored crc32c {stored:#010x}, computed {computed:#010x}): \
+         the file is damaged; it is not loaded"
+    )]
+    Checksum {
+        /// The CRC-32C in the header.
+        stored: u32,
+        /// The CRC-32C of the body as read.
+        computed: u32,
+    },
     /// The payload decodes but is inconsistent (a symbol outside the
     /// vocabulary, a Q table of the wrong size, trailing bytes).
     #[error("inconsistent checkpoint: {0}")]
@@ -141,15 +162,17 @@ fn bincode_config() -> impl bincode::config::Config {
 }
 
 impl TaskCheckpoint {
-    /// The file contents: magic, version, bincode payload.
+    /// The file contents: magic, version, body length, body CRC-32C, body.
     ///
     /// # Errors
     /// [`CheckpointSaveError::Encode`] if bincode fails.
     pub fn to_bytes(&self) -> Result<Vec<u8>, CheckpointSaveError> {
         let payload = bincode::serde::encode_to_vec(self, bincode_config())?;
-        let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
+        let mut out = Vec::with_capacity(HEADER_V2_LEN + payload.len());
         out.extend_from_slice(&CHECKPOINT_MAGIC);
         out.extend_from_slice(&CHECKPOINT_VERSION.to_le_bytes());
+        out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+        out.extend_from_slice(&crc32c::crc32c(&payload).to_le_bytes());
         out.extend_from_slice(&payload);
         Ok(out)
     }
@@ -158,7 +181,8 @@ impl TaskCheckpoint {
     ///
     /// # Errors
     /// [`CheckpointLoadError::BadMagic`], [`CheckpointLoadError::UnsupportedVersion`],
-    /// [`CheckpointLoadError::Decode`] (also for a header cut short),
+    /// [`CheckpointLoadError::Decode`] (also for a header or body cut short),
+    /// [`CheckpointLoadError::Checksum`] for a damaged body,
     /// [`CheckpointLoadError::Invalid`] for trailing bytes.
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, CheckpointLoadError> {
         let magic_len = CHECKPOINT_MAGIC.len();
@@ -175,10 +199,11 @@ impl TaskCheckpoint {
         let mut v = [0u8; 4];
         v.copy_from_slice(version);
         let found = u32::from_le_bytes(v);
-        if found != CHECKPOINT_VERSION {
-            return Err(CheckpointLoadError::UnsupportedVersion { found });
-        }
-        let payload = &bytes[HEADER_LEN..];
+        let payload = match found {
+            1 => &bytes[HEADER_LEN..],
+            CHECKPOINT_VERSION => Self::checked_body(bytes)?,
+            _ => return Err(CheckpointLoadError::UnsupportedVersion { found }),
+        };
         let (ckpt, read): (TaskCheckpoint, usize) =
             bincode::serde::decode_from_slice(payload, bincode_config())?;
         if read != payload.len() {
@@ -188,6 +213,44 @@ impl TaskCheckpoint {
             )));
         }
         Ok(ckpt)
+    }
+
+    /// The body of a version 2 file, its length and checksum verified.
+    fn checked_body(bytes: &[u8]) -> Result<&[u8], CheckpointLoadError> {
+        let cut_short = |have: usize, need: usize| {
+            CheckpointLoadError::Decode(bincode::error::DecodeError::UnexpectedEnd {
+                additional: need - have,
+            })
+        };
+        let Some(header) = bytes.get(HEADER_LEN..HEADER_V2_LEN) else {
+            return Err(cut_short(bytes.len(), HEADER_V2_LEN));
+        };
+        let mut len = [0u8; 8];
+        len.copy_from_slice(&header[..8]);
+        let mut crc = [0u8; 4];
+        crc.copy_from_slice(&header[8..]);
+        let body = &bytes[HEADER_V2_LEN..];
+        let len = usize::try_from(u64::from_le_bytes(len))
+            .ok()
+            .filter(|&l| l <= MAX_CHECKPOINT_BYTES)
+            .ok_or_else(|| {
+                CheckpointLoadError::Invalid("body length field out of range".to_owned())
+            })?;
+        if body.len() < len {
+            return Err(cut_short(body.len(), len));
+        }
+        if body.len() > len {
+            return Err(CheckpointLoadError::Invalid(format!(
+                "{} trailing bytes after the checkpoint",
+                body.len() - len
+            )));
+        }
+        let stored = u32::from_le_bytes(crc);
+        let computed = crc32c::crc32c(body);
+        if stored != computed {
+            return Err(CheckpointLoadError::Checksum { stored, computed });
+        }
+        Ok(body)
     }
 
     /// Reads a checkpoint file.
@@ -414,7 +477,7 @@ mod tests {
     use crate::{ActionSpec, LearnerConfig, PerceptReading};
 
     /// A lamp (toggled) and a door (opened/closed): a world with a few tasks.
-    struct World {
+    pub(super) struct World {
         lamp: bool,
         door: bool,
     }
@@ -468,7 +531,7 @@ mod tests {
         ]
     }
 
-    fn trained() -> (Learner, World, f64) {
+    pub(super) fn trained() -> (Learner, World, f64) {
         let mut leo = Learner::new(LearnerConfig::default(), actions(), 3).unwrap();
         let mut world = World {
             lamp: false,

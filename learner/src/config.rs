@@ -24,7 +24,10 @@ pub struct LearnerConfig {
     /// R1.2 decision: percepts of different sources whose locations are within
     /// this distance (mm) and agree on the identity percepts merge into one belief.
     pub merge_radius_mm: f64,
-    /// R1.2 decision: percepts that must agree for two sources to merge by proximity.
+    /// R1.2 decision: percepts that identify an object. Two sources merge by
+    /// proximity only when both report at least one of these and agree on
+    /// every one both report; a source reporting none of them never merges
+    /// into another's belief (a box whose parts have no `type` keeps them apart).
     pub identity_percepts: Vec<String>,
     /// R1.3 decision: locations are quantised to a grid of this size (mm).
     pub location_grid_mm: f64,

@@ -24,8 +24,11 @@
 //! assert!(d.suggested); // the suggestion was the only available trigger
 //! ```
 
+#![forbid(unsafe_code)]
+
 pub mod behavior;
 pub mod belief;
+mod belief_id;
 pub mod checkpoint;
 pub mod config;
 pub mod drives;

@@ -25,7 +25,7 @@
 
 use std::collections::HashMap;
 
-use crate::belief::BeliefId;
+use crate::belief_id::BeliefId;
 use crate::feature::FeatureMap;
 use crate::vocab::Vocabulary;
 

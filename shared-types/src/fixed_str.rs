@@ -296,6 +296,7 @@ mod tests {
     #[test]
     fn type_name() {
         assert_eq!(
+            // SAFETY: reading the name has no preconditions.
             unsafe { <FixedStr<24> as ZeroCopySend>::type_name() },
             "sge::FixedStr"
         );

@@ -41,6 +41,7 @@ fn field_size<T, F>(_: fn(&T) -> &F) -> usize {
 macro_rules! layout {
     ($t:ty, size $size:literal, align $align:literal,
      { $($f:ident : $c:literal @ $off:literal),+ $(,)? }) => {{
+        // SAFETY: reading the name has no preconditions.
         let type_name = unsafe { <$t as ZeroCopySend>::type_name() };
         assert_eq!(type_name, concat!("sge::", stringify!($t)));
         assert_eq!(size_of::<$t>(), $size, concat!("size_of ", stringify!($t)));

@@ -91,6 +91,8 @@
 //! ```
 #![no_std]
 #![deny(missing_docs)]
+// No unsafe code in the library; its tests call `ZeroCopySend::type_name`.
+#![cfg_attr(not(test), forbid(unsafe_code))]
 
 #[cfg(test)]
 extern crate std;

@@ -26,8 +26,12 @@
 //! assert!(g.wait("run", std::time::Duration::from_secs(20)).unwrap().success());
 //! ```
 
+// `procs` sends signals with kill(2); nothing else is unsafe.
+#![deny(unsafe_code)]
+
 pub mod build;
 pub mod graph;
+pub mod ports;
 pub mod procs;
 
 /// Reads a JSON file (an `sge run --json` summary).

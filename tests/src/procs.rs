@@ -84,6 +84,7 @@ pub fn wait_until(timeout: Duration, mut cond: impl FnMut() -> bool) -> bool {
 }
 
 /// Sends `sig` to `pid`; `false` if it does not exist.
+#[allow(unsafe_code)]
 pub fn signal(pid: u32, sig: i32) -> bool {
     let Ok(pid) = i32::try_from(pid) else {
         return false;
@@ -93,6 +94,7 @@ pub fn signal(pid: u32, sig: i32) -> bool {
 }
 
 /// Sends `sig` to process group `pgid`; `false` if the group is empty.
+#[allow(unsafe_code)]
 pub fn signal_group(pgid: u32, sig: i32) -> bool {
     let Ok(pgid) = i32::try_from(pgid) else {
         return false;

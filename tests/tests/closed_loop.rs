@@ -10,6 +10,7 @@
 //! `sge/motor/status` (motor's). Wall time: about 35 s (plus the build of
 //! the binaries on a fresh target folder).
 
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
@@ -17,6 +18,7 @@ use std::time::{Duration, Instant};
 use sge_ipc::topic;
 use sge_learner::checkpoint::TaskCheckpoint;
 use sge_tests::graph::Graph;
+use sge_tests::ports::{port_owners, PortOwners};
 use sge_tests::{build, procs, read_json};
 
 use sge_types::{MotorState, MotorStatus};
@@ -31,6 +33,9 @@ struct GuideRun {
     /// The same for `sge/motor/status`.
     motor_completed: Vec<(u64, Instant)>,
     checkpoint: Result<TaskCheckpoint, String>,
+    /// Who held which port, read once the first action had gone through
+    /// the whole graph (so every process had opened its ports).
+    ports: BTreeMap<String, PortOwners>,
     exit_ok: bool,
     log: String,
     dir: PathBuf,
@@ -52,6 +57,7 @@ fn guide_run() -> &'static GuideRun {
         let (json, ckpt, run_dir) = (files.json, files.checkpoint, files.run_dir);
         let mut world_completed = Vec::new();
         let mut motor_completed = Vec::new();
+        let mut ports = BTreeMap::new();
         let end = Instant::now() + Duration::from_secs(SECONDS + 30);
         let status_code = loop {
             let now = Instant::now();
@@ -65,6 +71,9 @@ fn guide_run() -> &'static GuideRun {
                     motor_completed.push((s.command_seq, now));
                 }
             });
+            if ports.is_empty() && !motor_completed.is_empty() {
+                ports = port_owners(&g.config(), "sge-test-ports");
+            }
             if let Some(s) = g.wait("run", Duration::ZERO) {
                 break Some(s);
             }
@@ -89,6 +98,7 @@ fn guide_run() -> &'static GuideRun {
             world_completed,
             motor_completed,
             checkpoint,
+            ports,
             exit_ok,
             log,
             dir: g.dir().to_path_buf(),
@@ -208,4 +218,58 @@ fn the_run_restarts_nothing_and_leaves_no_process() {
         "{}",
         context(r)
     );
+}
+
+/// The `publishes`/`subscribes` of one process in the shipped graph file.
+fn declared(graph: &toml::Table, key: &str) -> BTreeMap<String, BTreeSet<String>> {
+    let mut out = BTreeMap::new();
+    for p in graph["process"].as_array().expect("[[process]]") {
+        let binary = p["binary"].as_str().unwrap().to_string();
+        let topics = p
+            .get(key)
+            .and_then(|v| v.as_array())
+            .map(|a| {
+                a.iter()
+                    .map(|e| e["topic"].as_str().unwrap().to_string())
+                    .collect()
+            })
+            .unwrap_or_default();
+        out.insert(binary, topics);
+    }
+    out
+}
+
+#[test]
+fn the_graph_file_declares_exactly_the_ports_the_processes_open() {
+    let r = guide_run();
+    assert!(
+        !r.ports.is_empty(),
+        "no action went through the graph\n{}",
+        context(r)
+    );
+    let text = std::fs::read_to_string(build::workspace_root().join("tools/graph/default.toml"))
+        .expect("the shipped graph");
+    let graph: toml::Table = toml::from_str(&text).expect("TOML");
+    for (key, side) in [("publishes", true), ("subscribes", false)] {
+        for (binary, want) in declared(&graph, key) {
+            // The node of a process is named like its binary.
+            let seen: BTreeSet<String> = r
+                .ports
+                .iter()
+                .filter(|(_, o)| {
+                    if side {
+                        o.publishers.contains(&binary)
+                    } else {
+                        o.subscribers.contains(&binary)
+                    }
+                })
+                .map(|(t, _)| t.clone())
+                .collect();
+            assert_eq!(
+                seen, want,
+                "{binary} {key}: the processes (left) against the graph file (right)\nports: {:#?}",
+                r.ports
+            );
+        }
+    }
 }

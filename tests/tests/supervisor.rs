@@ -238,3 +238,69 @@ fn a_second_graph_on_the_same_prefix_is_refused() {
     assert!(procs::is_live(first));
     assert_eq!(procs::children(first).len(), 1);
 }
+
+/// Runs the `sge` binary to its end; returns (success, stdout + stderr).
+fn sge_output(args: &[&str]) -> (bool, String) {
+    let out = std::process::Command::new(sge())
+        .args(args)
+        .output()
+        .expect("sge runs");
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    (out.status.success(), text)
+}
+
+#[test]
+fn run_check_passes_the_shipped_graph_and_names_a_dangling_subscription() {
+    let (ok, text) = sge_output(&["run", "--check"]);
+    assert!(ok, "{text}");
+    assert!(text.contains("graph ok: 7 processes"), "{text}");
+    // The shipped graph without its Vicon ingest: the core's mocap
+    // subscription dangles in both conditions.
+    let g = Graph::new("sup_check");
+    let shipped = sge_output(&["run", "--print-graph"]).1;
+    let start = shipped
+        .find("[[process]]\nname = \"vicon\"")
+        .expect("vicon entry");
+    let end = start
+        + shipped[start..]
+            .find("\n\n")
+            .expect("end of the vicon entry");
+    let broken = format!("{}{}", &shipped[..start], &shipped[end..]);
+    let path = g.path("broken.toml");
+    std::fs::write(&path, broken).unwrap();
+    let (ok, text) = sge_output(&["run", "--check", "--graph", path.to_str().unwrap()]);
+    assert!(!ok, "{text}");
+    assert!(
+        text.contains(
+            "process \"core\" subscribes to sge/mocap/frame, but nobody publishes sge/mocap/frame in self and guide"
+        ),
+        "{text}"
+    );
+    // `sge run` itself refuses it before it starts anything.
+    let (ok, text) = sge_output(&[
+        "run",
+        "--graph",
+        path.to_str().unwrap(),
+        "--prefix",
+        g.prefix(),
+        "--no-build",
+        "--seconds",
+        "1",
+    ]);
+    assert!(
+        !ok && text.contains("nobody publishes sge/mocap/frame"),
+        "{text}"
+    );
+    // The drawing has every process.
+    let (ok, dot) = sge_output(&["graph", "--dot"]);
+    assert!(ok, "{dot}");
+    for p in [
+        "vicon", "camera", "speech", "core", "motor", "world", "teacher",
+    ] {
+        assert!(dot.contains(&format!("\"p:{p}\" [shape=box")), "{p}: {dot}");
+    }
+}

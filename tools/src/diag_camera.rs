@@ -29,10 +29,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use serde::Serialize;
-use sge_camera::PixelFormat;
 use sge_hal::camera::{
-    BoxScene, FrameFormat, FrameSource, LedColour, LedDetector, LedDetectorConfig, Region,
-    SyntheticBoxCamera,
+    parse_region, BoxScene, FrameFormat, FrameSource, LedColour, LedDetector, LedDetectorConfig,
+    PixelFormat, Region, SyntheticBoxCamera,
 };
 
 /// Where `probe` takes its frame from.
@@ -74,7 +73,7 @@ pub enum CameraCommand {
         #[arg(long, value_enum, default_value_t = PixelFormat::Yuyv)]
         pixel_format: PixelFormat,
         /// LED region `x,y,w,h` (default: the simulator's layout for the size).
-        #[arg(long, value_parser = sge_camera::parse_region)]
+        #[arg(long, value_parser = parse_region)]
         led_region: Option<Region>,
         /// Write the frame as a PNG here.
         #[arg(long)]
@@ -224,7 +223,7 @@ fn capture_v4l(_opts: &ProbeOptions) -> Result<Captured> {
 
 #[cfg(feature = "v4l")]
 fn capture_v4l(opts: &ProbeOptions) -> Result<Captured> {
-    use sge_camera::v4l_source::{probe as probe_device, V4lCamera};
+    use sge_hal::camera::v4l::{probe as probe_device, V4lCamera};
     let info = probe_device(&opts.device).map_err(|e| anyhow::anyhow!(e))?;
     let formats = info
         .formats

@@ -8,6 +8,11 @@
 //!   file, `--raw` writes raw PCM to stdout for
 //!   `sge-speech --backend sphinx --audio -`; with neither the audio is
 //!   recognized in-process and printed like `recognize`.
+//! - `sge speech eval --voices V1,V2 --speeds S1,S2 [--snr DB] [--json PATH]`:
+//!   every grammar sentence and the shipped near-miss list spoken by each
+//!   voice × speed (noise mixed at `--snr`), through one long-lived
+//!   recognizer, plus silence and noise alone: the right-act and rejection
+//!   tables, the worst confusions, the real-time factor.
 //!
 //! # Examples
 //!
@@ -35,9 +40,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use sge_hal::puzzle_box::BoxSpec;
+use sge_hal::speech::audio;
 use sge_hal::speech::grammar::Grammar;
-use sge_speech::audio;
-use sge_speech::synth::{self, Voice};
+use sge_hal::speech::synth::{self, Voice};
 
 /// `sge speech …`.
 #[derive(Debug, Clone, clap::Args)]
@@ -64,12 +69,15 @@ pub struct RecognizeOptions {
     pub robot_name: String,
     /// Rejection of out-of-grammar speech.
     #[command(flatten)]
-    pub reject: sge_speech::RejectArgs,
+    pub reject: sge_hal::speech::RejectArgs,
 }
 
 /// The `sge speech` subcommands.
 #[derive(Debug, Clone, clap::Subcommand)]
+#[allow(clippy::large_enum_variant)]
 pub enum SpeechCommand {
+    /// Evaluate the recognizer on synthesized speech (docs/speech.md).
+    Eval(EvalArgs),
     /// Recognize a WAV file (16 kHz mono 16-bit; other formats through sox).
     Recognize {
         /// The recording.
@@ -100,12 +108,49 @@ pub enum SpeechCommand {
     },
 }
 
+/// `sge speech eval`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct EvalArgs {
+    /// espeak-ng voices, comma-separated (e.g. `en-gb-scotland,en-us+f3`).
+    #[arg(long, value_delimiter = ',', default_value = "en-us")]
+    pub voices: Vec<String>,
+    /// Speeds in words per minute, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "160")]
+    pub speeds: Vec<u32>,
+    /// Mix noise at this signal-to-noise ratio (dB); default clean.
+    #[arg(long, value_name = "DB")]
+    pub snr: Option<f64>,
+    /// The noise for --snr: white, pink or room.
+    #[arg(long, default_value = "white")]
+    pub noise: String,
+    /// Every N-th grammar sentence only (a quicker run).
+    #[arg(long, default_value_t = 1)]
+    pub stride: usize,
+    /// Skip the silence/noise-alone trials.
+    #[arg(long)]
+    pub no_noise_trials: bool,
+    /// Write the whole report (every trial) as JSON here.
+    #[arg(long, value_name = "PATH")]
+    pub json: Option<PathBuf>,
+    /// Sphinx model directory (default env SGE_SPHINX_MODEL, else Debian's).
+    #[arg(long, value_name = "DIR")]
+    pub model: Option<PathBuf>,
+    /// The robot's name in the grammar (the near-miss list is for `Leo` and
+    /// the paper box).
+    #[arg(long, default_value = "Leo")]
+    pub robot_name: String,
+    /// Rejection of out-of-grammar speech.
+    #[command(flatten)]
+    pub reject: sge_hal::speech::RejectArgs,
+}
+
 /// Runs `sge speech …`.
 ///
 /// # Errors
 /// Missing programs or model, unreadable audio, a build without `sphinx`.
 pub fn command(args: &SpeechDiagArgs) -> Result<()> {
     match &args.command {
+        SpeechCommand::Eval(e) => eval(e),
         SpeechCommand::Recognize { file, options } => {
             let samples = audio::read_wav(file)?;
             recognize(&file.display().to_string(), &samples, options)
@@ -212,16 +257,17 @@ fn print_report(r: &Report<'_>, json: bool) -> Result<()> {
 
 #[cfg(feature = "sphinx")]
 fn recognize(source: &str, samples: &[i16], options: &RecognizeOptions) -> Result<()> {
-    use sge_speech::sphinx::{Recognizer, SphinxModel, SphinxOptions};
+    use sge_hal::speech::sphinx::{SphinxModel, SphinxOptions, SphinxRecognizer};
+    use sge_hal::speech::Recognizer;
     let (spec, grammar) = grammar_of(options)?;
     let model = SphinxModel::locate(options.model.as_deref())?;
     let sphinx_options = SphinxOptions {
         rejection: options.reject.rejection(),
         ..SphinxOptions::default()
     };
-    let mut recognizer = Recognizer::new(&grammar, &model, &sphinx_options)?;
+    let mut recognizer = SphinxRecognizer::new(&grammar, &model, &sphinx_options)?;
     let h = recognizer.recognize(samples)?;
-    let u = sge_speech::utterance_from_text(&grammar, &spec, &h.text, 0);
+    let u = sge_hal::speech::utterance_from_text(&grammar, &spec, &h.text, 0);
     let kind = u
         .act
         .kind()
@@ -268,4 +314,59 @@ pub fn say_to_wav(text: &str, voice: &Voice, path: &Path) -> Result<()> {
     let samples = synth::say(text, voice)?;
     audio::write_wav(path, &samples, audio::SAMPLE_RATE)
         .with_context(|| format!("cannot write {}", path.display()))
+}
+
+#[cfg(feature = "sphinx")]
+fn eval(args: &EvalArgs) -> Result<()> {
+    use sge_hal::speech::sphinx::eval::{evaluate, EvalConfig, TrialSet};
+    use sge_hal::speech::sphinx::{SphinxModel, SphinxOptions};
+    synth::available().map_err(anyhow::Error::msg)?;
+    let grammar = Grammar::from_box(&BoxSpec::paper(), &args.robot_name)?;
+    let model = SphinxModel::locate(args.model.as_deref())?;
+    let options = SphinxOptions {
+        rejection: args.reject.rejection(),
+        ..SphinxOptions::default()
+    };
+    let voices: Vec<Voice> = args
+        .voices
+        .iter()
+        .flat_map(|v| {
+            args.speeds.iter().map(move |&s| Voice {
+                name: v.clone(),
+                speed: s,
+            })
+        })
+        .collect();
+    anyhow::ensure!(!voices.is_empty(), "no --voices or --speeds");
+    let config = EvalConfig {
+        voices,
+        snr_db: args.snr,
+        noise: args.noise.parse().map_err(anyhow::Error::msg)?,
+        stride: args.stride.max(1),
+        noise_trials: !args.no_noise_trials,
+    };
+    let started = std::time::Instant::now();
+    let report = evaluate(&grammar, &model, &options, &config, &mut |done, total| {
+        if done % 50 == 0 || done == total {
+            eprintln!("  {done}/{total} trials ({:.0} s)", started.elapsed().as_secs_f64());
+        }
+    })?;
+    for t in report.trials.iter().filter(|t| !t.right && t.set == TrialSet::Noise) {
+        eprintln!("  ACT FROM NOISE: {} -> {:?}", t.text, t.acts);
+    }
+    print!("{}", report.tables());
+    if let Some(path) = &args.json {
+        std::fs::write(path, serde_json::to_string_pretty(&report)?)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        eprintln!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+#[cfg(not(feature = "sphinx"))]
+fn eval(_args: &EvalArgs) -> Result<()> {
+    anyhow::bail!(
+        "this sge was built without CMU Sphinx: rebuild with `cargo build -p sge-tools \
+         --features sphinx` (needs apt-get install libpocketsphinx-dev pocketsphinx-en-us)"
+    )
 }

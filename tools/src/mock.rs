@@ -11,6 +11,7 @@
 //! sge mock vicon-flood [--rate-x 10] [--seconds 5] [--to ADDR]
 //! sge mock vicon-record --bind 0.0.0.0:51001 --seconds 10 --out rec.sgevpkt
 //! sge mock frames --width 4000 --height 3000 [--count 5] [--prefix sge_]
+//! sge mock topic TOPIC --behavior nominal|garbage|flood|silent|crash-after|hang-after-init|ignore-sigterm|slow-consumer [--seconds 5] [--rate-x 10]
 //! ```
 //!
 //! # Examples
@@ -33,6 +34,8 @@ use sge_hal::camera::{render_scene, BoxScene, LedColour};
 use sge_hal::vicon::faults::{self, Malformation, NOMINAL_RATE_HZ};
 use sge_hal::vicon::record::{self, PacketReader, PacketWriter};
 use sge_hal::vicon::ViconUdpSource;
+
+pub mod topic;
 
 /// The longest any timed mock runs, seconds.
 pub const MAX_SECONDS: f64 = 3600.0;
@@ -102,6 +105,36 @@ pub enum MockCommand {
         /// The packet file to write.
         #[arg(long)]
         out: PathBuf,
+    },
+    /// A mock publisher (or never-reading subscriber) on any fixed-size topic
+    /// of the registry, with one misbehaviour (tools/src/mock/topic.rs).
+    Topic {
+        /// The topic, e.g. sge/mocap/frame (`sge graph --topics` lists them).
+        topic: String,
+        /// What the mock does.
+        #[arg(long, value_enum, default_value = "nominal")]
+        behavior: topic::Behavior,
+        /// Stop after this many seconds.
+        #[arg(long, default_value_t = 5.0)]
+        seconds: f64,
+        /// `flood`: times the topic's nominal rate (10, 100).
+        #[arg(long, default_value_t = 10.0)]
+        rate_x: f64,
+        /// `crash-after`: samples before the abort.
+        #[arg(long, default_value_t = 10)]
+        count: u64,
+        /// `silent`: seconds of nominal samples before the silence.
+        #[arg(long, default_value_t = 1.0)]
+        lead_s: f64,
+        /// `silent`: seconds without samples.
+        #[arg(long, default_value_t = 3.0)]
+        silent_s: f64,
+        /// The node's name (e.g. the real publisher's, for a stale restart).
+        #[arg(long)]
+        node_name: Option<String>,
+        /// iceoryx2 prefix (default: env SGE_IOX2_PREFIX, else `sge_`).
+        #[arg(long)]
+        prefix: Option<String>,
     },
     /// Publishes synthetic camera frames of a chosen size on `sge/sim/camera_raw`.
     Frames {
@@ -267,6 +300,34 @@ pub fn command(args: &MockArgs) -> Result<()> {
                 out.display()
             );
         }
+        MockCommand::Topic {
+            topic,
+            behavior,
+            seconds,
+            rate_x,
+            count,
+            lead_s,
+            silent_s,
+            node_name,
+            prefix,
+        } => {
+            let m = topic::TopicMock {
+                topic: topic.clone(),
+                behavior: *behavior,
+                seconds: *seconds,
+                rate_x: *rate_x,
+                count: check_count(*count)?,
+                lead_s: *lead_s,
+                silent_s: *silent_s,
+                node_name: node_name.clone(),
+                prefix: prefix.clone(),
+            };
+            let r = topic::run(&m)?;
+            println!(
+                "topic {topic} ({behavior:?}): {} samples sent, {} failed",
+                r.sent, r.failed
+            );
+        }
         MockCommand::Frames {
             width,
             height,
@@ -344,39 +405,9 @@ pub fn publish_frames(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use clap::Parser;
-    use sge_camera::{open_raw_subscriber, CameraArgs, CameraPipeline};
 
-    #[test]
-    fn oversized_mock_frames_are_dropped_and_normal_ones_forwarded() {
-        let t = sge_ipc::TestPrefix::new();
-        let node = sge_ipc::node("sge-mock-frames-test", t.config()).unwrap();
-        let p = t.prefix().as_str();
-        let args = CameraArgs::parse_from(["sge-camera", "--prefix", p]);
-        let raw = open_raw_subscriber(&node).unwrap();
-        let mut pipeline = CameraPipeline::new(&node, &args).unwrap();
-        let run = |pipeline: &mut CameraPipeline, w: u32, h: u32, light| {
-            let prefix = p.to_string();
-            let mock = std::thread::spawn(move || {
-                let linger = Duration::from_millis(500);
-                publish_frames(Some(&prefix), w, h, 1, Duration::ZERO, light, linger).unwrap()
-            });
-            let before = pipeline.counters().received;
-            let deadline = std::time::Instant::now() + Duration::from_secs(10);
-            while pipeline.counters().received == before && std::time::Instant::now() < deadline {
-                pipeline.process_pending(&raw);
-                std::thread::sleep(Duration::from_millis(2));
-            }
-            assert_eq!(mock.join().unwrap(), 1);
-        };
-        // 2000×1200×3 = 7.2 MB > the default --max-frame-bytes (1920×1080×3).
-        run(&mut pipeline, 2000, 1200, None);
-        assert_eq!(pipeline.counters().oversized, 1);
-        assert_eq!(pipeline.counters().forwarded, 0);
-        run(&mut pipeline, 320, 240, Some(LedColour::Blue));
-        let c = pipeline.counters();
-        assert_eq!((c.received, c.forwarded, c.leds_found), (2, 1, 1));
-    }
+    // `sge mock frames` against the camera pipeline is a system test:
+    // tests/tests/mock_frames.rs (sge-tools depends on no service crate).
 
     #[test]
     fn bounds_are_enforced() {

@@ -2,9 +2,9 @@
 //! progress, stop it cleanly, and sum it up.
 //!
 //! The steps of [`run`]:
-//! 1. refuse a prefix on which another graph runs (a live `sge-run` node or
-//!    a live node named like one of the graph's binaries; observers are
-//!    fine), then remove the stale resources of the prefix's dead nodes and,
+//! 1. refuse a prefix on which another graph runs (another run holds the
+//!    prefix's lock file, [`lock`]; a live `sge-run` node or a live node
+//!    named like one of the graph's binaries; observers are fine), then remove the stale resources of the prefix's dead nodes and,
 //!    if no node of the prefix is alive, its leftover files;
 //! 2. find the binaries next to `sge` (building them if needed, see
 //!    [`locate`]);
@@ -16,7 +16,7 @@
 //!    own subscribers ([`iox::Monitor`], [`progress`]);
 //! 5. SIGTERM every group, SIGKILL what is left after the grace period,
 //!    reap every child, remove stale resources and the prefix's files, and
-//!    return the [`Summary`].
+//!    return the [`RunSummary`].
 //!
 //! # Examples
 //!
@@ -48,25 +48,31 @@
 //! std::fs::remove_dir_all(dir).unwrap();
 //! ```
 
+pub mod check;
 pub mod cli;
 pub mod graph;
+pub mod guard;
 pub mod iox;
+pub mod liveness;
 pub mod locate;
+pub mod lock;
 pub mod progress;
+mod reporter;
+pub mod stop;
+pub mod summary;
 pub mod supervise;
 
 use std::collections::BTreeMap;
-use std::io::{IsTerminal, Write};
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Arc;
 use std::time::{Duration, Instant};
-
-use serde::Serialize;
 
 use graph::{Condition, Graph, Vars};
 use progress::Progress;
-use supervise::{Event, Launch, Output, ProcessRecord, ShutdownReport, Supervisor};
+use reporter::{describe_with_cause, Reporter};
+pub use stop::StopSignal;
+pub use summary::{checkpoint_goals, RunSummary, SummaryWriteError, TaskSummary};
+use supervise::{Event, Launch, Output, Supervisor};
 
 /// The default iceoryx2 prefix: env `SGE_IOX2_PREFIX`, else `sge_`.
 pub fn default_prefix() -> String {
@@ -106,6 +112,8 @@ pub struct RunOptions {
     pub progress: bool,
     /// How long processes get between SIGTERM and SIGKILL.
     pub grace: Duration,
+    /// Record every topic into this MCAP file (`sge run --record`).
+    pub record: Option<PathBuf>,
 }
 
 impl RunOptions {
@@ -124,323 +132,9 @@ impl RunOptions {
             build: true,
             progress: true,
             grace: Duration::from_secs(3),
+            record: None,
         }
     }
-}
-
-/// Counts SIGINT/SIGTERM/SIGHUP arrivals: the first stops the run
-/// gracefully, a second one skips the grace period.
-#[derive(Debug, Clone, Default)]
-pub struct StopSignal(Arc<AtomicUsize>);
-
-impl StopSignal {
-    /// A stop signal that only [`StopSignal::trigger`] sets (no handler).
-    pub fn new() -> Self {
-        Self::default()
-    }
-
-    /// Installs handlers for SIGINT, SIGTERM and SIGHUP (crate
-    /// `signal-hook`, a thread that counts arrivals).
-    ///
-    /// iceoryx2 installs its own process-wide handler for these signals the
-    /// first time it needs it (e.g. when it zeroes a new shared-memory
-    /// segment), replacing whatever was there. So this first makes iceoryx2
-    /// install its handler, then installs ours on top; `signal-hook` chains
-    /// to the previous handler, so both see every signal.
-    ///
-    /// # Errors
-    /// The OS error if the handlers cannot be installed.
-    pub fn install() -> Result<Self, std::io::Error> {
-        use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
-        let _ = iceoryx2_bb_posix::signal::SignalHandler::termination_requested();
-        let stop = Self::new();
-        let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP])?;
-        let count = Arc::clone(&stop.0);
-        std::thread::Builder::new()
-            .name("sge-run-signals".into())
-            .spawn(move || {
-                for _ in signals.forever() {
-                    count.fetch_add(1, Ordering::SeqCst);
-                }
-            })?;
-        Ok(stop)
-    }
-
-    /// Counts one stop request, as a signal would.
-    pub fn trigger(&self) {
-        self.0.fetch_add(1, Ordering::SeqCst);
-    }
-
-    /// Stop requests so far.
-    pub fn count(&self) -> usize {
-        self.0.load(Ordering::SeqCst)
-    }
-}
-
-/// A task in the summary.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct TaskSummary {
-    /// The task's id.
-    pub id: u32,
-    /// Its labels (from the learner events).
-    pub labels: Vec<String>,
-    /// Its goal, from the core's checkpoint (`None` if the checkpoint could
-    /// not be read).
-    pub goal: Option<String>,
-    /// The two tasks it generalizes, if it is a generalization.
-    pub generalized_from: Option<[u32; 2]>,
-    /// Attempts seen.
-    pub attempts: u32,
-    /// Successful attempts seen.
-    pub successes: u32,
-    /// Where the task is known from: `events`, `checkpoint`, or both
-    /// (`events+checkpoint`).
-    pub source: &'static str,
-}
-
-/// The goal of every task of a checkpoint, rendered as
-/// `{crit: …; expt: …}`, by task id.
-pub fn checkpoint_goals(ckpt: &sge_learner::checkpoint::TaskCheckpoint) -> BTreeMap<u32, String> {
-    // The checkpoint's Symbol(i) is vocabulary[i]: interning the strings in
-    // order rebuilds that numbering.
-    let mut vocab = sge_learner::vocab::Vocabulary::default();
-    for w in &ckpt.vocabulary {
-        vocab.intern(w);
-    }
-    ckpt.tasks
-        .iter()
-        .map(|t| (t.id.0, t.goal.display(&vocab)))
-        .collect()
-}
-
-/// Merges the task set seen in learner events with the core's checkpoint
-/// (which has the goals, and the tasks restored from an earlier run).
-fn merge_tasks(
-    seen: &BTreeMap<u32, progress::TaskSeen>,
-    ckpt: Option<&sge_learner::checkpoint::TaskCheckpoint>,
-) -> Vec<TaskSummary> {
-    let mut out: BTreeMap<u32, TaskSummary> = seen
-        .values()
-        .map(|t| {
-            (
-                t.id,
-                TaskSummary {
-                    id: t.id,
-                    labels: t.labels.clone(),
-                    goal: None,
-                    generalized_from: t.generalized_from,
-                    attempts: t.attempts,
-                    successes: t.successes,
-                    source: "events",
-                },
-            )
-        })
-        .collect();
-    if let Some(ckpt) = ckpt {
-        let goals = checkpoint_goals(ckpt);
-        for t in &ckpt.tasks {
-            let e = out.entry(t.id.0).or_insert_with(|| TaskSummary {
-                id: t.id.0,
-                labels: Vec::new(),
-                goal: None,
-                generalized_from: match t.generalized_from.as_slice() {
-                    [a, b] => Some([a.0, b.0]),
-                    _ => None,
-                },
-                attempts: t.attempts,
-                successes: t.successes,
-                source: "checkpoint",
-            });
-            if e.source == "events" {
-                e.source = "events+checkpoint";
-            }
-            e.goal = goals.get(&t.id.0).cloned();
-            for l in &t.labels {
-                if !e.labels.contains(l) {
-                    e.labels.push(l.clone());
-                }
-            }
-        }
-    }
-    out.into_values().collect()
-}
-
-/// What a run did; `sge run --json` writes it.
-#[derive(Debug, Clone, Serialize)]
-pub struct Summary {
-    /// The iceoryx2 prefix.
-    pub prefix: String,
-    /// `self` or `guide`.
-    pub condition: &'static str,
-    /// Wall-clock seconds from the first start to the end of the shutdown.
-    pub elapsed_s: f64,
-    /// `time` (`--seconds` passed), `signal`, or `all-exited`.
-    pub stopped_by: &'static str,
-    /// Actions the robot executed (`Completed` motor statuses seen).
-    pub actions_executed: u64,
-    /// Commands motor rejected or stopped.
-    pub actions_refused: u64,
-    /// `ActionCompleted` learner events seen.
-    pub learner_actions: u64,
-    /// Utterances seen.
-    pub utterances: u64,
-    /// Of these, the ones that did not parse.
-    pub utterances_not_parsed: u64,
-    /// The task set at the end, from the learner events (goals from the
-    /// checkpoint where readable).
-    pub tasks: Vec<TaskSummary>,
-    /// Tasks created and generalizations seen.
-    pub tasks_created: u64,
-    /// Generalizations seen.
-    pub generalizations: u64,
-    /// Final Novelty and Mastery drive values.
-    pub drives: Option<(f32, f32)>,
-    /// The last transparency cue.
-    pub last_cue: Option<String>,
-    /// Cues by name.
-    pub cues: BTreeMap<String, u64>,
-    /// Every process: restarts, exits, pids.
-    pub processes: Vec<ProcessRecord>,
-    /// Samples per topic, as the supervisor's own subscribers received
-    /// them (see `samples_note`).
-    pub samples: BTreeMap<String, u64>,
-    /// What `samples` counts.
-    pub samples_note: &'static str,
-    /// Samples with invalid enum bytes.
-    pub invalid_samples: u64,
-    /// Stale nodes removed (before start, after crashes, after the stop).
-    pub stale_nodes_removed: u32,
-    /// Leftover files of the prefix removed at the end.
-    pub files_removed: usize,
-    /// How the processes ended.
-    pub shutdown: ShutdownReport,
-    /// The checkpoint file passed to the core.
-    pub checkpoint: String,
-    /// Tasks in the checkpoint at the end, `None` if it could not be read.
-    pub checkpoint_tasks: Option<usize>,
-    /// Why the checkpoint could not be read (missing, corrupt), if so.
-    pub checkpoint_error: Option<String>,
-    /// The run folder (logs).
-    pub run_dir: String,
-    /// The Vicon port used.
-    pub vicon_port: u16,
-}
-
-impl Summary {
-    /// Total restarts of all processes.
-    pub fn restarts(&self) -> u32 {
-        self.processes.iter().map(|p| p.restarts).sum()
-    }
-
-    /// Processes that used up their restarts or could not be restarted.
-    pub fn failed_processes(&self) -> Vec<&str> {
-        self.processes
-            .iter()
-            .filter(|p| matches!(p.final_state, "gave-up" | "spawn-failed"))
-            .map(|p| p.name.as_str())
-            .collect()
-    }
-
-    /// Writes the summary as pretty JSON.
-    ///
-    /// # Errors
-    /// [`SummaryWriteError`].
-    pub fn write_json(&self, path: &Path) -> Result<(), SummaryWriteError> {
-        let text = serde_json::to_string_pretty(self).map_err(SummaryWriteError::Json)?;
-        std::fs::write(path, text).map_err(|source| SummaryWriteError::Io {
-            path: path.display().to_string(),
-            source,
-        })
-    }
-
-    /// The human-readable end-of-run summary.
-    pub fn text(&self) -> String {
-        let mut s = String::new();
-        let mut line = |t: String| {
-            s.push_str(&t);
-            s.push('\n');
-        };
-        line(format!(
-            "run: condition {}, prefix {}, {:.1} s, stopped by {}",
-            self.condition, self.prefix, self.elapsed_s, self.stopped_by
-        ));
-        line(format!(
-            "actions executed: {} (refused {}; learner experiences {})   utterances: {} ({} did not parse)",
-            self.actions_executed,
-            self.actions_refused,
-            self.learner_actions,
-            self.utterances,
-            self.utterances_not_parsed
-        ));
-        if let Some((n, m)) = self.drives {
-            line(format!("final drives: novelty {n:.3}, mastery {m:.3}"));
-        }
-        line(format!(
-            "tasks: {} created, {} generalizations, {} in the final set",
-            self.tasks_created,
-            self.generalizations,
-            self.tasks.len()
-        ));
-        for t in &self.tasks {
-            let labels = if t.labels.is_empty() {
-                String::new()
-            } else {
-                format!("  labels {:?}", t.labels)
-            };
-            line(format!(
-                "  #{:<3} {}/{} attempts  {}{}",
-                t.id,
-                t.successes,
-                t.attempts,
-                t.goal
-                    .as_deref()
-                    .unwrap_or("(goal not in a readable checkpoint)"),
-                labels
-            ));
-        }
-        let procs: Vec<String> = self
-            .processes
-            .iter()
-            .map(|p| format!("{} {} ({})", p.name, p.restarts, p.final_state))
-            .collect();
-        line(format!("restarts: {}", procs.join(", ")));
-        let samples: Vec<String> = self
-            .samples
-            .iter()
-            .map(|(k, v)| format!("{k} {v}"))
-            .collect();
-        line(format!("samples seen: {}", samples.join(", ")));
-        line(format!(
-            "shutdown: {} stopped on SIGTERM, {} killed; {} stale nodes and {} leftover files removed",
-            self.shutdown.terminated.len(),
-            self.shutdown.killed.len(),
-            self.stale_nodes_removed,
-            self.files_removed
-        ));
-        match (&self.checkpoint_tasks, &self.checkpoint_error) {
-            (Some(n), _) => line(format!("checkpoint: {} ({n} tasks)", self.checkpoint)),
-            (None, Some(e)) => line(format!("checkpoint: {e}")),
-            (None, None) => {}
-        }
-        line(format!("logs: {}", self.run_dir));
-        s
-    }
-}
-
-/// Why the summary could not be written.
-#[derive(Debug, thiserror::Error)]
-pub enum SummaryWriteError {
-    /// Serialization failed.
-    #[error("cannot serialize the summary: {0}")]
-    Json(serde_json::Error),
-    /// The file could not be written.
-    #[error("cannot write {path}: {source}")]
-    Io {
-        /// The file.
-        path: String,
-        /// The I/O error.
-        source: std::io::Error,
-    },
 }
 
 /// Why a run could not start or went wrong.
@@ -509,75 +203,6 @@ fn prepare(what: &str) -> impl FnOnce(std::io::Error) -> RunError + '_ {
     }
 }
 
-/// Where the progress line and event messages go.
-struct Reporter {
-    on: bool,
-    tty: bool,
-    line_shown: bool,
-}
-
-impl Reporter {
-    fn event(&mut self, msg: &str) {
-        if !self.on {
-            return;
-        }
-        let mut err = std::io::stderr().lock();
-        if self.line_shown {
-            let _ = write!(err, "\r\x1b[K");
-            self.line_shown = false;
-        }
-        let _ = writeln!(err, "sge run: {msg}");
-    }
-
-    fn progress(&mut self, line: &str) {
-        if !self.on {
-            return;
-        }
-        let mut err = std::io::stderr().lock();
-        if self.tty {
-            let _ = write!(err, "\r\x1b[K{line}");
-            self.line_shown = true;
-        } else {
-            let _ = writeln!(err, "{line}");
-        }
-        let _ = err.flush();
-    }
-
-    fn end_line(&mut self) {
-        if self.on && self.line_shown {
-            let _ = writeln!(std::io::stderr());
-            self.line_shown = false;
-        }
-    }
-}
-
-fn describe(event: &Event) -> String {
-    match event {
-        Event::Exited {
-            name,
-            pid,
-            exit,
-            restart_in: Some(d),
-        } => format!(
-            "{name} (pid {pid}) ended: {exit}; restarting in {} ms",
-            d.as_millis()
-        ),
-        Event::Exited {
-            name,
-            pid,
-            exit,
-            restart_in: None,
-        } => format!("{name} (pid {pid}) ended: {exit}; not restarted"),
-        Event::Restarted {
-            name,
-            pid,
-            restarts,
-        } => format!("{name} restarted (pid {pid}, restart {restarts})"),
-        Event::RestartFailed { name, error } => format!("{name}: restart failed: {error}"),
-        Event::GaveUp { name } => format!("{name}: no restarts left; it stays down"),
-    }
-}
-
 /// Runs the graph until `opts.seconds` pass, `stop` is triggered, or every
 /// process is down for good; see the module docs for the steps.
 ///
@@ -585,8 +210,8 @@ fn describe(event: &Event) -> String {
 /// [`RunError`] if the run cannot start (prefix in use, missing binary,
 /// spawn failure). Once the processes run, problems (crashes, a failing
 /// subscriber) are reported and counted, and the run still ends with a
-/// clean shutdown and a [`Summary`].
-pub fn run(opts: &RunOptions, stop: &StopSignal) -> Result<Summary, RunError> {
+/// clean shutdown and a [`RunSummary`].
+pub fn run(opts: &RunOptions, stop: &StopSignal) -> Result<RunSummary, RunError> {
     if let Some(s) = opts.seconds {
         if !(s > 0.0 && s.is_finite()) {
             return Err(RunError::Seconds(s));
@@ -598,11 +223,155 @@ pub fn run(opts: &RunOptions, stop: &StopSignal) -> Result<Summary, RunError> {
         line_shown: false,
     };
     let cfg = iox::config_for(&opts.prefix)?;
-
-    // 1. No other graph may run on the prefix (a live `sge-run` node, or a
-    //    live node named like one of our binaries); observers such as
-    //    recorders, tests or iox2 may. Then clean up after the dead.
     let selected: Vec<&graph::ProcessSpec> = opts.graph.processes_for(opts.condition).collect();
+
+    // 1. No other graph on the prefix; clean up after the dead.
+    // Atomic: of two runs started at once on one prefix, one gets the lock.
+    let _lock = lock::PrefixLock::acquire(&opts.prefix).map_err(|e| RunError::PrefixInUse {
+        prefix: opts.prefix.clone(),
+        nodes: e.to_string(),
+    })?;
+    let mut cleanup = claim_prefix(opts, &cfg, &selected, &mut reporter)?;
+    // 2. Binaries, run folder, substitutions.
+    let plan = plan_launches(opts, &selected)?;
+    // 3. Our own node first, then every process.
+    let mut monitor = iox::Monitor::new(&cfg)?;
+    // `--record`: right after the monitor created the services (docs/introspection.md).
+    let recorder = crate::introspect::record::start_for_run(&opts.prefix, opts.record.as_deref())
+        .map_err(|e| RunError::Prepare {
+        what: "starting the recorder (--record)".into(),
+        source: std::io::Error::other(e.to_string()),
+    })?;
+    // Logs go to files: no ANSI colours (tracing-subscriber honours NO_COLOR).
+    let base_env = [
+        ("SGE_IOX2_PREFIX".to_string(), opts.prefix.clone()),
+        ("NO_COLOR".to_string(), "1".to_string()),
+    ];
+    let t0 = Instant::now();
+    let mut sup = Supervisor::start(plan.launches, &base_env)?;
+    let names: Vec<String> = sup.pids().into_iter().map(|(n, _)| n).collect();
+    reporter.event(&format!(
+        "{} processes started ({}), prefix {}, condition {}, logs in {}",
+        names.len(),
+        names.join(", "),
+        opts.prefix,
+        opts.condition.name(),
+        plan.run_dir.display()
+    ));
+
+    // 4. Supervise.
+    let mut progress = Progress::default();
+    let mut supervision = Supervision {
+        sup: &mut sup,
+        monitor: &mut monitor,
+        progress: &mut progress,
+        reporter: &mut reporter,
+        cfg: &cfg,
+        stale: &mut cleanup.stale,
+        monitor_failed: false,
+        run_dir: &plan.run_dir,
+        topic_errors: Vec::new(),
+        liveness: liveness::Liveness::for_sensors(),
+    };
+    let stopped_by = supervision.until_stop(t0, opts.seconds, stop);
+    let monitor_failed = supervision.monitor_failed;
+    let topic_errors = std::mem::take(&mut supervision.topic_errors);
+    let liveness = supervision.liveness.finish(Instant::now());
+    reporter.end_line();
+
+    // 5. Stop.
+    if !monitor_failed {
+        let _ = monitor.drain(&mut progress);
+    }
+    reporter.event(&format!("stopping ({stopped_by})"));
+    // One more signal than the one that stopped us skips the grace period.
+    let signals_at_stop = stop.count().min(1);
+    let shutdown = sup.shutdown_unless(opts.grace, || stop.count() > signals_at_stop);
+    drop(recorder.map(crate::introspect::record::finish_for_run));
+    let samples: BTreeMap<String, u64> = monitor
+        .samples()
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+    drop(monitor);
+    if let Ok(c) = iox::remove_stale_nodes(&cfg) {
+        cleanup.stale += c;
+    }
+    let nobody_left = iox::list_nodes(&cfg).is_ok_and(|v| v.iter().all(|n| !n.alive));
+    if nobody_left {
+        cleanup.files_removed += iox::remove_prefix_files(&opts.prefix)?.len();
+    }
+    let elapsed_s = t0.elapsed().as_secs_f64();
+
+    let checkpoint = &plan.checkpoint;
+    let ckpt = sge_learner::checkpoint::TaskCheckpoint::load(checkpoint);
+    let tasks = summary::merge_tasks(&progress.tasks, ckpt.as_ref().ok());
+    let tasks_not_on_disk = summary::tasks_not_on_disk(&progress.tasks, ckpt.as_ref().ok());
+    let checkpoints_refused: Vec<String> = summary::refused_checkpoints(checkpoint)
+        .into_iter()
+        .filter(|f| !plan.refused_before.contains(f))
+        .collect();
+    Ok(RunSummary {
+        prefix: opts.prefix.clone(),
+        condition: opts.condition.name(),
+        elapsed_s,
+        stopped_by,
+        actions_executed: progress.actions_executed,
+        actions_refused: progress.actions_refused,
+        learner_actions: progress.learner_actions,
+        utterances: progress.utterances,
+        utterances_not_parsed: progress.utterances_not_parsed,
+        tasks,
+        tasks_created: progress.tasks_created,
+        generalizations: progress.generalizations,
+        drives: progress.drives,
+        last_cue: progress.last_cue.clone(),
+        cues: progress.cues.clone(),
+        processes: sup.records(),
+        samples,
+        samples_note: "samples received by the supervisor's own subscribers (node sge-run); \
+                       samples sent before they connected, or dropped from their buffers, are not counted",
+        invalid_samples: progress.invalid_samples,
+        stale_nodes_removed: cleanup.stale.removed,
+        files_removed: cleanup.files_removed,
+        shutdown,
+        checkpoint: checkpoint.display().to_string(),
+        checkpoint_tasks: ckpt.as_ref().ok().map(|c| c.tasks.len()),
+        checkpoint_error: ckpt.as_ref().err().map(|e| {
+            if checkpoint.exists() {
+                e.to_string()
+            } else {
+                format!(
+                    "{} not written (the core saves it when its task set changes)",
+                    checkpoint.display()
+                )
+            }
+        }),
+        tasks_not_on_disk,
+        topic_errors,
+        liveness,
+        checkpoints_refused,
+        run_dir: plan.run_dir.display().to_string(),
+        vicon_port: plan.vicon_port,
+    })
+}
+
+/// What the start-up cleanup removed.
+struct Cleanup {
+    stale: iox::StaleCleanup,
+    files_removed: usize,
+}
+
+/// Step 1: refuses the prefix if another graph runs on it (a live `sge-run`
+/// node, or a live node named like one of our binaries; observers such as
+/// recorders, tests or iox2 may stay), then removes the dead nodes' stale
+/// resources and, if nobody is alive, the prefix's leftover files.
+fn claim_prefix(
+    opts: &RunOptions,
+    cfg: &iceoryx2::config::Config,
+    selected: &[&graph::ProcessSpec],
+    reporter: &mut Reporter,
+) -> Result<Cleanup, RunError> {
     let ours = |name: &str| {
         name == iox::SUPERVISOR_NODE
             || selected.iter().any(|p| {
@@ -611,7 +380,7 @@ pub fn run(opts: &RunOptions, stop: &StopSignal) -> Result<Summary, RunError> {
                     .is_some_and(|b| b.to_string_lossy() == name)
             })
     };
-    let rivals: Vec<String> = iox::list_nodes(&cfg)?
+    let rivals: Vec<String> = iox::list_nodes(cfg)?
         .into_iter()
         .filter(|n| n.alive && ours(&n.name))
         .map(|n| match n.pid {
@@ -625,9 +394,9 @@ pub fn run(opts: &RunOptions, stop: &StopSignal) -> Result<Summary, RunError> {
             nodes: rivals.join(", "),
         });
     }
-    let mut stale = iox::remove_stale_nodes(&cfg)?;
-    let anyone_alive = iox::list_nodes(&cfg)?.iter().any(|n| n.alive);
-    let mut files_removed = if anyone_alive {
+    let stale = iox::remove_stale_nodes(cfg)?;
+    let anyone_alive = iox::list_nodes(cfg)?.iter().any(|n| n.alive);
+    let files_removed = if anyone_alive {
         0
     } else {
         iox::remove_prefix_files(&opts.prefix)?.len()
@@ -638,8 +407,28 @@ pub fn run(opts: &RunOptions, stop: &StopSignal) -> Result<Summary, RunError> {
             stale.removed, opts.prefix
         ));
     }
+    Ok(Cleanup {
+        stale,
+        files_removed,
+    })
+}
 
-    // 2. Binaries, run folder, substitutions.
+/// What step 2 prepared: every process's launch, and the run's paths.
+struct LaunchPlan {
+    launches: Vec<Launch>,
+    run_dir: PathBuf,
+    checkpoint: PathBuf,
+    /// Refused checkpoints already there at start (not this run's).
+    refused_before: Vec<String>,
+    vicon_port: u16,
+}
+
+/// Step 2: finds (or builds) the binaries, makes the run folder, picks the
+/// Vicon port and expands every process's arguments and environment.
+fn plan_launches(
+    opts: &RunOptions,
+    selected: &[&graph::ProcessSpec],
+) -> Result<LaunchPlan, RunError> {
     let bin_dir = match &opts.bin_dir {
         Some(d) => d.clone(),
         None => locate::exe_dir()?,
@@ -667,7 +456,7 @@ pub fn run(opts: &RunOptions, stop: &StopSignal) -> Result<Summary, RunError> {
         run_dir: run_dir.display().to_string(),
     };
     let mut launches = Vec::with_capacity(selected.len());
-    for p in &selected {
+    for p in selected {
         let sub = |source| RunError::Substitute {
             name: p.name.clone(),
             source,
@@ -683,399 +472,86 @@ pub fn run(opts: &RunOptions, stop: &StopSignal) -> Result<Summary, RunError> {
             output: Output::File(run_dir.join(format!("{}.log", p.name))),
         });
     }
-
-    // 3. Our own node first, then every process.
-    let mut monitor = iox::Monitor::new(&cfg)?;
-    // Logs go to files: no ANSI colours (tracing-subscriber honours NO_COLOR).
-    let base_env = [
-        ("SGE_IOX2_PREFIX".to_string(), opts.prefix.clone()),
-        ("NO_COLOR".to_string(), "1".to_string()),
-    ];
-    let t0 = Instant::now();
-    let mut sup = Supervisor::start(launches, &base_env)?;
-    let names: Vec<String> = sup.pids().into_iter().map(|(n, _)| n).collect();
-    reporter.event(&format!(
-        "{} processes started ({}), prefix {}, condition {}, logs in {}",
-        names.len(),
-        names.join(", "),
-        opts.prefix,
-        opts.condition.name(),
-        run_dir.display()
-    ));
-
-    // 4. Supervise.
-    let mut progress = Progress::default();
-    let deadline = opts.seconds.map(|s| t0 + Duration::from_secs_f64(s));
-    let mut next_line = t0 + Duration::from_secs(1);
-    let mut monitor_failed = false;
-    let stopped_by = loop {
-        if stop.count() > 0 {
-            break "signal";
-        }
-        let now = Instant::now();
-        if deadline.is_some_and(|d| now >= d) {
-            break "time";
-        }
-        let events = sup.poll(now);
-        for e in &events {
-            reporter.event(&describe(e));
-        }
-        let crashed = events
-            .iter()
-            .any(|e| matches!(e, Event::Exited { exit, .. } if !exit.success));
-        if crashed {
-            if let Ok(c) = iox::remove_stale_nodes(&cfg) {
-                stale += c;
-            }
-        }
-        if sup.all_down() {
-            break "all-exited";
-        }
-        if !monitor_failed {
-            if let Err(e) = monitor.drain(&mut progress) {
-                reporter.event(&format!("{e}; progress counts stop here"));
-                monitor_failed = true;
-            }
-        }
-        if now >= next_line {
-            next_line += Duration::from_secs(1);
-            reporter.progress(&progress.line(now.duration_since(t0).as_secs_f64()));
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    };
-    reporter.end_line();
-
-    // 5. Stop.
-    if !monitor_failed {
-        let _ = monitor.drain(&mut progress);
-    }
-    reporter.event(&format!("stopping ({stopped_by})"));
-    // One more signal than the one that stopped us skips the grace period.
-    let signals_at_stop = stop.count().min(1);
-    let shutdown = sup.shutdown_unless(opts.grace, || stop.count() > signals_at_stop);
-    let samples: BTreeMap<String, u64> = monitor
-        .samples()
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), v))
-        .collect();
-    drop(monitor);
-    if let Ok(c) = iox::remove_stale_nodes(&cfg) {
-        stale += c;
-    }
-    let nobody_left = iox::list_nodes(&cfg).is_ok_and(|v| v.iter().all(|n| !n.alive));
-    if nobody_left {
-        files_removed += iox::remove_prefix_files(&opts.prefix)?.len();
-    }
-    let elapsed_s = t0.elapsed().as_secs_f64();
-
-    let ckpt = sge_learner::checkpoint::TaskCheckpoint::load(&checkpoint);
-    let tasks = merge_tasks(&progress.tasks, ckpt.as_ref().ok());
-    Ok(Summary {
-        prefix: opts.prefix.clone(),
-        condition: opts.condition.name(),
-        elapsed_s,
-        stopped_by,
-        actions_executed: progress.actions_executed,
-        actions_refused: progress.actions_refused,
-        learner_actions: progress.learner_actions,
-        utterances: progress.utterances,
-        utterances_not_parsed: progress.utterances_not_parsed,
-        tasks,
-        tasks_created: progress.tasks_created,
-        generalizations: progress.generalizations,
-        drives: progress.drives,
-        last_cue: progress.last_cue.clone(),
-        cues: progress.cues.clone(),
-        processes: sup.records(),
-        samples,
-        samples_note: "samples received by the supervisor's own subscribers (node sge-run); \
-                       samples sent before they connected, or dropped from their buffers, are not counted",
-        invalid_samples: progress.invalid_samples,
-        stale_nodes_removed: stale.removed,
-        files_removed,
-        shutdown,
-        checkpoint: checkpoint.display().to_string(),
-        checkpoint_tasks: ckpt.as_ref().ok().map(|c| c.tasks.len()),
-        checkpoint_error: ckpt.as_ref().err().map(|e| {
-            if checkpoint.exists() {
-                e.to_string()
-            } else {
-                format!(
-                    "{} not written (the core saves it when its task set changes)",
-                    checkpoint.display()
-                )
-            }
-        }),
-        run_dir: run_dir.display().to_string(),
+    Ok(LaunchPlan {
+        launches,
+        run_dir,
+        refused_before: summary::refused_checkpoints(&checkpoint),
+        checkpoint,
         vicon_port,
     })
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+/// Step 4's state: the supervisor, the monitor and what they report to.
+struct Supervision<'a> {
+    sup: &'a mut Supervisor,
+    monitor: &'a mut iox::Monitor,
+    progress: &'a mut Progress,
+    reporter: &'a mut Reporter,
+    cfg: &'a iceoryx2::config::Config,
+    stale: &'a mut iox::StaleCleanup,
+    monitor_failed: bool,
+    run_dir: &'a Path,
+    topic_errors: Vec<String>,
+    liveness: liveness::Liveness,
+}
 
-    fn stand_in_graph(crash_script: &str) -> Graph {
-        Graph::parse(&format!(
-            r#"
-            [defaults]
-            backoff_base_ms = 50
-            backoff_max_ms = 100
-            [[process]]
-            name = "steady"
-            binary = "/bin/sh"
-            args = ["-c", "echo \"$SGE_IOX2_PREFIX {{prefix}} {{vicon_port}} {{condition}}\" > {{run_dir}}/steady.args; exec sleep 30"]
-            [[process]]
-            name = "crashy"
-            binary = "/bin/sh"
-            args = ["-c", "{crash_script}"]
-            max_restarts = 2
-            [[process]]
-            name = "guide-only"
-            binary = "/bin/sh"
-            args = ["-c", "exec sleep 30"]
-            only_in = "guide"
-        "#
-        ))
-        .unwrap()
-    }
-
-    fn opts(graph: Graph, name: &str, cond: Condition) -> (RunOptions, PathBuf) {
-        let dir = std::env::temp_dir().join(format!("sge-run-ut-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        let o = RunOptions {
-            seconds: Some(1.5),
-            prefix: format!("sge_ut_{name}_{}_", std::process::id()),
-            vicon_port: 0,
-            run_dir: Some(dir.clone()),
-            progress: false,
-            grace: Duration::from_millis(500),
-            ..RunOptions::new(graph, cond)
-        };
-        (o, dir)
-    }
-
-    fn alive(pid: u32) -> bool {
-        // SAFETY: signal 0 only checks for existence.
-        unsafe { libc::kill(pid as i32, 0) == 0 }
-    }
-
-    #[test]
-    fn run_supervises_substitutes_and_stops_cleanly() {
-        let (o, dir) = opts(stand_in_graph("exit 1"), "full", Condition::SelfLearning);
-        let s = run(&o, &StopSignal::new()).unwrap();
-        assert_eq!(s.stopped_by, "time");
-        assert!(s.elapsed_s >= 1.5 && s.elapsed_s < 4.0, "{}", s.elapsed_s);
-        // SELF: the guide-only process is not started.
-        let names: Vec<&str> = s.processes.iter().map(|p| p.name.as_str()).collect();
-        assert_eq!(names, ["steady", "crashy"]);
-        assert_eq!(s.processes[0].restarts, 0);
-        assert_eq!(s.processes[1].restarts, 2);
-        assert_eq!(s.processes[1].final_state, "gave-up");
-        assert_eq!(s.failed_processes(), ["crashy"]);
-        assert_eq!(s.shutdown.terminated, ["steady"]);
-        // Substitutions and the prefix environment variable.
-        let args = std::fs::read_to_string(dir.join("steady.args")).unwrap();
-        assert_eq!(
-            args.trim(),
-            format!("{p} {p} {} self", s.vicon_port, p = o.prefix)
-        );
-        assert!(dir.join("steady.log").exists() && dir.join("crashy.log").exists());
-        // No process left behind.
-        for p in &s.processes {
-            for &pid in &p.pids {
-                assert!(!alive(pid), "{} pid {pid} survived", p.name);
+impl Supervision<'_> {
+    /// Restarts crashed processes per policy (cleaning the dead node's
+    /// resources first) and prints the progress line once a second, until
+    /// `seconds` pass, `stop` is triggered or every process is down for
+    /// good; returns which of these ended it.
+    fn until_stop(&mut self, t0: Instant, seconds: Option<f64>, stop: &StopSignal) -> &'static str {
+        let deadline = seconds.map(|s| t0 + Duration::from_secs_f64(s));
+        let mut next_line = t0 + Duration::from_secs(1);
+        loop {
+            if stop.count() > 0 {
+                return "signal";
             }
-        }
-        // Nothing of the prefix left in /dev/shm or /tmp/iceoryx2.
-        assert!(iox::prefix_files(&o.prefix).is_empty());
-        let json = serde_json::to_value(&s).unwrap();
-        assert_eq!(json["processes"][1]["restarts"], 2);
-        assert!(json["samples"]
-            .as_object()
-            .unwrap()
-            .contains_key("sge/learner/event"));
-        let _ = std::fs::remove_dir_all(dir);
-    }
-
-    #[test]
-    fn guide_adds_its_processes_and_a_signal_stops_the_run() {
-        let (mut o, dir) = opts(stand_in_graph("exec sleep 30"), "sig", Condition::Guide);
-        o.seconds = None;
-        let stop = StopSignal::new();
-        let trigger = stop.clone();
-        let t = std::thread::spawn(move || {
-            std::thread::sleep(Duration::from_millis(700));
-            trigger.trigger();
-        });
-        let s = run(&o, &stop).unwrap();
-        t.join().unwrap();
-        assert_eq!(s.stopped_by, "signal");
-        assert_eq!(s.processes.len(), 3);
-        assert_eq!(s.restarts(), 0);
-        assert_eq!(s.shutdown.terminated.len(), 3);
-        assert!(s.text().contains("stopped by signal"));
-        let _ = std::fs::remove_dir_all(dir);
-    }
-
-    #[test]
-    fn a_second_signal_skips_the_grace_period() {
-        let g = Graph::parse(
-            "[[process]]\nname=\"stubborn\"\nbinary=\"/bin/sh\"\nargs=[\"-c\",\"trap '' TERM; while true; do sleep 0.1; done\"]",
-        )
-        .unwrap();
-        let (mut o, dir) = opts(g, "twice", Condition::SelfLearning);
-        o.seconds = None;
-        o.grace = Duration::from_secs(30);
-        let stop = StopSignal::new();
-        let trigger = stop.clone();
-        let t = std::thread::spawn(move || {
-            std::thread::sleep(Duration::from_millis(400));
-            trigger.trigger(); // the run stops, SIGTERM is ignored ...
-            std::thread::sleep(Duration::from_millis(500));
-            trigger.trigger(); // ... the second "Ctrl-C" kills at once
-        });
-        let t0 = Instant::now();
-        let s = run(&o, &stop).unwrap();
-        t.join().unwrap();
-        assert!(
-            t0.elapsed() < Duration::from_secs(10),
-            "waited for the grace period"
-        );
-        assert_eq!(s.shutdown.killed, ["stubborn"]);
-        let _ = std::fs::remove_dir_all(dir);
-    }
-
-    #[test]
-    fn run_ends_when_every_process_is_down_for_good() {
-        let g = Graph::parse(
-            "[[process]]\nname=\"once\"\nbinary=\"/bin/sh\"\nargs=[\"-c\",\"exit 0\"]\nrestart=\"never\"",
-        )
-        .unwrap();
-        let (mut o, dir) = opts(g, "once", Condition::SelfLearning);
-        o.seconds = Some(20.0);
-        let s = run(&o, &StopSignal::new()).unwrap();
-        assert_eq!(s.stopped_by, "all-exited");
-        assert!(s.elapsed_s < 5.0);
-        assert_eq!(s.shutdown.already_down, ["once"]);
-        let _ = std::fs::remove_dir_all(dir);
-    }
-
-    #[test]
-    fn bad_options_are_rejected_before_anything_starts() {
-        let (mut o, _) = opts(stand_in_graph("exit 1"), "bad", Condition::SelfLearning);
-        o.seconds = Some(-1.0);
-        assert!(matches!(
-            run(&o, &StopSignal::new()),
-            Err(RunError::Seconds(_))
-        ));
-        o.seconds = Some(1.0);
-        o.prefix = "bad/prefix".into();
-        assert!(matches!(
-            run(&o, &StopSignal::new()),
-            Err(RunError::Prefix(_))
-        ));
-    }
-
-    #[test]
-    fn a_prefix_with_another_graph_is_refused_but_observers_are_fine() {
-        use iceoryx2::prelude::*;
-        let prefix = format!("sge_ut_busy_{}_", std::process::id());
-        let cfg = iox::config_for(&prefix).unwrap();
-        let node = |name: &str| {
-            NodeBuilder::new()
-                .name(&NodeName::new(name).unwrap())
-                .config(&cfg)
-                .signal_handling_mode(SignalHandlingMode::Disabled)
-                .create::<ipc::Service>()
-                .unwrap()
-        };
-        let observer = node("a-recorder");
-        let (mut o, dir) = opts(
-            stand_in_graph("exec sleep 30"),
-            "busy",
-            Condition::SelfLearning,
-        );
-        o.prefix = prefix.clone();
-        o.seconds = Some(0.3);
-        let s = run(&o, &StopSignal::new()).unwrap();
-        assert_eq!(s.stopped_by, "time");
-        // A node named like a process of the graph: another graph runs.
-        let rival = node("sh");
-        let err = run(&o, &StopSignal::new()).unwrap_err();
-        assert!(matches!(err, RunError::PrefixInUse { .. }), "{err}");
-        assert!(err.to_string().contains("sh (pid"), "{err}");
-        drop(rival);
-        let supervisor = node(iox::SUPERVISOR_NODE);
-        assert!(matches!(
-            run(&o, &StopSignal::new()),
-            Err(RunError::PrefixInUse { .. })
-        ));
-        drop((supervisor, observer));
-        let _ = iox::remove_prefix_files(&prefix);
-        let _ = std::fs::remove_dir_all(dir);
-    }
-
-    #[test]
-    fn summary_tasks_merge_events_with_the_checkpoint_goals() {
-        use sge_learner::{ActionSpec, Learner, LearnerConfig, PerceptReading};
-        // A learner that toggles a lamp learns tasks (as in the checkpoint docs).
-        let mut leo = Learner::new(
-            LearnerConfig::default(),
-            vec![ActionSpec::new("Toggle", Some("lamp"))],
-            7,
-        )
-        .unwrap();
-        let (mut on, mut now) = (false, 0.0);
-        let reading = |on: bool| {
-            [PerceptReading {
-                source: "lamp",
-                location_mm: None,
-                percept: "state",
-                value: if on { "on" } else { "off" },
-                match_value: 1.0,
-            }]
-        };
-        for _ in 0..40 {
-            leo.perceive(now, &reading(on));
-            if leo.advance(now).is_some() {
-                on = !on;
-                now += 3.0;
-                leo.perceive(now, &reading(on));
-                leo.action_completed(now);
+            let now = Instant::now();
+            if deadline.is_some_and(|d| now >= d) {
+                return "time";
             }
-            now += 1.0;
+            let events = self.sup.poll(now);
+            for e in &events {
+                self.reporter.event(&describe_with_cause(e, self.run_dir));
+            }
+            for e in self.monitor.take_open_errors() {
+                self.reporter.event(&format!("cannot open a topic: {e}"));
+                self.topic_errors.push(e);
+            }
+            let crashed = events
+                .iter()
+                .any(|e| matches!(e, Event::Exited { exit, .. } if !exit.success));
+            if crashed {
+                if let Ok(c) = iox::remove_stale_nodes(self.cfg) {
+                    *self.stale += c;
+                }
+            }
+            if self.sup.all_down() {
+                return "all-exited";
+            }
+            if !self.monitor_failed {
+                if let Err(e) = self.monitor.drain(self.progress) {
+                    self.reporter
+                        .event(&format!("{e}; progress counts stop here"));
+                    self.monitor_failed = true;
+                }
+                for c in self.liveness.update(&self.monitor.samples(), now) {
+                    self.reporter.event(&c.to_string());
+                }
+                for (topic, n) in self.monitor.take_publisher_deaths() {
+                    self.liveness.publisher_died(topic, n);
+                }
+            }
+            if now >= next_line {
+                next_line += Duration::from_secs(1);
+                self.reporter
+                    .progress(&self.progress.line(now.duration_since(t0).as_secs_f64()));
+            }
+            std::thread::sleep(Duration::from_millis(10));
         }
-        let ckpt = leo.export_tasks();
-        assert!(!ckpt.tasks.is_empty());
-        let goals = checkpoint_goals(&ckpt);
-        let first = ckpt.tasks[0].id.0;
-        assert!(goals[&first].contains("state"), "{}", goals[&first]);
-        // Events saw the first task with a label, and one task the checkpoint
-        // does not have.
-        let mut seen = BTreeMap::new();
-        for (id, label) in [(first, "lamp-on"), (999, "")] {
-            seen.insert(
-                id,
-                progress::TaskSeen {
-                    id,
-                    labels: if label.is_empty() {
-                        vec![]
-                    } else {
-                        vec![label.into()]
-                    },
-                    ..progress::TaskSeen::default()
-                },
-            );
-        }
-        let merged = merge_tasks(&seen, Some(&ckpt));
-        assert_eq!(merged.len(), ckpt.tasks.len() + 1);
-        let t = merged.iter().find(|t| t.id == first).unwrap();
-        assert_eq!(t.source, "events+checkpoint");
-        assert_eq!(t.goal.as_deref(), Some(goals[&first].as_str()));
-        assert_eq!(t.labels, ["lamp-on"]);
-        let e = merged.iter().find(|t| t.id == 999).unwrap();
-        assert_eq!((e.source, e.goal.as_deref()), ("events", None));
-        assert!(merge_tasks(&seen, None).iter().all(|t| t.goal.is_none()));
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -2,10 +2,10 @@
 
 use sge_hal::puzzle_box::BoxSpec;
 use sge_hal::speech::grammar::Grammar;
-use sge_tools::evaluation::test_suite;
-use sge_tools::experiment::{run_experiment, ExperimentSpec};
-use sge_tools::session::{run_session, SessionSpec};
-use sge_tools::teacher::{SimulatedTeacher, TeacherConfig, TeacherStyle};
+use sge_sim::evaluation::test_suite;
+use sge_sim::experiment::{run_experiment, ExperimentSpec};
+use sge_sim::session::{run_session, SessionSpec};
+use sge_sim::teacher::{SimulatedTeacher, TeacherConfig, TeacherStyle};
 
 #[test]
 fn every_teacher_style_speaks_only_the_r9_grammar() {

@@ -25,44 +25,8 @@
 
 use thiserror::Error;
 
-use super::render::LedColour;
+use super::types::{LedColour, Region};
 use super::BYTES_PER_PIXEL;
-
-/// A rectangle of pixels: top-left `(x, y)`, `w × h`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-pub struct Region {
-    /// Left column.
-    pub x: u32,
-    /// Top row.
-    pub y: u32,
-    /// Width in pixels.
-    pub w: u32,
-    /// Height in pixels.
-    pub h: u32,
-}
-
-impl Region {
-    /// `true` if pixel `(px, py)` is inside.
-    pub fn contains(&self, px: u32, py: u32) -> bool {
-        px >= self.x && px - self.x < self.w && py >= self.y && py - self.y < self.h
-    }
-
-    /// Number of pixels.
-    pub fn area(&self) -> u64 {
-        u64::from(self.w) * u64::from(self.h)
-    }
-
-    /// `true` if the region lies inside a `width × height` frame.
-    pub fn fits(&self, width: u32, height: u32) -> bool {
-        u64::from(self.x) + u64::from(self.w) <= u64::from(width)
-            && u64::from(self.y) + u64::from(self.h) <= u64::from(height)
-    }
-
-    /// `[x, y, w, h]`, as in `sge::Detection::bbox`.
-    pub fn as_bbox(&self) -> [u32; 4] {
-        [self.x, self.y, self.w, self.h]
-    }
-}
 
 /// An HSV box: hue in degrees (`hue_min > hue_max` wraps through 0, e.g.
 /// 340–20 for red; 0–360 is any hue), saturation and value in `[0, 1]`.

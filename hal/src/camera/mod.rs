@@ -25,7 +25,11 @@
 //!
 //! Cameras (ARCHITECTURE.md "hal/"): the [`FrameSource`] device trait, a
 //! synthetic puzzle-box camera ([`SyntheticBoxCamera`], [`render_box_frame`])
-//! and the LED colour detector ([`LedDetector`]).
+//! and the LED colour detector ([`LedDetector`]). The V4L2 driver
+//! (`v4l::V4lCamera`, cargo feature `v4l`) is the other [`FrameSource`]; it
+//! converts YUYV or MJPEG to RGB8 with [`convert`] straight into the
+//! caller's buffer. [`PixelFormat`] and [`parse_region`] are the capture
+//! options the camera service and `sge camera probe` share.
 //!
 //! Frames are packed RGB8 (`V4L2_PIX_FMT_RGB24`, FourCC `RGB3`): 3 bytes per
 //! pixel, R first, rows top to bottom, `stride` bytes from one row to the
@@ -33,13 +37,18 @@
 //! the caller provides — in the services that buffer is a slice loaned from
 //! shared memory, so the frame is written where subscribers read it.
 
+mod config;
+pub mod convert;
 mod detect;
 mod render;
+mod types;
+#[cfg(feature = "v4l")]
+pub mod v4l;
 
-pub use detect::{
-    rgb_to_hsv, DetectError, HsvRange, LedDetection, LedDetector, LedDetectorConfig, Region,
-};
-pub use render::{render_box_frame, render_scene, BoxScene, LedColour, RenderError};
+pub use config::{parse_region, PixelFormat};
+pub use detect::{rgb_to_hsv, DetectError, HsvRange, LedDetection, LedDetector, LedDetectorConfig};
+pub use render::{render_box_frame, render_scene, BoxScene, RenderError};
+pub use types::{LedColour, Region};
 
 use thiserror::Error;
 

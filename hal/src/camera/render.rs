@@ -3,68 +3,8 @@
 
 use thiserror::Error;
 
-use super::detect::Region;
+use super::types::{LedColour, Region};
 use super::BYTES_PER_PIXEL;
-
-/// The colours of the paper box's LED (SGE-SPEC R10.1), named as the box
-/// file's `light` values.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum LedColour {
-    /// White.
-    White,
-    /// Red.
-    Red,
-    /// Yellow.
-    Yellow,
-    /// Green.
-    Green,
-    /// Blue.
-    Blue,
-}
-
-impl LedColour {
-    /// Every colour, in the box's cycle order.
-    pub const ALL: [LedColour; 5] = [
-        LedColour::White,
-        LedColour::Red,
-        LedColour::Yellow,
-        LedColour::Green,
-        LedColour::Blue,
-    ];
-
-    /// The lower-case name (`"blue"`), as in the box file and in
-    /// `sge::Detection::class_value`.
-    pub fn name(self) -> &'static str {
-        match self {
-            LedColour::White => "white",
-            LedColour::Red => "red",
-            LedColour::Yellow => "yellow",
-            LedColour::Green => "green",
-            LedColour::Blue => "blue",
-        }
-    }
-
-    /// The colour named `name` (lower case), if it is one.
-    pub fn from_name(name: &str) -> Option<LedColour> {
-        Self::ALL.into_iter().find(|c| c.name() == name)
-    }
-
-    /// The RGB the renderer draws the lit LED with.
-    pub fn rgb(self) -> [u8; 3] {
-        match self {
-            LedColour::White => [250, 250, 245],
-            LedColour::Red => [230, 30, 30],
-            LedColour::Yellow => [240, 220, 40],
-            LedColour::Green => [40, 200, 60],
-            LedColour::Blue => [40, 80, 230],
-        }
-    }
-
-    /// Index in [`LedColour::ALL`].
-    pub fn index(self) -> usize {
-        self as usize
-    }
-}
 
 /// Why a frame could not be rendered.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]

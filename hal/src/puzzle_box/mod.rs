@@ -49,6 +49,7 @@
 //! - [`BoxSpec::shortest_path`] and [`BoxSpec::reachable`] search the model
 //!   breadth-first (simulated teachers, post-evaluation suites, R10.7).
 
+mod plan;
 mod sim;
 mod spec;
 mod state;

@@ -14,8 +14,31 @@
 //! ```
 //!
 //! Speech input (SGE-SPEC R9): the teacher's grammar and its parser. The
-//! recognizer drivers (CMU Sphinx, the console) produce text; [`grammar`]
-//! turns text into scaffolding acts and generates the JSGF grammar the
-//! recognizer is constrained with.
+//! recognizers ([`Recognizer`]: the text backend [`TextRecognizer`] and,
+//! with the `sphinx` feature, CMU Sphinx in `sphinx`) produce text;
+//! [`grammar`] turns text into scaffolding acts and generates the JSGF
+//! grammar the recognizer is constrained with; [`act`] makes the wire act.
+//!
+//! - [`recognizer`]: the [`Recognizer`] trait, [`Hypothesis`], the rejection
+//!   [`Evidence`].
+//! - [`reject`]: the rejection thresholds ([`Rejection`]) and their
+//!   command-line form ([`RejectArgs`], clap derive with the `clap` feature).
+//! - [`audio`]: 16 kHz mono PCM from WAV files, stdin or the microphone.
+//! - [`synth`]: text spoken by espeak-ng (the mock teacher's voice).
+//! - [`vad`]: the voice-activity detector and endpointer in front of the
+//!   recognizer (silence and steady noise never reach the grammar search).
+//! - `sphinx` (feature `sphinx`): the PocketSphinx recognizer.
 
+pub mod act;
+pub mod audio;
 pub mod grammar;
+pub mod recognizer;
+pub mod reject;
+#[cfg(feature = "sphinx")]
+pub mod sphinx;
+pub mod synth;
+pub mod vad;
+
+pub use act::{act_from, fixed_text, utterance_from_text};
+pub use recognizer::{Evidence, Hypothesis, Recognizer, TextRecognizer, NO_SPEECH_TEXT, REJECTED_TEXT};
+pub use reject::{RejectArgs, Rejection, DEFAULT_REJECT_HIDDEN, DEFAULT_REJECT_MARGIN};

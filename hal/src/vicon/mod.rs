@@ -32,7 +32,8 @@
 //! The Vicon Tracker **UDP Object Stream**: its packet format, a pure
 //! parser and encoder ([`parse`], [`encode`]), a stateful receiver
 //! ([`ViconReceiver`]: frame order, gaps, rate, error counts), a plain
-//! `std` UDP socket wrapper ([`ViconUdpSource`]), packet files for recording
+//! `std` UDP socket wrapper ([`ViconUdpSource`]), the two behind the
+//! [`MotionCapture`] device trait ([`ViconCapture`]), packet files for recording
 //! and replaying datagrams ([`record`]) and deliberately malformed datagrams
 //! for fault-injection tests ([`faults`]). `docs/ingest.md` describes the
 //! format, the error kinds and the tools built on them.
@@ -73,6 +74,7 @@
 //! - Parsing never panics and never allocates: [`ViconPacket`] is a
 //!   fixed-size value.
 
+mod capture;
 pub mod faults;
 mod receiver;
 pub mod record;
@@ -81,6 +83,7 @@ mod udp;
 #[cfg(test)]
 mod tests;
 
+pub use capture::{MocapEvent, MocapRead, MotionCapture, ViconCapture};
 pub use receiver::{ViconErrorCounts, ViconReceiver, ViconStats, DEFAULT_RESTART_WINDOW};
 pub use udp::{ViconBindError, ViconUdpSource, DEFAULT_VICON_ADDR, MAX_DATAGRAM};
 

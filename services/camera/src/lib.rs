@@ -22,9 +22,11 @@
 //! clear error) frames come from a V4L2 device (`--device`, `--width`,
 //! `--height`, `--pixel-format yuyv|mjpeg`): for each frame the pipeline
 //! loans `width × height × 3` bytes, and the capture converts the driver's
-//! buffer (YUYV or MJPEG, [`convert`]) **into the loaned slice** — the one
-//! write, as with the simulator's copy — then detects and sends the same
-//! way.
+//! buffer (YUYV or MJPEG, [`sge_hal::camera::convert`]) **into the loaned
+//! slice** — the one write, as with the simulator's copy — then detects and
+//! sends the same way. The V4L2 driver is `sge_hal::camera::v4l` (feature
+//! `v4l`, forwarded to `sge-hal`); this crate is the configuration, the
+//! ports and the loop.
 //!
 //! # Examples
 //!
@@ -43,18 +45,15 @@
 //! # }
 //! ```
 #![deny(missing_docs)]
-
-pub mod convert;
-#[cfg(feature = "v4l")]
-pub mod v4l_source;
+#![forbid(unsafe_code)]
 
 use std::time::Duration;
 
-use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
-use sge_hal::camera::{BoxScene, LedDetector, LedDetectorConfig, Region};
+use sge_hal::camera::{
+    parse_region, BoxScene, LedDetector, LedDetectorConfig, PixelFormat, Region,
+};
 use sge_ipc::frame::{FrameInfo, ReceivedFrame};
-use sge_ipc::{iceoryx2, topic, FramePublisher, FrameSubscriber, Publisher};
+use sge_ipc::{topic, FramePublisher, FrameSubscriber, Publisher, SetupError, Stop, WaitLoop};
 use sge_types::camera::PIXEL_FORMAT_RGB3;
 use sge_types::{CameraDetections, Detection, FixedStr};
 
@@ -65,15 +64,6 @@ pub enum Source {
     Sim,
     /// A V4L2 device (cargo feature `v4l`).
     V4l,
-}
-
-/// The pixel format asked of a V4L2 device; both are converted to RGB8.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum PixelFormat {
-    /// YUV 4:2:2 (`YUYV`), what every UVC webcam offers.
-    Yuyv,
-    /// Motion JPEG (`MJPG`), for large sizes at full rate.
-    Mjpeg,
 }
 
 /// Command-line arguments of `sge-camera`.
@@ -117,29 +107,6 @@ pub struct CameraArgs {
     pub pixel_format: PixelFormat,
 }
 
-/// Parses `x,y,w,h`.
-///
-/// # Errors
-/// A message naming the expected form.
-pub fn parse_region(s: &str) -> Result<Region, String> {
-    let v: Vec<u32> = s
-        .split(',')
-        .map(|p| p.trim().parse::<u32>())
-        .collect::<Result<_, _>>()
-        .map_err(|e| format!("LED region {s:?}: {e}; expected x,y,w,h in pixels"))?;
-    match v.as_slice() {
-        [x, y, w, h] if *w > 0 && *h > 0 => Ok(Region {
-            x: *x,
-            y: *y,
-            w: *w,
-            h: *h,
-        }),
-        _ => Err(format!(
-            "LED region {s:?}: expected four numbers x,y,w,h with w, h > 0"
-        )),
-    }
-}
-
 /// Why the camera service could not start or stopped with an error.
 #[derive(Debug, thiserror::Error)]
 pub enum CameraError {
@@ -149,22 +116,11 @@ pub enum CameraError {
     /// The V4L2 device could not be opened.
     #[error("camera device: {0}")]
     Device(String),
-    /// The prefix.
+    /// The prefix, the node, a port or the WaitSet.
     #[error(transparent)]
-    Prefix(#[from] sge_ipc::PrefixError),
-    /// The node.
-    #[error(transparent)]
-    Node(#[from] sge_ipc::NodeCreateError),
-    /// A publisher.
-    #[error(transparent)]
-    Publisher(#[from] sge_ipc::PublisherOpenError),
-    /// The subscriber.
-    #[error(transparent)]
-    Subscriber(#[from] sge_ipc::SubscriberOpenError),
-    /// The WaitSet.
-    #[error("iceoryx2 WaitSet failed: {0}")]
-    WaitSet(String),
+    Setup(#[from] SetupError),
 }
+sge_ipc::setup_error_conversions!(CameraError);
 
 /// What the pipeline did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -450,51 +406,34 @@ pub fn open_raw_subscriber(node: &sge_ipc::IpcNode) -> Result<FrameSubscriber, C
     Ok(FrameSubscriber::create(node, &topic::SIM_CAMERA_RAW)?)
 }
 
-/// Runs `sge-camera` until SIGINT/SIGTERM or `stop()`: node `sge-camera`,
-/// a WaitSet on the raw frames' listener (100 ms timeout to check `stop`).
+/// Runs `sge-camera` until SIGINT/SIGTERM or `stop`: node `sge-camera`,
+/// a [`WaitLoop`] on the raw frames' listener (100 ms timeout to check
+/// `stop`).
 ///
 /// # Errors
 /// [`CameraError`].
-pub fn run(args: &CameraArgs, stop: &dyn Fn() -> bool) -> Result<CameraCounters, CameraError> {
+pub fn run(args: &CameraArgs, stop: &Stop) -> Result<CameraCounters, CameraError> {
     if args.source == Source::V4l {
         return run_v4l(args, stop);
     }
-    let prefix = sge_ipc::Prefix::resolve(args.prefix.as_deref())?;
-    let node = sge_ipc::node("sge-camera", &prefix.config())?;
+    let (prefix, node) = sge_ipc::open_node("sge-camera", args.prefix.as_deref())?;
     let raw = open_raw_subscriber(&node)?;
     let mut pipeline = CameraPipeline::new(&node, args)?;
     tracing::info!(prefix = %prefix, "camera ready (source: sim)");
-    let waitset = WaitSetBuilder::new()
-        .create::<ipc::Service>()
-        .map_err(|e| CameraError::WaitSet(format!("{e:?}")))?;
-    let guard = waitset
-        .attach_notification(raw.listener())
-        .map_err(|e| CameraError::WaitSet(format!("{e:?}")))?;
     let mut next_report = sge_ipc::now_ns() + 5_000_000_000;
-    loop {
-        if stop() {
-            break;
-        }
-        match waitset.wait_and_process_once_with_timeout(
-            |id| {
-                let _ = id.has_event_from(&guard);
-                CallbackProgression::Continue
-            },
-            Duration::from_millis(100),
-        ) {
-            Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break,
-            Ok(_) => {}
-            Err(e) => return Err(CameraError::WaitSet(format!("{e:?}"))),
-        }
-        // Drain whether or not the event fired (a frame whose notification
-        // was missed is still picked up).
-        pipeline.process_pending(&raw);
-        let now = sge_ipc::now_ns();
-        if now >= next_report {
-            next_report = now + 5_000_000_000;
-            tracing::debug!(counters = ?pipeline.counters(), "camera");
-        }
-    }
+    WaitLoop::new()
+        .listener(raw.listener())
+        .timeout(Duration::from_millis(100))
+        .run(stop, |_| {
+            // Drain whether or not the event fired (a frame whose
+            // notification was missed is still picked up).
+            pipeline.process_pending(&raw);
+            let now = sge_ipc::now_ns();
+            if now >= next_report {
+                next_report = now + 5_000_000_000;
+                tracing::debug!(counters = ?pipeline.counters(), "camera");
+            }
+        })?;
     let counters = pipeline.counters();
     tracing::info!(?counters, "camera stopped");
     Ok(counters)
@@ -502,27 +441,31 @@ pub fn run(args: &CameraArgs, stop: &dyn Fn() -> bool) -> Result<CameraCounters,
 
 /// `--source v4l` without the feature.
 #[cfg(not(feature = "v4l"))]
-fn run_v4l(_args: &CameraArgs, _stop: &dyn Fn() -> bool) -> Result<CameraCounters, CameraError> {
+fn run_v4l(_args: &CameraArgs, _stop: &Stop) -> Result<CameraCounters, CameraError> {
     Err(CameraError::V4lNotBuilt)
 }
 
 /// `--source v4l`: node `sge-camera`, capture in a loop (the device's
 /// dequeue blocks until the next frame, at most 2 s), until SIGINT/SIGTERM
-/// or `stop()`.
+/// or `stop`.
 #[cfg(feature = "v4l")]
-fn run_v4l(args: &CameraArgs, stop: &dyn Fn() -> bool) -> Result<CameraCounters, CameraError> {
+fn run_v4l(args: &CameraArgs, stop: &Stop) -> Result<CameraCounters, CameraError> {
     use sge_hal::camera::FrameSource;
-    let prefix = sge_ipc::Prefix::resolve(args.prefix.as_deref())?;
-    let node = sge_ipc::node("sge-camera", &prefix.config())?;
-    let mut camera =
-        v4l_source::V4lCamera::new(&args.device, args.width, args.height, args.pixel_format);
+    let (prefix, node) = sge_ipc::open_node("sge-camera", args.prefix.as_deref())?;
+    let mut camera = sge_hal::camera::v4l::V4lCamera::new(
+        &args.device,
+        args.width,
+        args.height,
+        args.pixel_format,
+    );
     let format = camera
         .open()
         .map_err(|e| CameraError::Device(e.to_string()))?;
     let mut pipeline = CameraPipeline::new(&node, args)?;
     tracing::info!(prefix = %prefix, device = %args.device.display(), ?format, "camera ready (source: v4l)");
     let mut read_errors = 0u64;
-    while !stop() && node.wait(Duration::ZERO).is_ok() {
+    // Also checks iceoryx2's SIGINT/SIGTERM (once per frame or 2 s timeout).
+    while !stop.should_stop() {
         if let Err(e) = pipeline.capture(&mut camera, format) {
             read_errors += 1;
             pipeline.warn_limited(KIND_IPC, "V4L2 capture failed", &e);

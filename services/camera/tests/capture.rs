@@ -1,7 +1,6 @@
 //! The capture path (`CameraPipeline::capture`): a `FrameSource` writes
 //! straight into the slice loaned from `sge/camera/frame`, the LED detector
-//! runs on it; and the V4L2 device test, which skips (with the reason
-//! printed) when the build has no `v4l` feature or the machine no camera.
+//! runs on it. (The V4L2 device test is the driver's: hal/tests/v4l_device.rs.)
 
 use clap::Parser;
 use sge_camera::{CameraArgs, CameraPipeline};
@@ -42,52 +41,4 @@ fn a_frame_source_captures_into_the_loan_and_the_led_is_detected() {
     cam.close();
     assert!(pipeline.capture(&mut cam, format).is_err());
     assert_eq!(pipeline.counters().forwarded, 1);
-}
-
-#[test]
-fn v4l_device_captures_a_frame_or_skips() {
-    let devices: Vec<_> = std::fs::read_dir("/dev")
-        .map(|d| {
-            d.filter_map(|e| e.ok())
-                .map(|e| e.path())
-                .filter(|p| p.to_string_lossy().starts_with("/dev/video"))
-                .collect()
-        })
-        .unwrap_or_default();
-    if devices.is_empty() {
-        eprintln!("SKIPPED v4l_device_captures_a_frame_or_skips: no /dev/video* on this machine");
-        return;
-    }
-    #[cfg(not(feature = "v4l"))]
-    {
-        eprintln!(
-            "SKIPPED v4l_device_captures_a_frame_or_skips: {} present but built without \
-             the v4l feature (cargo test -p sge-camera --features v4l)",
-            devices[0].display()
-        );
-    }
-    #[cfg(feature = "v4l")]
-    {
-        use sge_camera::v4l_source::{probe, V4lCamera};
-        use sge_camera::PixelFormat;
-        let dev = &devices[0];
-        let info = match probe(dev) {
-            Ok(i) => i,
-            Err(e) => {
-                eprintln!("SKIPPED v4l_device_captures_a_frame_or_skips: {e}");
-                return;
-            }
-        };
-        eprintln!("{info:?}");
-        let fmt = if info.formats.iter().any(|f| f.fourcc == "YUYV") {
-            PixelFormat::Yuyv
-        } else {
-            PixelFormat::Mjpeg
-        };
-        let mut cam = V4lCamera::new(dev, 640, 480, fmt);
-        let format = cam.open().unwrap();
-        let mut buf = vec![0u8; format.frame_len()];
-        let info = cam.read(&mut buf).unwrap();
-        assert_eq!(info.len, format.frame_len());
-    }
 }

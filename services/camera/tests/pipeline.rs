@@ -42,15 +42,19 @@ thread_local! {
 static LARGEST: AtomicUsize = AtomicUsize::new(0);
 static COUNT: AtomicUsize = AtomicUsize::new(0);
 
+// SAFETY: every call forwards to `System` with the caller's arguments
+// unchanged, so `System` upholds the `GlobalAlloc` contract.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         if TRACK.with(|t| t.get()) {
             COUNT.fetch_add(1, Ordering::Relaxed);
             LARGEST.fetch_max(layout.size(), Ordering::Relaxed);
         }
+        // SAFETY: forwarded unchanged from our caller, who upholds the contract.
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: forwarded unchanged from our caller, who upholds the contract.
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
@@ -58,6 +62,7 @@ unsafe impl GlobalAlloc for Counting {
             COUNT.fetch_add(1, Ordering::Relaxed);
             LARGEST.fetch_max(new_size, Ordering::Relaxed);
         }
+        // SAFETY: forwarded unchanged from our caller, who upholds the contract.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -253,7 +258,9 @@ fn bad_frames_are_counted_and_not_forwarded() {
 #[test]
 fn v4l_source_is_a_clear_error() {
     let args = CameraArgs::parse_from(["sge-camera", "--source", "v4l"]);
-    let e = sge_camera::run(&args, &|| true).unwrap_err();
+    let stop = sge_ipc::Stop::new();
+    stop.request();
+    let e = sge_camera::run(&args, &stop).unwrap_err();
     assert!(
         e.to_string().contains("built without the v4l feature"),
         "{e}"

@@ -54,6 +54,10 @@
 //! # }
 //! ```
 #![deny(missing_docs)]
+#![forbid(unsafe_code)]
+// Lock-free by construction: a Mutex, RwLock, Condvar, blocking channel or
+// sleep in this crate fails `cargo clippy` (the list: services/core/clippy.toml).
+#![deny(clippy::disallowed_types, clippy::disallowed_methods)]
 
 pub mod core;
 pub mod perception;

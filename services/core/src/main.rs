@@ -1,7 +1,8 @@
 //! `sge-core`: the command line of the core process (see the library docs).
 
+#![forbid(unsafe_code)]
+
 use std::path::PathBuf;
-use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use anyhow::Context;
@@ -51,12 +52,7 @@ struct Args {
 }
 
 fn main() -> anyhow::Result<()> {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
-        )
-        .init();
+    sge_ipc::init_tracing("sge-core");
     let args = Args::parse();
     let prefix = sge_ipc::Prefix::resolve(args.prefix.as_deref())?;
     let box_spec = match &args.box_file {
@@ -84,6 +80,7 @@ fn main() -> anyhow::Result<()> {
         learner_config,
         seed: args.seed,
         checkpoint: Some(args.checkpoint),
+        checkpoint_retry: sge_core::core::RetryPolicy::default(),
         source_id: args.source_id,
         heartbeat_period: Duration::from_millis(args.heartbeat_ms.max(1)),
         settle: Duration::from_millis(args.settle_ms),
@@ -92,7 +89,11 @@ fn main() -> anyhow::Result<()> {
         spin: args.spin,
         tick: Duration::from_millis(args.tick_ms.max(1)),
     };
-    let stop = AtomicBool::new(false);
-    run(&node, opts, loop_opts, &stop)?;
+    let stop = sge_ipc::Stop::new();
+    let summary = run(&node, opts, loop_opts, &stop)?;
+    if summary.checkpoint.is_some_and(|c| !c.final_on_disk) {
+        // Exit code 3: the supervisor and the log say the last tasks are lost.
+        anyhow::bail!("the final task set is not on disk (see the errors above)");
+    }
     Ok(())
 }

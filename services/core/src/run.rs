@@ -1,37 +1,32 @@
-//! The core's loop: one thread, no locks. Either an iceoryx2 WaitSet sleeps
-//! until a subscriber's event, the tick or the heartbeat interval wakes it,
-//! or (`spin`) the loop busy-polls every subscriber. Each wake runs one
-//! [`Core::step`]. SIGINT / SIGTERM (iceoryx2's signal handling) or the
-//! caller's stop flag end the loop; the summary is logged and returned.
+//! The core's loop: one thread, no locks. Either the service skeleton's
+//! [`WaitLoop`] sleeps until a subscriber's event, the tick or the heartbeat
+//! interval wakes it, or (`spin`) the loop busy-polls every subscriber
+//! (created without listeners: no syscall per spin). Each
+//! wake runs one [`Core::step`]. SIGINT / SIGTERM (iceoryx2's termination
+//! request) or the caller's [`Stop`] end the loop (an interrupted wait does
+//! not); the summary is logged and returned.
 //!
 //! # Examples
 //!
 //! ```
-//! use std::sync::atomic::AtomicBool;
-//! use std::time::Duration;
 //! use sge_core::{run, CoreOptions, LoopOptions};
-//! use sge_ipc::TestPrefix;
+//! use sge_ipc::{Stop, TestPrefix};
 //!
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! let t = TestPrefix::new();
 //! let node = sge_ipc::node("sge-core-run-doc", t.config())?;
-//! // A stop flag already set: one pass, then the loop ends.
-//! let stop = AtomicBool::new(true);
+//! // A stop already requested: the loop ends at once.
+//! let stop = Stop::new();
+//! stop.request();
 //! let summary = run(&node, CoreOptions::paper_box()?, LoopOptions::default(), &stop)?;
 //! assert_eq!(summary.tasks, 0);
 //! # Ok(())
 //! # }
 //! ```
 
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use iceoryx2::port::listener::Listener;
-use iceoryx2::prelude::*;
-use iceoryx2::waitset::{
-    WaitSetAttachmentError, WaitSetCreateError, WaitSetRunError, WaitSetRunResult,
-};
-use sge_ipc::{IpcNode, SubscriberOpenError};
+use sge_ipc::{IpcNode, SetupError, Stop, WaitLoop};
 
 use crate::core::{Core, CoreOptions, CoreSetupError, CoreSummary, Inputs};
 
@@ -57,25 +52,17 @@ impl Default for LoopOptions {
 /// Running the core failed.
 #[derive(Debug, thiserror::Error)]
 pub enum CoreRunError {
-    /// A subscriber could not be created.
-    #[error(transparent)]
-    Subscriber(#[from] SubscriberOpenError),
     /// The core could not be set up.
     #[error(transparent)]
     Setup(#[from] CoreSetupError),
-    /// The WaitSet could not be created.
-    #[error("cannot create the WaitSet: {0:?}")]
-    WaitSet(WaitSetCreateError),
-    /// A listener or interval could not be attached.
-    #[error("cannot attach to the WaitSet: {0:?}")]
-    Attach(WaitSetAttachmentError),
-    /// Waiting failed.
-    #[error("WaitSet wait failed: {0:?}")]
-    Wait(WaitSetRunError),
+    /// A subscriber could not be created, or the WaitSet failed.
+    #[error(transparent)]
+    Ipc(#[from] SetupError),
 }
+sge_ipc::setup_error_conversions!(CoreRunError);
 
 /// Subscribes, sets up the core and runs it until SIGINT/SIGTERM or until
-/// `stop` is set (checked at every wake, so at least once per tick).
+/// `stop` is requested (checked at every wake, so at least once per tick).
 ///
 /// # Errors
 /// [`CoreRunError`] if setup or waiting fails.
@@ -83,9 +70,14 @@ pub fn run(
     node: &IpcNode,
     opts: CoreOptions,
     loop_opts: LoopOptions,
-    stop: &AtomicBool,
+    stop: &Stop,
 ) -> Result<CoreSummary, CoreRunError> {
-    let inputs = Inputs::create(node)?;
+    // Polling subscribers have no listener: a spin makes no syscall.
+    let inputs = if loop_opts.spin {
+        Inputs::create_polling(node)?
+    } else {
+        Inputs::create(node)?
+    };
     let heartbeat = opts.heartbeat_period;
     let mut core = Core::new(node, opts)?;
     tracing::info!(
@@ -96,82 +88,36 @@ pub fn run(
         "sge-core running"
     );
     if loop_opts.spin {
-        spin(node, &inputs, &mut core, loop_opts, stop);
+        spin(&inputs, &mut core, stop);
     } else {
-        wait(&inputs, &mut core, loop_opts, heartbeat, stop)?;
+        // Every attachment is served by the one step.
+        WaitLoop::new()
+            .listeners(inputs.listeners())
+            .interval(loop_opts.tick)
+            .interval(heartbeat)
+            .step_first()
+            .run(stop, |_| core.step(&inputs, sge_ipc::now_ns()))?;
     }
     Ok(core.finish())
 }
 
-fn listeners(inputs: &Inputs) -> [&Listener<ipc::Service>; 5] {
-    [
-        inputs.mocap.listener(),
-        inputs.detections.listener(),
-        inputs.sound.listener(),
-        inputs.utterance.listener(),
-        inputs.status.listener(),
-    ]
-}
-
-fn wait(
-    inputs: &Inputs,
-    core: &mut Core,
-    loop_opts: LoopOptions,
-    heartbeat: Duration,
-    stop: &AtomicBool,
-) -> Result<(), CoreRunError> {
-    let ws = WaitSetBuilder::new()
-        .create::<ipc::Service>()
-        .map_err(CoreRunError::WaitSet)?;
-    let mut guards = Vec::with_capacity(5);
-    for l in listeners(inputs) {
-        guards.push(ws.attach_notification(l).map_err(CoreRunError::Attach)?);
-    }
-    let _tick = ws
-        .attach_interval(loop_opts.tick)
-        .map_err(CoreRunError::Attach)?;
-    let _heartbeat = ws
-        .attach_interval(heartbeat)
-        .map_err(CoreRunError::Attach)?;
-    core.step(inputs, sge_ipc::now_ns());
-    while !stop.load(Ordering::Relaxed) {
-        // Every attachment is served by the one step below: the callback
-        // only notes that something woke us.
-        let r = ws
-            .wait_and_process_once(|_| CallbackProgression::Continue)
-            .map_err(CoreRunError::Wait)?;
-        match r {
-            WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt => {
-                tracing::info!("termination requested");
-                break;
-            }
-            WaitSetRunResult::StopRequest | WaitSetRunResult::AllEventsHandled => {}
-        }
-        core.step(inputs, sge_ipc::now_ns());
-    }
-    Ok(())
-}
-
-fn spin(
-    node: &IpcNode,
-    inputs: &Inputs,
-    core: &mut Core,
-    loop_opts: LoopOptions,
-    stop: &AtomicBool,
-) {
-    // Checking for SIGINT/SIGTERM costs a syscall: once per millisecond.
+/// Every spin is a step (the tick is implied); the subscribers have no
+/// listeners, so a spin that finds nothing makes no syscall (an empty
+/// `receive` is a read of shared memory). The stop flag and SIGINT/SIGTERM
+/// are checked once per millisecond (the check takes iceoryx2's
+/// signal-handler mutex).
+fn spin(inputs: &Inputs, core: &mut Core, stop: &Stop) {
     const SIGNAL_CHECK_NS: u64 = 1_000_000;
     let mut next_signal_check = 0;
-    let _ = loop_opts.tick; // every spin is a step: the tick is implied
     loop {
         let now = sge_ipc::now_ns();
         core.step(inputs, now);
         if now >= next_signal_check {
             next_signal_check = now + SIGNAL_CHECK_NS;
-            if stop.load(Ordering::Relaxed) {
+            if stop.is_requested() {
                 break;
             }
-            if node.wait(Duration::ZERO).is_err() {
+            if stop.should_stop() {
                 tracing::info!("termination requested");
                 break;
             }

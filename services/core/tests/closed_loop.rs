@@ -7,15 +7,17 @@
 //! command `Accepted`, `Executing`, then applies the action to the box and
 //! answers `Completed` (or `Rejected`, when a test wants that).
 
+// The test drives fake devices from polling loops; the core itself may not
+// sleep (services/core/clippy.toml).
+#![allow(clippy::disallowed_methods)]
+
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::thread;
 use std::time::{Duration, Instant};
 
 use sge_core::{run, CoreOptions, CoreSummary, LoopOptions};
 use sge_hal::puzzle_box::{BoxSpec, PuzzleBox};
-use sge_ipc::{topic, Publisher, Subscriber, TestPrefix};
+use sge_ipc::{topic, Publisher, Stop, Subscriber, TestPrefix};
 use sge_learner::LearnerConfig;
 use sge_types::{
     BeliefState, CameraDetections, Detection, FaceCue, FixedStr, Heartbeat, LearnerEvent,
@@ -46,7 +48,7 @@ fn options(checkpoint: Option<PathBuf>) -> CoreOptions {
 fn start_core(
     cfg: &iceoryx2::config::Config,
     opts: CoreOptions,
-    stop: Arc<AtomicBool>,
+    stop: Stop,
 ) -> thread::JoinHandle<CoreSummary> {
     let cfg = cfg.clone();
     thread::spawn(move || {
@@ -246,7 +248,7 @@ fn core_decides_acts_learns_tasks_and_restores_them() -> TestResult {
     let node = sge_ipc::node("sge-core-test-rig", t.config())?;
     let mut rig = Rig::new(&node)?;
 
-    let stop = Arc::new(AtomicBool::new(false));
+    let stop = Stop::new();
     let core = start_core(t.config(), options(Some(ckpt.clone())), stop.clone());
     let started = Instant::now();
     while started.elapsed() < Duration::from_secs(40) {
@@ -269,7 +271,7 @@ fn core_decides_acts_learns_tasks_and_restores_them() -> TestResult {
         }
         thread::sleep(Duration::from_millis(10));
     }
-    stop.store(true, Ordering::Relaxed);
+    stop.request();
     let summary = core.join().map_err(|_| "core thread panicked")?;
     rig.watch()?;
 
@@ -305,7 +307,8 @@ fn core_decides_acts_learns_tasks_and_restores_them() -> TestResult {
     }
 
     // A restarted core restores every task from the checkpoint.
-    let stop = Arc::new(AtomicBool::new(true));
+    let stop = Stop::new();
+    stop.request();
     let again = start_core(t.config(), options(Some(ckpt.clone())), stop)
         .join()
         .map_err(|_| "core thread panicked")?;
@@ -322,7 +325,7 @@ fn rejected_commands_and_garbage_samples_are_survived() -> TestResult {
     let t = TestPrefix::new();
     let node = sge_ipc::node("sge-core-test-bad", t.config())?;
     let mut rig = Rig::new(&node)?;
-    let stop = Arc::new(AtomicBool::new(false));
+    let stop = Stop::new();
     let core = start_core(t.config(), options(None), stop.clone());
 
     let started = Instant::now();
@@ -370,7 +373,7 @@ fn rejected_commands_and_garbage_samples_are_survived() -> TestResult {
         }
         thread::sleep(Duration::from_millis(10));
     }
-    stop.store(true, Ordering::Relaxed);
+    stop.request();
     let summary = core.join().map_err(|_| "core thread panicked")?;
     assert!(rejected >= 2, "{rejected} commands");
     assert!(summary.counters.actions_failed >= 2, "{summary:?}");
@@ -387,7 +390,7 @@ fn spin_mode_runs_the_same_loop() -> TestResult {
     let t = TestPrefix::new();
     let node = sge_ipc::node("sge-core-test-spin", t.config())?;
     let mut rig = Rig::new(&node)?;
-    let stop = Arc::new(AtomicBool::new(false));
+    let stop = Stop::new();
     let cfg = t.config().clone();
     let stop2 = stop.clone();
     let core = thread::spawn(move || {
@@ -408,7 +411,7 @@ fn spin_mode_runs_the_same_loop() -> TestResult {
     }
     thread::sleep(Duration::from_millis(200));
     rig.watch()?;
-    stop.store(true, Ordering::Relaxed);
+    stop.request();
     let summary = core.join().map_err(|_| "core thread panicked")?;
     assert!(!rig.seen_commands.is_empty());
     assert!(summary.counters.actions_completed >= 1, "{summary:?}");

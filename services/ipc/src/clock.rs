@@ -17,6 +17,7 @@
 
 /// `CLOCK_MONOTONIC` now, in nanoseconds (since an unspecified start, usually
 /// boot). Monotonic and shared by all processes of one machine.
+#[allow(unsafe_code)] // clock_gettime(2)
 pub fn now_ns() -> u64 {
     let mut ts = libc::timespec {
         tv_sec: 0,

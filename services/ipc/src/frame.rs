@@ -48,7 +48,8 @@ use sge_types::camera::PIXEL_FORMAT_RGB3;
 use sge_types::{CameraFrameHeader, SampleHeader};
 
 use crate::pubsub::{
-    open_listener, open_notifier, service_name, EventService, PublishError, ServiceOpenError,
+    clear_listener, open_listener, open_notifier, service_name, Event, EventService, Poll,
+    PublishError, ServiceOpenError, WakeMode,
 };
 use crate::pubsub::{PublisherOpenError, SubscriberOpenError};
 use crate::topic::FrameTopic;
@@ -211,23 +212,52 @@ impl FramePublisher {
     }
 }
 
-/// Receives frames; exposes the listener for WaitSet attachment.
+/// Receives frames; in [`Event`] mode (the default) with a listener for
+/// WaitSet attachment, in [`Poll`] mode without (see [`WakeMode`]).
 #[derive(Debug)]
-pub struct FrameSubscriber {
+pub struct FrameSubscriber<M: WakeMode = Event> {
     subscriber: iceoryx2::port::subscriber::Subscriber<ipc::Service, [u8], CameraFrameHeader>,
-    listener: Listener<ipc::Service>,
+    listener: M::Port,
     _service: FrameService,
-    _event: EventService,
+    _event: Option<EventService>,
 }
 
-impl FrameSubscriber {
+impl FrameSubscriber<Event> {
     /// A subscriber with a one-frame buffer, and a listener.
     ///
     /// # Errors
     /// [`SubscriberOpenError`] if a service or port cannot be created.
     pub fn create(node: &IpcNode, topic: &FrameTopic) -> Result<Self, SubscriberOpenError> {
-        let service = open_frames(node, topic)?;
         let (event, listener) = open_listener(node, topic.name, &topic.qos)?;
+        Self::open(node, topic, listener, Some(event))
+    }
+
+    /// The listener to attach to a WaitSet.
+    pub fn listener(&self) -> &Listener<ipc::Service> {
+        &self.listener
+    }
+}
+
+impl FrameSubscriber<Poll> {
+    /// A subscriber with a one-frame buffer and no listener, for a
+    /// busy-polling loop (publishers do not notify it; receiving makes no
+    /// syscall).
+    ///
+    /// # Errors
+    /// [`SubscriberOpenError`] if the service or the port cannot be created.
+    pub fn create_polling(node: &IpcNode, topic: &FrameTopic) -> Result<Self, SubscriberOpenError> {
+        Self::open(node, topic, (), None)
+    }
+}
+
+impl<M: WakeMode> FrameSubscriber<M> {
+    fn open(
+        node: &IpcNode,
+        topic: &FrameTopic,
+        listener: M::Port,
+        event: Option<EventService>,
+    ) -> Result<Self, SubscriberOpenError> {
+        let service = open_frames(node, topic)?;
         let subscriber = service
             .subscriber_builder()
             .buffer_size(topic.qos.subscriber_max_buffer_size)
@@ -244,14 +274,10 @@ impl FrameSubscriber {
         })
     }
 
-    /// The listener to attach to a WaitSet.
-    pub fn listener(&self) -> &Listener<ipc::Service> {
-        &self.listener
-    }
-
-    /// Consumes pending notifications; returns how many.
+    /// Consumes pending notifications; returns how many (0 without a
+    /// listener, and then no syscall).
     pub fn clear_events(&self) -> u64 {
-        self.listener.try_wait(|_| {}).unwrap_or(0)
+        clear_listener(M::port_listener(&self.listener))
     }
 
     /// The next frame, if any. Check `payload().len() >= frame_len()` before
@@ -285,5 +311,20 @@ mod tests {
         assert_eq!(f.user_header().header.born_at_ns, 11);
         assert_eq!(f.user_header().header.source_id, 2);
         assert_eq!(f.user_header().frame_len(), info.len() as u64);
+    }
+
+    #[test]
+    fn a_polling_frame_subscriber_receives_without_a_listener() {
+        let t = TestPrefix::new();
+        let node = crate::node("sge-ipc-frame-poll-test", t.config()).unwrap();
+        let mut p = FramePublisher::create(&node, &topic::SIM_CAMERA_RAW, 64, 2).unwrap();
+        let s = FrameSubscriber::create_polling(&node, &topic::SIM_CAMERA_RAW).unwrap();
+        assert_eq!(p.notifier.notify().unwrap(), 0, "no listener to notify");
+        let info = FrameInfo::rgb3(4, 4, 1);
+        let sample = p.loan(info.len()).unwrap().write_from_fn(|i| i as u8);
+        p.send(sample, info, 3).unwrap();
+        assert_eq!(s.clear_events(), 0);
+        let f = s.receive().unwrap().unwrap();
+        assert_eq!(f.payload()[5], 5);
     }
 }

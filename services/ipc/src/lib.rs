@@ -9,14 +9,18 @@
 //! - [`Publisher<T>`] / [`Subscriber<T>`]: a topic's ports plus its event
 //!   service of the same name; the publisher stamps
 //!   [`SampleHeader`](sge_types::SampleHeader) (sequence, `born_at_ns`,
-//!   `published_at_ns`, `source_id`) and notifies after `send`; the subscriber
-//!   exposes its listener for a WaitSet.
+//!   `published_at_ns`, `source_id`) and notifies after `send`; an [`Event`]
+//!   subscriber exposes its listener for a WaitSet, a [`Poll`] one has none
+//!   (no syscall to receive, and publishers do not notify it).
 //! - [`FramePublisher`] / [`FrameSubscriber`]: `[u8]` camera frames with a
 //!   [`CameraFrameHeader`](sge_types::CameraFrameHeader), written in loaned
 //!   memory, PowerOfTwo growth, deliberately small buffers.
 //! - [`now_ns`]: `CLOCK_MONOTONIC` nanoseconds, shared by all processes.
 //! - [`remove_stale_nodes`], [`prefix_shm_files`], [`remove_prefix_files`],
 //!   [`TestPrefix`]: cleanup after crashes and tests.
+//! - [`service`]: the skeleton of every service process: [`SetupError`],
+//!   [`open_node`], [`init_tracing`], the [`Stop`] signal and the
+//!   [`WaitLoop`] (the WaitSet loop calling the service's step).
 //!
 //! `iceoryx2` is re-exported ([`iceoryx2`]) so services use exactly this
 //! version for WaitSets and the like.
@@ -71,12 +75,15 @@
 //! # }
 //! ```
 #![deny(missing_docs)]
+// Only the clock calls into libc (clock_gettime); it allows itself.
+#![deny(unsafe_code)]
 
 pub mod cleanup;
 pub mod clock;
 pub mod frame;
 pub mod prefix;
 pub mod pubsub;
+pub mod service;
 pub mod topic;
 
 pub use iceoryx2;
@@ -88,6 +95,7 @@ pub use prefix::{
     node, IpcNode, NodeCreateError, Prefix, PrefixError, TestPrefix, DEFAULT_PREFIX, PREFIX_ENV,
 };
 pub use pubsub::{
-    PublishError, Publisher, PublisherOpenError, ServiceOpenError, Subscriber, SubscriberOpenError,
-    TopicSample,
+    AnyWake, Event, Poll, PublishError, Publisher, PublisherOpenError, ServiceOpenError,
+    Subscriber, SubscriberOpenError, TopicSample, WakeMode,
 };
+pub use service::{init_tracing, open_node, LoopEnd, SetupError, Stop, WaitLoop, Wake};

@@ -8,6 +8,16 @@
 //! notifies [`SAMPLE_EVENT`] after `send`, so a subscriber sleeping in a
 //! WaitSet on [`Subscriber::listener`] wakes up.
 //!
+//! A subscriber's [`WakeMode`] says whether it can sleep: an [`Event`]
+//! subscriber (the default, [`Subscriber::create`]) has a listener on the
+//! event service; a [`Poll`] subscriber ([`Subscriber::create_polling`]) has
+//! none and never makes a syscall to receive; an [`AnyWake`] subscriber
+//! ([`Subscriber::create_with`]) has one if asked at run time. A publisher
+//! notifies only the listeners that exist: with only polling subscribers on
+//! a topic, `notify` finds no listener (a check of a counter in shared
+//! memory) and makes no syscall, so a busy-polled hop costs what raw
+//! iceoryx2's does.
+//!
 //! # Examples
 //!
 //! ```
@@ -250,6 +260,68 @@ pub(crate) fn open_listener(
     Ok((event, listener))
 }
 
+/// How a subscriber learns that samples arrived (sealed: [`Event`],
+/// [`Poll`], [`AnyWake`]).
+pub trait WakeMode: sealed::Sealed + Debug + 'static {
+    /// The listener port this mode holds (`()` for [`Poll`]).
+    #[doc(hidden)]
+    type Port: Debug;
+    /// The listener, if this subscriber has one.
+    #[doc(hidden)]
+    fn port_listener(port: &Self::Port) -> Option<&Listener<ipc::Service>>;
+}
+
+mod sealed {
+    pub trait Sealed {}
+    impl Sealed for super::Event {}
+    impl Sealed for super::Poll {}
+    impl Sealed for super::AnyWake {}
+}
+
+/// A subscriber that can sleep: it has a listener on the topic's event
+/// service, so every publisher's `notify` wakes it (one syscall per
+/// listener per sample).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Event;
+
+/// A busy-polled subscriber: no listener, so receiving never makes a
+/// syscall and publishers do not notify it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Poll;
+
+/// A subscriber whose mode is chosen at run time
+/// ([`Subscriber::create_with`]): a listener if it will sleep, none if it
+/// will be polled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct AnyWake;
+
+impl WakeMode for Event {
+    type Port = Listener<ipc::Service>;
+    fn port_listener(port: &Self::Port) -> Option<&Listener<ipc::Service>> {
+        Some(port)
+    }
+}
+
+impl WakeMode for Poll {
+    type Port = ();
+    fn port_listener(_: &Self::Port) -> Option<&Listener<ipc::Service>> {
+        None
+    }
+}
+
+impl WakeMode for AnyWake {
+    type Port = Option<Listener<ipc::Service>>;
+    fn port_listener(port: &Self::Port) -> Option<&Listener<ipc::Service>> {
+        port.as_ref()
+    }
+}
+
+/// Consumes a listener's pending notifications without blocking (0 for no
+/// listener: then no syscall).
+pub(crate) fn clear_listener(listener: Option<&Listener<ipc::Service>>) -> u64 {
+    listener.map_or(0, |l| l.try_wait(|_| {}).unwrap_or(0))
+}
+
 /// A publisher of topic `T` that stamps headers and notifies after sending.
 #[derive(Debug)]
 pub struct Publisher<T: Debug + ZeroCopySend + 'static> {
@@ -320,9 +392,13 @@ impl<T: Debug + ZeroCopySend + 'static> Publisher<T> {
         self.finish(sample, sequence)
     }
 
-    /// Sends a sample written in place: the loaned payload starts as
-    /// `T::default()` and `fill` edits it in shared memory (no second copy of
-    /// a large payload). Returns the sequence number.
+    /// Sends a sample built in place in shared memory: the loan is
+    /// initialised with `T::default()` written straight into it (for the
+    /// `sge-types` payloads `Default` is a `const EMPTY`, so that is one
+    /// write of the payload's size, no stack temporary and no copy of a
+    /// value built elsewhere), then `fill` edits it where it lies. Build a
+    /// large payload here rather than copying one in. Returns the sequence
+    /// number.
     ///
     /// # Errors
     /// [`PublishError`]; after `Notify` the sample was sent.
@@ -335,6 +411,8 @@ impl<T: Debug + ZeroCopySend + 'static> Publisher<T> {
         T: Default,
     {
         let sample = self.publisher.loan_uninit().map_err(PublishError::Loan)?;
+        // `write_payload` moves the value into the loan: with `Default` a
+        // constant, the compiler writes it there directly.
         let mut sample = sample.write_payload(T::default());
         fill(sample.payload_mut());
         let sequence = self.sequence;
@@ -357,25 +435,80 @@ impl<T: Debug + ZeroCopySend + 'static> Publisher<T> {
     }
 }
 
-/// A subscriber of topic `T` with the listener of its event service.
+/// A subscriber of topic `T`; in [`Event`] mode (the default) with the
+/// listener of its event service, in [`Poll`] mode without (see
+/// [`WakeMode`]).
 #[derive(Debug)]
-pub struct Subscriber<T: Debug + ZeroCopySend + 'static> {
+pub struct Subscriber<T: Debug + ZeroCopySend + 'static, M: WakeMode = Event> {
     name: &'static str,
     subscriber: iceoryx2::port::subscriber::Subscriber<ipc::Service, T, SampleHeader>,
-    listener: Listener<ipc::Service>,
+    listener: M::Port,
     _service: PubSubService<T>,
-    _event: EventService,
+    _event: Option<EventService>,
 }
 
-impl<T: Debug + ZeroCopySend + 'static> Subscriber<T> {
+impl<T: Debug + ZeroCopySend + 'static> Subscriber<T, Event> {
     /// Opens `topic`'s services and creates a subscriber (buffer of
     /// `subscriber_max_buffer_size`) and a listener.
     ///
     /// # Errors
     /// [`SubscriberOpenError`] if a service or port cannot be created.
     pub fn create(node: &IpcNode, topic: &Topic<T>) -> Result<Self, SubscriberOpenError> {
-        let service = open_pubsub(node, topic)?;
         let (event, listener) = open_listener(node, topic.name, &topic.qos)?;
+        Self::open(node, topic, listener, Some(event))
+    }
+
+    /// The listener to attach to a WaitSet (`attach_notification`).
+    pub fn listener(&self) -> &Listener<ipc::Service> {
+        &self.listener
+    }
+}
+
+impl<T: Debug + ZeroCopySend + 'static> Subscriber<T, Poll> {
+    /// Opens `topic`'s pub-sub service and creates a subscriber without a
+    /// listener, for a busy-polling loop: publishers do not notify it and
+    /// [`receive`](Self::receive) / [`drain`](Self::drain) make no syscall.
+    ///
+    /// # Errors
+    /// [`SubscriberOpenError`] if the service or the port cannot be created.
+    pub fn create_polling(node: &IpcNode, topic: &Topic<T>) -> Result<Self, SubscriberOpenError> {
+        Self::open(node, topic, (), None)
+    }
+}
+
+impl<T: Debug + ZeroCopySend + 'static> Subscriber<T, AnyWake> {
+    /// A subscriber with a listener if `wait` (it will sleep in a WaitSet),
+    /// without one if not (it will be busy-polled).
+    ///
+    /// # Errors
+    /// [`SubscriberOpenError`] if a service or port cannot be created.
+    pub fn create_with(
+        node: &IpcNode,
+        topic: &Topic<T>,
+        wait: bool,
+    ) -> Result<Self, SubscriberOpenError> {
+        if wait {
+            let (event, listener) = open_listener(node, topic.name, &topic.qos)?;
+            Self::open(node, topic, Some(listener), Some(event))
+        } else {
+            Self::open(node, topic, None, None)
+        }
+    }
+
+    /// The listener, if this subscriber was created to wait.
+    pub fn listener(&self) -> Option<&Listener<ipc::Service>> {
+        self.listener.as_ref()
+    }
+}
+
+impl<T: Debug + ZeroCopySend + 'static, M: WakeMode> Subscriber<T, M> {
+    fn open(
+        node: &IpcNode,
+        topic: &Topic<T>,
+        listener: M::Port,
+        event: Option<EventService>,
+    ) -> Result<Self, SubscriberOpenError> {
+        let service = open_pubsub(node, topic)?;
         let subscriber = service
             .subscriber_builder()
             .buffer_size(topic.qos.subscriber_max_buffer_size)
@@ -398,16 +531,18 @@ impl<T: Debug + ZeroCopySend + 'static> Subscriber<T> {
         self.name
     }
 
-    /// The listener to attach to a WaitSet (`attach_notification`).
-    pub fn listener(&self) -> &Listener<ipc::Service> {
-        &self.listener
+    /// `true` if this subscriber has a listener (it can sleep in a WaitSet
+    /// and publishers notify it).
+    pub fn has_listener(&self) -> bool {
+        M::port_listener(&self.listener).is_some()
     }
 
     /// Consumes the pending event notifications without blocking; returns
-    /// how many there were. Call when the WaitSet reports this listener,
-    /// before draining the samples.
+    /// how many there were (0 without a listener, and then no syscall).
+    /// Call when the WaitSet reports this listener, before draining the
+    /// samples.
     pub fn clear_events(&self) -> u64 {
-        self.listener.try_wait(|_| {}).unwrap_or(0)
+        clear_listener(M::port_listener(&self.listener))
     }
 
     /// The next sample, if any.
@@ -418,8 +553,9 @@ impl<T: Debug + ZeroCopySend + 'static> Subscriber<T> {
         self.subscriber.receive()
     }
 
-    /// Clears the pending events, then calls `f` with the header and payload
-    /// of every buffered sample, oldest first; returns how many.
+    /// Clears the pending events (if there is a listener), then calls `f`
+    /// with the header and payload of every buffered sample, oldest first;
+    /// returns how many.
     ///
     /// # Errors
     /// iceoryx2's [`ReceiveError`] (samples before the error were handled).
@@ -486,6 +622,28 @@ mod tests {
         assert_eq!(s.clear_events(), 0);
         p.send_copy(sge_types::FaceCue::EMPTY, 1).unwrap();
         assert!(s.clear_events() >= 1);
+    }
+
+    #[test]
+    fn polling_subscribers_have_no_listener_and_are_not_notified() {
+        let t = TestPrefix::new();
+        let node = crate::node("sge-ipc-poll-test", t.config()).unwrap();
+        let mut p = Publisher::create(&node, &topic::FACE_CUE, 0).unwrap();
+        let polled = Subscriber::create_polling(&node, &topic::FACE_CUE).unwrap();
+        let chosen = Subscriber::create_with(&node, &topic::FACE_CUE, false).unwrap();
+        assert!(!polled.has_listener() && !chosen.has_listener());
+        assert!(chosen.listener().is_none());
+        // No listener on the event service: notify reaches nobody.
+        assert_eq!(p.notifier.notify().unwrap(), 0);
+        p.send_copy(sge_types::FaceCue::EMPTY, 1).unwrap();
+        assert_eq!(polled.clear_events(), 0);
+        assert_eq!(polled.drain(|_, _| {}).unwrap(), 1);
+        assert_eq!(chosen.drain(|_, _| {}).unwrap(), 1);
+        // A subscriber that waits makes the publisher notify again.
+        let waiting = Subscriber::create_with(&node, &topic::FACE_CUE, true).unwrap();
+        assert!(waiting.has_listener() && waiting.listener().is_some());
+        assert_eq!(p.notifier.notify().unwrap(), 1);
+        assert_eq!(waiting.clear_events(), 1);
     }
 
     #[test]

@@ -242,6 +242,31 @@ pub const QOS_TABLE: &[(&str, Qos)] = &[
     (SPEECH_TEXT.name, SPEECH_TEXT.qos),
 ];
 
+/// The sensor topics whose silence is a fault, with their deadline: the
+/// longest gap between two samples of a live source (about 10 periods, so a
+/// loaded machine does not look silent). A subscriber that sees no sample
+/// for longer counts the source silent (`sge run` reports and counts it);
+/// iceoryx2's [`NOTIFIER_DEAD_EVENT`] tells that a publisher died.
+pub const SENSOR_DEADLINES: &[(&str, core::time::Duration)] = &[
+    // 100 Hz
+    (MOCAP_FRAME.name, core::time::Duration::from_millis(1000)),
+    // 10 Hz
+    (CAMERA_DETECTIONS.name, core::time::Duration::from_millis(2000)),
+    // 10 Hz
+    (SIM_SOUND.name, core::time::Duration::from_millis(2000)),
+    // 10 Hz; the motor's own watchdog stops the robot after its timeout
+    (CORE_HEARTBEAT.name, core::time::Duration::from_millis(1000)),
+];
+
+/// The deadline of sensor topic `service` ([`SENSOR_DEADLINES`]), if it has
+/// one.
+pub fn deadline(service: &str) -> Option<core::time::Duration> {
+    SENSOR_DEADLINES
+        .iter()
+        .find(|(name, _)| *name == service)
+        .map(|(_, d)| *d)
+}
+
 /// The QoS of the topic named `service`, if it is one of ours.
 pub fn qos(service: &str) -> Option<Qos> {
     QOS_TABLE

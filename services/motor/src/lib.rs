@@ -41,12 +41,13 @@
 //! # }
 //! ```
 #![deny(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod motor;
 pub mod run;
 pub mod sim;
 pub mod validate;
 
-pub use motor::{Motor, MotorCounters, MotorInputs, MotorSetupError};
-pub use run::{run, MotorRunError};
-pub use sim::{SimManipulator, SimManipulatorCreateError};
+pub use motor::{Motor, MotorCounters, MotorInputs};
+pub use run::run;
+pub use sim::SimManipulator;

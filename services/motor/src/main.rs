@@ -1,7 +1,8 @@
 //! `sge-motor`: the command line of the motor process (see the library docs).
 
+#![forbid(unsafe_code)]
+
 use std::path::PathBuf;
-use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use anyhow::Context;
@@ -35,12 +36,7 @@ struct Args {
 }
 
 fn main() -> anyhow::Result<()> {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
-        )
-        .init();
+    sge_ipc::init_tracing("sge-motor");
     let args = Args::parse();
     let prefix = sge_ipc::Prefix::resolve(args.prefix.as_deref())?;
     let spec = match &args.box_file {
@@ -65,7 +61,7 @@ fn main() -> anyhow::Result<()> {
         args.source_id,
     )?;
     tracing::info!(actions = spec.actions().len(), "sge-motor running");
-    let stop = AtomicBool::new(false);
+    let stop = sge_ipc::Stop::new();
     run(
         motor,
         &inputs,

@@ -44,7 +44,9 @@ use std::time::Duration;
 
 use sge_hal::face::{CueRequest, Face};
 use sge_hal::manipulator::{ActionRequest, ExecuteError, Manipulator, Progress};
-use sge_ipc::{topic, IpcNode, PublishError, Publisher, Subscriber, SubscriberOpenError};
+use sge_ipc::{
+    topic, IpcNode, PublishError, Publisher, SetupError, Subscriber, SubscriberOpenError,
+};
 use sge_types::{FaceCue, Heartbeat, MotorCommand, MotorState, MotorStatus, RejectReason};
 
 use crate::validate::{Checks, CommandValidator};
@@ -102,6 +104,8 @@ pub struct MotorCounters {
     pub bad_cues: u64,
     /// Status samples that could not be published.
     pub publish_errors: u64,
+    /// `Executing` statuses repeated during long executions.
+    pub status_repeats: u64,
 }
 
 impl MotorCounters {
@@ -118,12 +122,14 @@ impl MotorCounters {
 struct Current {
     command: MotorCommand,
     started_ns: u64,
+    /// When `Executing` is published again.
+    repeat_at_ns: u64,
 }
 
-/// Setting up the motor failed.
-#[derive(Debug, thiserror::Error)]
-#[error(transparent)]
-pub struct MotorSetupError(#[from] sge_ipc::PublisherOpenError);
+/// While executing, `Executing` is published again this often, so a core
+/// restarted mid-action learns at once that the motor is busy (and waits
+/// instead of sending commands that would be refused `Busy`).
+pub const EXECUTING_REPEAT_NS: u64 = 200_000_000;
 
 /// The motor service's state over a manipulator `M` and a face `F`.
 #[derive(Debug)]
@@ -143,14 +149,14 @@ impl<M: Manipulator, F: Face> Motor<M, F> {
     /// A motor publishing `sge/motor/status` (headers with `source_id`).
     ///
     /// # Errors
-    /// [`MotorSetupError`] if the status publisher cannot be created.
+    /// [`SetupError`] if the status publisher cannot be created.
     pub fn new(
         node: &IpcNode,
         manipulator: M,
         face: F,
         heartbeat_timeout: Duration,
         source_id: u32,
-    ) -> Result<Self, MotorSetupError> {
+    ) -> Result<Self, SetupError> {
         Ok(Self {
             manipulator,
             face,
@@ -245,6 +251,7 @@ impl<M: Manipulator, F: Face> Motor<M, F> {
 
         self.poll_manipulator(now_ns);
         self.watchdog(now_ns);
+        self.repeat_executing(now_ns);
         self.face.poll(now_ns);
     }
 
@@ -306,6 +313,7 @@ impl<M: Manipulator, F: Face> Motor<M, F> {
                 self.current = Some(Current {
                     command: *cmd,
                     started_ns: now_ns,
+                    repeat_at_ns: now_ns.saturating_add(EXECUTING_REPEAT_NS),
                 });
                 self.publish(cmd, MotorState::Executing, RejectReason::None, now_ns, 0);
                 tracing::debug!(seq = cmd.command_seq, action, "executing");
@@ -384,6 +392,24 @@ impl<M: Manipulator, F: Face> Motor<M, F> {
             }
             _ => {}
         }
+    }
+
+    /// Publishes `Executing` again for the current command when due.
+    fn repeat_executing(&mut self, now_ns: u64) {
+        let Some(cur) = &mut self.current else { return };
+        if now_ns < cur.repeat_at_ns {
+            return;
+        }
+        cur.repeat_at_ns = now_ns.saturating_add(EXECUTING_REPEAT_NS);
+        let (command, started) = (cur.command, cur.started_ns);
+        self.counters.status_repeats += 1;
+        self.publish(
+            &command,
+            MotorState::Executing,
+            RejectReason::None,
+            started,
+            0,
+        );
     }
 
     fn watchdog(&mut self, now_ns: u64) {

@@ -2,9 +2,10 @@
 //! forwards the command to the simulator on `sge/sim/actuation`; the action
 //! completes when the simulator answers on `sge/sim/actuation_done`
 //! (`Completed` → [`Progress::Completed`], `Stopped` / `Rejected` →
-//! [`Progress::Failed`]). `stop` forgets the action: a late answer about it
-//! is ignored (the simulator's actions are instantaneous in box state, so
-//! there is no motion to interrupt there).
+//! [`Progress::Failed`]). `stop` sends a stop request
+//! ([`SIM_STOP_ACTION`]) for the executing action, so the simulator cancels
+//! it without applying it, and forgets the action (the simulator's `Stopped`
+//! answer is ignored).
 //!
 //! # Examples
 //!
@@ -38,20 +39,11 @@
 
 use std::rc::Rc;
 
-use sge_hal::manipulator::{ActionRequest, ExecuteError, Manipulator, Progress, StopError};
-use sge_ipc::{topic, IpcNode, PublishError, Publisher, Subscriber};
+use sge_hal::manipulator::{
+    ActionRequest, ExecuteError, Manipulator, Progress, StopError, SIM_STOP_ACTION,
+};
+use sge_ipc::{topic, IpcNode, PublishError, Publisher, SetupError, Subscriber};
 use sge_types::{FixedStr, MotorCommand, MotorState, MotorStatus};
-
-/// Creating the simulated manipulator failed.
-#[derive(Debug, thiserror::Error)]
-pub enum SimManipulatorCreateError {
-    /// The actuation publisher could not be created.
-    #[error(transparent)]
-    Publisher(#[from] sge_ipc::PublisherOpenError),
-    /// The actuation-done subscriber could not be created.
-    #[error(transparent)]
-    Subscriber(#[from] sge_ipc::SubscriberOpenError),
-}
 
 /// The simulated robot's manipulator (see the module docs).
 #[derive(Debug)]
@@ -61,14 +53,16 @@ pub struct SimManipulator {
     done: Rc<Subscriber<MotorStatus>>,
     current: Option<u64>,
     ignored: u64,
+    stops_sent: u64,
 }
 
 impl SimManipulator {
     /// A manipulator that knows `actions`, on `node`'s simulator topics.
     ///
     /// # Errors
-    /// [`SimManipulatorCreateError`].
-    pub fn new<I, S>(node: &IpcNode, actions: I) -> Result<Self, SimManipulatorCreateError>
+    /// [`SetupError`] if the actuation publisher or the actuation-done
+    /// subscriber cannot be created.
+    pub fn new<I, S>(node: &IpcNode, actions: I) -> Result<Self, SetupError>
     where
         I: IntoIterator<Item = S>,
         S: Into<String>,
@@ -79,6 +73,7 @@ impl SimManipulator {
             done: Rc::new(Subscriber::create(node, &topic::SIM_ACTUATION_DONE)?),
             current: None,
             ignored: 0,
+            stops_sent: 0,
         })
     }
 
@@ -86,6 +81,11 @@ impl SimManipulator {
     /// its listener to a WaitSet while the manipulator is borrowed mutably.
     pub fn done_subscriber(&self) -> Rc<Subscriber<MotorStatus>> {
         Rc::clone(&self.done)
+    }
+
+    /// Stop requests sent to the simulator.
+    pub fn stops_sent(&self) -> u64 {
+        self.stops_sent
     }
 
     /// Answers from the simulator that were about no current action.
@@ -159,8 +159,23 @@ impl Manipulator for SimManipulator {
     }
 
     fn stop(&mut self) -> Result<(), StopError> {
-        self.current = None;
-        Ok(())
+        let Some(seq) = self.current.take() else {
+            return Ok(());
+        };
+        // Tell the simulator, so the action is not applied later anyway; its
+        // `Stopped` answer is about no current action and is ignored.
+        let stop = MotorCommand {
+            command_seq: seq,
+            action: FixedStr::new(SIM_STOP_ACTION).map_err(|e| StopError(e.to_string()))?,
+            ..MotorCommand::EMPTY
+        };
+        match self.actuation.send_copy(stop, sge_ipc::now_ns()) {
+            Ok(_) | Err(PublishError::Notify { .. }) => {
+                self.stops_sent += 1;
+                Ok(())
+            }
+            Err(e) => Err(StopError(e.to_string())),
+        }
     }
 
     fn is_busy(&self) -> bool {

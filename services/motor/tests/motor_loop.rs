@@ -2,13 +2,11 @@
 //! fake core (heartbeats, commands, cues) and a fake world (answers on
 //! `sge/sim/actuation_done`), each test on its own prefix.
 
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::thread;
 use std::time::{Duration, Instant};
 
 use sge_hal::face::SimFace;
-use sge_ipc::{topic, Publisher, Subscriber, TestPrefix};
+use sge_ipc::{topic, Publisher, Stop, Subscriber, TestPrefix};
 use sge_motor::{run, Motor, MotorCounters, MotorInputs, SimManipulator};
 use sge_types::{
     FaceCue, FixedStr, Heartbeat, MotorCommand, MotorState, MotorStatus, RejectReason,
@@ -22,7 +20,7 @@ const MS: u64 = 1_000_000;
 fn start_motor(
     cfg: &iceoryx2::config::Config,
     heartbeat_timeout: Duration,
-    stop: Arc<AtomicBool>,
+    stop: Stop,
 ) -> thread::JoinHandle<MotorCounters> {
     let cfg = cfg.clone();
     thread::spawn(move || {
@@ -149,7 +147,7 @@ fn executes_through_the_simulator_and_rejects_each_bad_command() -> TestResult {
     let t = TestPrefix::new();
     let node = sge_ipc::node("sge-motor-test-core", t.config())?;
     let mut core = FakeCore::new(&node)?;
-    let stop = Arc::new(AtomicBool::new(false));
+    let stop = Stop::new();
     let motor = start_motor(t.config(), Duration::from_secs(1), stop.clone());
     core.warm_up()?;
 
@@ -241,7 +239,7 @@ fn executes_through_the_simulator_and_rejects_each_bad_command() -> TestResult {
     )?;
     thread::sleep(Duration::from_millis(100));
 
-    stop.store(true, Ordering::Relaxed);
+    stop.request();
     let c = motor.join().map_err(|_| "motor thread panicked")?;
     assert_eq!(c.accepted, 2);
     assert_eq!(c.completed, 1);
@@ -261,7 +259,7 @@ fn heartbeat_loss_stops_the_robot_and_blocks_new_commands() -> TestResult {
     let t = TestPrefix::new();
     let node = sge_ipc::node("sge-motor-test-hb", t.config())?;
     let mut core = FakeCore::new(&node)?;
-    let stop = Arc::new(AtomicBool::new(false));
+    let stop = Stop::new();
     let motor = start_motor(t.config(), Duration::from_millis(150), stop.clone());
 
     // No heartbeat yet: nothing starts.
@@ -306,7 +304,7 @@ fn heartbeat_loss_stops_the_robot_and_blocks_new_commands() -> TestResult {
         Some(&(MotorState::Stopped, RejectReason::HeartbeatLost))
     );
 
-    stop.store(true, Ordering::Relaxed);
+    stop.request();
     let c = motor.join().map_err(|_| "motor thread panicked")?;
     assert_eq!(c.rejected_for(RejectReason::HeartbeatLost), 1);
     assert_eq!(c.stopped_heartbeat, 1);

@@ -11,19 +11,21 @@
 //! The Sphinx backend (`--backend sphinx`, cargo feature `sphinx`): audio
 //! from `--audio` (`mic`, `-` for raw 16 kHz PCM on stdin, or a WAV file) is
 //! cut into utterances by PocketSphinx's voice activity detector and decoded
-//! against the JSGF generated from the same grammar (module `sphinx`); every
+//! against the JSGF generated from the same grammar; every
 //! hypothesis goes through the same [`Grammar::parse`] and is published the
 //! same way (out-of-grammar speech is rejected to `DidNotParse`). The text
-//! topic keeps working. [`audio`] reads and writes the audio, [`synth`]
-//! speaks text with espeak-ng for tests and the mock teacher. See
-//! docs/speech.md.
+//! topic keeps working. The drivers are in `sge-hal`: the recognizer
+//! (`sge_hal::speech::sphinx`, feature `sphinx` forwarded to `sge-hal`),
+//! [`audio`](sge_hal::speech::audio) and
+//! [`synth`](sge_hal::speech::synth); this crate is the configuration,
+//! the ports and the loop. See docs/speech.md.
 //!
 //! # Examples
 //!
 //! ```
 //! use sge_hal::puzzle_box::BoxSpec;
 //! use sge_hal::speech::grammar::Grammar;
-//! use sge_speech::utterance_from_text;
+//! use sge_hal::speech::utterance_from_text;
 //! use sge_types::ScaffoldKind;
 //!
 //! let spec = BoxSpec::paper();
@@ -39,41 +41,19 @@
 //! assert_eq!(u.text, "Leo, dance!");
 //! ```
 #![deny(missing_docs)]
-
-pub mod audio;
-#[cfg(feature = "sphinx")]
-pub mod sphinx;
-pub mod synth;
+#![forbid(unsafe_code)]
 
 use std::io::{BufRead, IsTerminal};
 use std::path::PathBuf;
 use std::sync::mpsc;
 use std::time::Duration;
 
-use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
 use sge_hal::puzzle_box::{BoxLoadError, BoxSpec};
-use sge_hal::speech::grammar::{Feedback, Grammar, GrammarBuildError, Utterance as Parsed};
-use sge_ipc::{iceoryx2, topic, Publisher, Subscriber};
+use sge_hal::speech::audio;
+use sge_hal::speech::grammar::{Grammar, GrammarBuildError};
+use sge_hal::speech::{act_from, fixed_text, RejectArgs};
+use sge_ipc::{topic, Publisher, SetupError, Stop, Subscriber, WaitLoop};
 use sge_types::{FixedStr, ScaffoldAct, ScaffoldKind, TextLine, Utterance};
-
-/// The default Sphinx rejection margin (`--reject-margin`; tuned on
-/// espeak-ng speech, docs/speech.md).
-pub const DEFAULT_REJECT_MARGIN: f64 = 9.0;
-
-/// The default Sphinx hidden-speech threshold (`--reject-hidden`; tuned on
-/// espeak-ng speech, docs/speech.md).
-pub const DEFAULT_REJECT_HIDDEN: f64 = 0.3;
-
-/// Parses a fraction in 0..=1 (`--reject-hidden`).
-fn parse_fraction(s: &str) -> Result<f64, String> {
-    let v: f64 = s.parse().map_err(|e| format!("{s:?}: {e}"))?;
-    if (0.0..=1.0).contains(&v) {
-        Ok(v)
-    } else {
-        Err(format!("{v} is not a fraction in 0..=1"))
-    }
-}
 
 /// When to read standard input.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -132,39 +112,9 @@ pub struct SpeechArgs {
     /// /usr/share/pocketsphinx/model/en-us.
     #[arg(long, value_name = "DIR")]
     pub model: Option<PathBuf>,
-    /// Sphinx rejection of out-of-grammar speech.
+    /// Sphinx rejection of out-of-grammar speech (shared with `sge speech`).
     #[command(flatten)]
     pub reject: RejectArgs,
-}
-
-/// The Sphinx rejection options (`sge-speech`, `sge speech recognize|say`).
-#[derive(Debug, Clone, PartialEq, clap::Args)]
-pub struct RejectArgs {
-    /// Sphinx rejection threshold: per-frame score advantage of the free
-    /// phone search over the grammar above which speech is "did not parse".
-    /// Lower rejects more out-of-grammar speech and more real sentences
-    /// (docs/speech.md has the measured trade-off).
-    #[arg(long, default_value_t = DEFAULT_REJECT_MARGIN)]
-    pub reject_margin: f64,
-    /// Sphinx rejection threshold: the fraction of the phone search's speech
-    /// that the grammar search explains as silence above which speech is
-    /// "did not parse" (0..=1; docs/speech.md).
-    #[arg(long, default_value_t = DEFAULT_REJECT_HIDDEN, value_parser = parse_fraction)]
-    pub reject_hidden: f64,
-    /// Sphinx: no rejection (every sound is forced onto a sentence).
-    #[arg(long)]
-    pub no_reject: bool,
-}
-
-#[cfg(feature = "sphinx")]
-impl RejectArgs {
-    /// The recognizer's rejection (`None` with `--no-reject`).
-    pub fn rejection(&self) -> Option<sphinx::Rejection> {
-        (!self.no_reject).then_some(sphinx::Rejection {
-            margin: self.reject_margin,
-            hidden_speech: self.reject_hidden,
-        })
-    }
 }
 
 /// Why the speech service could not start or stopped with an error.
@@ -176,21 +126,9 @@ pub enum SpeechError {
     /// The grammar.
     #[error("cannot build the grammar of this box: {0}")]
     Grammar(#[from] GrammarBuildError),
-    /// The prefix.
+    /// The prefix, the node, a port or the WaitSet.
     #[error(transparent)]
-    Prefix(#[from] sge_ipc::PrefixError),
-    /// The node.
-    #[error(transparent)]
-    Node(#[from] sge_ipc::NodeCreateError),
-    /// The publisher.
-    #[error(transparent)]
-    Publisher(#[from] sge_ipc::PublisherOpenError),
-    /// The subscriber.
-    #[error(transparent)]
-    Subscriber(#[from] sge_ipc::SubscriberOpenError),
-    /// The WaitSet.
-    #[error("iceoryx2 WaitSet failed: {0}")]
-    WaitSet(String),
+    Setup(#[from] SetupError),
     /// `--backend sphinx` in a build without the feature.
     #[error(
         "this sge-speech was built without CMU Sphinx; rebuild with \
@@ -201,14 +139,18 @@ pub enum SpeechError {
     /// The Sphinx model.
     #[cfg(feature = "sphinx")]
     #[error(transparent)]
-    SphinxModel(#[from] sphinx::SphinxModelError),
+    SphinxModel(#[from] sge_hal::speech::sphinx::SphinxModelError),
     /// The Sphinx decoder.
     #[error("cannot start CMU Sphinx: {0}")]
     SphinxInit(String),
     /// The audio source.
     #[error(transparent)]
     Audio(#[from] audio::AudioOpenError),
+    /// The audio device or the decoder failed while running.
+    #[error("speech input stopped: {0}")]
+    AudioFailed(String),
 }
+sge_ipc::setup_error_conversions!(SpeechError);
 
 /// Counters of the speech service.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -237,91 +179,6 @@ impl SpeechCounters {
     /// Utterances published.
     pub fn published(&self) -> u64 {
         self.by_kind.iter().sum()
-    }
-}
-
-/// `text` cut to at most `N` bytes at a character boundary, NULs removed.
-pub fn fixed_text<const N: usize>(text: &str) -> (FixedStr<N>, bool) {
-    let clean: std::borrow::Cow<'_, str> = if text.contains('\0') {
-        text.replace('\0', "").into()
-    } else {
-        text.into()
-    };
-    let mut end = clean.len().min(N);
-    while !clean.is_char_boundary(end) {
-        end -= 1;
-    }
-    (
-        FixedStr::new(&clean[..end]).unwrap_or_default(),
-        end < clean.len(),
-    )
-}
-
-fn push_label(act: &mut ScaffoldAct, label: &str) -> bool {
-    match FixedStr::<16>::new(label) {
-        Ok(l) => act.try_push_label(l).is_ok(),
-        Err(_) => false,
-    }
-}
-
-/// The wire act of a parsed utterance, or `None` when a name does not fit
-/// its field (an action name over 32 bytes, a label over 16).
-pub fn act_from(spec: &BoxSpec, parsed: &Parsed) -> Option<ScaffoldAct> {
-    let one_label = |kind, label: &str| {
-        let mut act = ScaffoldAct::new(kind);
-        push_label(&mut act, label).then_some(act)
-    };
-    match parsed {
-        Parsed::ActionSuggestion { action } => {
-            let mut act = ScaffoldAct::new(ScaffoldKind::ActionSuggestion);
-            act.action = FixedStr::new(action).ok()?;
-            if let Some(a) = spec.actions().iter().find(|a| &a.name == action) {
-                act.point_target = FixedStr::new(&a.object).unwrap_or_default();
-            }
-            Some(act)
-        }
-        Parsed::TaskLabel { labels } => {
-            let mut act = ScaffoldAct::new(ScaffoldKind::TaskLabel);
-            labels
-                .iter()
-                .all(|l| push_label(&mut act, l))
-                .then_some(act)
-        }
-        Parsed::TaskTest { label } => one_label(ScaffoldKind::TaskTest, label),
-        Parsed::PreLabel { label } => one_label(ScaffoldKind::PreLabel, label),
-        Parsed::Query { label } => one_label(ScaffoldKind::Query, label),
-        Parsed::Feedback(Feedback::Positive) => {
-            Some(ScaffoldAct::new(ScaffoldKind::PositiveFeedback))
-        }
-        Parsed::Feedback(Feedback::Negative) => {
-            Some(ScaffoldAct::new(ScaffoldKind::NegativeFeedback))
-        }
-        Parsed::Point { object } => {
-            let mut act = ScaffoldAct::new(ScaffoldKind::Point);
-            act.point_target = FixedStr::new(object).ok()?;
-            Some(act)
-        }
-    }
-}
-
-/// Parses `text` and builds the utterance sample (confidence 1.0: typed or
-/// simulated text). Anything that does not parse, or does not fit the wire
-/// type, is a `DidNotParse` act with the text.
-pub fn utterance_from_text(
-    grammar: &Grammar,
-    spec: &BoxSpec,
-    text: &str,
-    spoken_at_ns: u64,
-) -> Utterance {
-    let act = match grammar.parse(text) {
-        Ok(parsed) => act_from(spec, &parsed).unwrap_or(ScaffoldAct::EMPTY),
-        Err(_) => ScaffoldAct::EMPTY,
-    };
-    Utterance {
-        spoken_at_ns,
-        confidence: 1.0,
-        act,
-        text: fixed_text::<128>(text).0,
     }
 }
 
@@ -394,6 +251,22 @@ impl SpeechService {
         source: LineSource,
     ) -> ScaffoldKind {
         self.handle_str(text, false, 1.0, spoken_at_ns, source)
+    }
+
+    /// Handles one stdin line: not UTF-8 → counted in `bad_utf8` and sent as
+    /// did-not-parse; cut (longer than [`STDIN_LINE_MAX`]) → counted in
+    /// `truncated`.
+    pub fn handle_stdin(&mut self, line: &StdinLine) -> ScaffoldKind {
+        if line.cut {
+            self.counters.truncated += 1;
+        }
+        match stdin_text(line) {
+            Ok(t) => self.handle_str(t, false, 1.0, 0, LineSource::Stdin),
+            Err(lossy) => {
+                self.counters.bad_utf8 += 1;
+                self.handle_str(&lossy, true, 1.0, 0, LineSource::Stdin)
+            }
+        }
     }
 
     /// Handles one recognized utterance (Sphinx backend): its text goes
@@ -470,19 +343,93 @@ impl SpeechService {
     }
 }
 
-fn spawn_stdin_reader() -> mpsc::Receiver<String> {
-    let (tx, rx) = mpsc::channel();
+/// The most bytes of one stdin line that are kept (the wire type holds 128;
+/// the rest of a longer line is read and dropped, never buffered whole).
+pub const STDIN_LINE_MAX: usize = 512;
+
+/// One line read from stdin: its first [`STDIN_LINE_MAX`] bytes, without
+/// the line end, and whether it was longer.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct StdinLine {
+    /// The bytes kept (any bytes: UTF-8 is checked by the caller).
+    pub bytes: Vec<u8>,
+    /// The line was longer than [`STDIN_LINE_MAX`] and was cut.
+    pub cut: bool,
+}
+
+/// Reads the next line from `r`, keeping at most `max` bytes of it (the
+/// rest up to the newline is consumed and dropped). Bytes are not checked
+/// for UTF-8 here, so a bad byte never ends the reading. `Ok(None)` at the
+/// end of the input.
+///
+/// # Errors
+/// The reader's I/O error.
+pub fn read_bounded_line(r: &mut impl BufRead, max: usize) -> std::io::Result<Option<StdinLine>> {
+    let mut line = StdinLine {
+        bytes: Vec::new(),
+        cut: false,
+    };
+    let mut any = false;
+    loop {
+        let buf = match r.fill_buf() {
+            Ok(b) => b,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(e),
+        };
+        if buf.is_empty() {
+            return Ok(any.then_some(line));
+        }
+        any = true;
+        let (chunk, done) = match buf.iter().position(|&b| b == b'\n') {
+            Some(i) => (&buf[..i], Some(i + 1)),
+            None => (buf, None),
+        };
+        let room = max.saturating_sub(line.bytes.len());
+        if chunk.len() > room {
+            line.cut = true;
+        }
+        line.bytes
+            .extend_from_slice(&chunk[..chunk.len().min(room)]);
+        let used = done.unwrap_or(buf.len());
+        r.consume(used);
+        if done.is_some() {
+            if line.bytes.last() == Some(&b'\r') {
+                line.bytes.pop();
+            }
+            return Ok(Some(line));
+        }
+    }
+}
+
+/// A stdin line as text: `Ok` if it is UTF-8 (a cut line loses a partial
+/// character at its end), `Err(lossy text)` if not.
+pub fn stdin_text(line: &StdinLine) -> Result<&str, String> {
+    match std::str::from_utf8(&line.bytes) {
+        Ok(t) => Ok(t),
+        // Cut in the middle of a character: keep the whole ones.
+        Err(e) if line.cut && e.error_len().is_none() => {
+            Ok(std::str::from_utf8(&line.bytes[..e.valid_up_to()]).unwrap_or_default())
+        }
+        Err(_) => Err(String::from_utf8_lossy(&line.bytes).into_owned()),
+    }
+}
+
+fn spawn_stdin_reader() -> mpsc::Receiver<StdinLine> {
+    // Bounded: a flood of lines waits in the pipe, not in memory.
+    let (tx, rx) = mpsc::sync_channel(64);
     let spawned = std::thread::Builder::new()
         .name("sge-speech-stdin".into())
         .spawn(move || {
             let stdin = std::io::stdin();
-            for line in stdin.lock().lines() {
-                match line {
-                    Ok(l) => {
+            let mut lock = stdin.lock();
+            loop {
+                match read_bounded_line(&mut lock, STDIN_LINE_MAX) {
+                    Ok(Some(l)) => {
                         if tx.send(l).is_err() {
                             return;
                         }
                     }
+                    Ok(None) => return,
                     Err(e) => {
                         tracing::warn!(error = %e, "stdin read failed; reading only sge/speech/text");
                         return;
@@ -496,13 +443,12 @@ fn spawn_stdin_reader() -> mpsc::Receiver<String> {
     rx
 }
 
-/// Runs `sge-speech` until SIGINT/SIGTERM or `stop()`.
+/// Runs `sge-speech` until SIGINT/SIGTERM or `stop`.
 ///
 /// # Errors
 /// [`SpeechError`].
-pub fn run(args: &SpeechArgs, stop: &dyn Fn() -> bool) -> Result<SpeechCounters, SpeechError> {
-    let prefix = sge_ipc::Prefix::resolve(args.prefix.as_deref())?;
-    let node = sge_ipc::node("sge-speech", &prefix.config())?;
+pub fn run(args: &SpeechArgs, stop: &Stop) -> Result<SpeechCounters, SpeechError> {
+    let (prefix, node) = sge_ipc::open_node("sge-speech", args.prefix.as_deref())?;
     let mut service = SpeechService::new(&node, args)?;
     let text = Subscriber::create(&node, &topic::SPEECH_TEXT)?;
     let audio_on_stdin = args.backend == Backend::Sphinx && args.audio == audio::AudioSource::Stdin;
@@ -518,12 +464,6 @@ pub fn run(args: &SpeechArgs, stop: &dyn Fn() -> bool) -> Result<SpeechCounters,
     };
     let mut stdin = read_stdin.then(spawn_stdin_reader);
     tracing::info!(prefix = %prefix, stdin = read_stdin, "speech ready");
-    let waitset = WaitSetBuilder::new()
-        .create::<ipc::Service>()
-        .map_err(|e| SpeechError::WaitSet(format!("{e:?}")))?;
-    let guard = waitset
-        .attach_notification(text.listener())
-        .map_err(|e| SpeechError::WaitSet(format!("{e:?}")))?;
     // Poll stdin's channel every 20 ms; otherwise wake on the topic or every
     // 100 ms to check `stop`.
     let timeout = Duration::from_millis(if stdin.is_some() || recognized.is_some() {
@@ -532,21 +472,8 @@ pub fn run(args: &SpeechArgs, stop: &dyn Fn() -> bool) -> Result<SpeechCounters,
         100
     });
     let mut lines: Vec<(FixedStr<128>, u64)> = Vec::new();
-    loop {
-        if stop() {
-            break;
-        }
-        match waitset.wait_and_process_once_with_timeout(
-            |id| {
-                let _ = id.has_event_from(&guard);
-                CallbackProgression::Continue
-            },
-            timeout,
-        ) {
-            Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break,
-            Ok(_) => {}
-            Err(e) => return Err(SpeechError::WaitSet(format!("{e:?}"))),
-        }
+    let mut failed: Option<String> = None;
+    let mut step = || {
         lines.clear();
         if let Err(e) = text.drain(|_, l| lines.push((l.text, l.spoken_at_ns))) {
             tracing::warn!(error = ?e, "cannot receive text lines");
@@ -558,7 +485,7 @@ pub fn run(args: &SpeechArgs, stop: &dyn Fn() -> bool) -> Result<SpeechCounters,
             loop {
                 match rx.try_recv() {
                     Ok(l) => {
-                        service.handle_line(l.trim_end_matches('\r'), 0, LineSource::Stdin);
+                        service.handle_stdin(&l);
                     }
                     Err(mpsc::TryRecvError::Empty) => break,
                     Err(mpsc::TryRecvError::Disconnected) => {
@@ -572,8 +499,15 @@ pub fn run(args: &SpeechArgs, stop: &dyn Fn() -> bool) -> Result<SpeechCounters,
         if let Some(rx) = &recognized {
             loop {
                 match rx.try_recv() {
-                    Ok(r) => {
+                    Ok(Ok(r)) => {
                         service.handle_recognized(&r.text, r.confidence, r.spoken_at_ns);
+                    }
+                    Ok(Err(e)) => {
+                        tracing::error!(error = %e, "speech input failed; stopping");
+                        failed = Some(e);
+                        stop.request();
+                        recognized = None;
+                        break;
                     }
                     Err(mpsc::TryRecvError::Empty) => break,
                     Err(mpsc::TryRecvError::Disconnected) => {
@@ -584,10 +518,17 @@ pub fn run(args: &SpeechArgs, stop: &dyn Fn() -> bool) -> Result<SpeechCounters,
                 }
             }
         }
-    }
+    };
+    WaitLoop::new()
+        .listener(text.listener())
+        .timeout(timeout)
+        .run(stop, |_| step())?;
     let counters = service.counters();
     tracing::info!(?counters, "speech stopped");
-    Ok(counters)
+    match failed {
+        Some(e) => Err(SpeechError::AudioFailed(e)),
+        None => Ok(counters),
+    }
 }
 
 /// One utterance from the recognizer thread.
@@ -601,17 +542,10 @@ pub struct Recognized {
     pub spoken_at_ns: u64,
 }
 
-/// Starts the Sphinx recognizer thread on `args.audio`; its utterances
-/// arrive on the returned channel (closed at the end of the audio).
-///
-/// # Errors
-/// [`SpeechError::SphinxNotBuilt`] without the `sphinx` feature; a missing
-/// model, a grammar word missing from the dictionary, or an audio source
-/// that cannot be opened.
-#[cfg(not(feature = "sphinx"))]
-pub fn start_recognizer(_args: &SpeechArgs) -> Result<mpsc::Receiver<Recognized>, SpeechError> {
-    Err(SpeechError::SphinxNotBuilt)
-}
+/// What the recognizer thread sends: an utterance, or why the audio
+/// stopped (a live device that ended or failed, a decode error); the
+/// channel closes at the end of a recording.
+pub type RecognizerEvent = Result<Recognized, String>;
 
 /// Starts the Sphinx recognizer thread on `args.audio`; its utterances
 /// arrive on the returned channel (closed at the end of the audio).
@@ -620,8 +554,26 @@ pub fn start_recognizer(_args: &SpeechArgs) -> Result<mpsc::Receiver<Recognized>
 /// [`SpeechError::SphinxNotBuilt`] without the `sphinx` feature; a missing
 /// model, a grammar word missing from the dictionary, or an audio source
 /// that cannot be opened.
+#[cfg(not(feature = "sphinx"))]
+pub fn start_recognizer(_args: &SpeechArgs) -> Result<mpsc::Receiver<RecognizerEvent>, SpeechError> {
+    Err(SpeechError::SphinxNotBuilt)
+}
+
+/// Starts the Sphinx recognizer thread on `args.audio`; its utterances
+/// arrive on the returned channel (closed at the end of a recording; a
+/// live microphone that ends, or a decode error, is sent as an `Err`).
+/// The microphone must give samples within
+/// [`audio::MIC_START_TIMEOUT`], else this fails naming the recorder's
+/// error.
+///
+/// # Errors
+/// [`SpeechError::SphinxNotBuilt`] without the `sphinx` feature; a missing
+/// model, a grammar word missing from the dictionary, or an audio source
+/// that cannot be opened.
 #[cfg(feature = "sphinx")]
-pub fn start_recognizer(args: &SpeechArgs) -> Result<mpsc::Receiver<Recognized>, SpeechError> {
+pub fn start_recognizer(args: &SpeechArgs) -> Result<mpsc::Receiver<RecognizerEvent>, SpeechError> {
+    use sge_hal::speech::sphinx::{self, SphinxRecognizer};
+    use sge_hal::speech::{Hypothesis, Recognizer};
     let model = sphinx::SphinxModel::locate(args.model.as_deref())?;
     let spec = match &args.box_file {
         Some(p) => BoxSpec::load(p)?,
@@ -640,7 +592,7 @@ pub fn start_recognizer(args: &SpeechArgs) -> Result<mpsc::Receiver<Recognized>,
         .name("sge-speech-sphinx".into())
         .spawn(move || {
             // The decoder is not Send: it lives on this thread.
-            let mut recognizer = match sphinx::Recognizer::new(&grammar, &model, &options) {
+            let mut recognizer = match SphinxRecognizer::new(&grammar, &model, &options) {
                 Ok(r) => {
                     let _ = ready_tx.send(Ok(()));
                     r
@@ -652,7 +604,7 @@ pub fn start_recognizer(args: &SpeechArgs) -> Result<mpsc::Receiver<Recognized>,
             };
             tracing::info!(?source, "sphinx listening");
             let mut chunk = Vec::new();
-            let mut send = |h: sphinx::Hypothesis| {
+            let mut send = |h: Hypothesis| {
                 let dur_ns = h.samples as u64 * 1_000_000_000 / u64::from(audio::SAMPLE_RATE);
                 let r = Recognized {
                     text: h.text,
@@ -667,25 +619,31 @@ pub fn start_recognizer(args: &SpeechArgs) -> Result<mpsc::Receiver<Recognized>,
                     hidden_speech = ?h.evidence.map(|e| e.hidden_speech()),
                     "sphinx utterance"
                 );
-                let _ = tx.send(r);
+                let _ = tx.send(Ok(r));
             };
-            loop {
+            let live = stream.is_live();
+            let failure = loop {
                 match stream.next_chunk(&mut chunk) {
                     Ok(true) => {
                         if let Err(e) = recognizer.feed(&chunk, &mut send) {
-                            tracing::warn!(error = %e, "sphinx decode failed; audio stopped");
-                            return;
+                            break Some(format!("sphinx decode failed: {e}"));
                         }
                     }
-                    Ok(false) => break,
-                    Err(e) => {
-                        tracing::warn!(error = %e, "audio read failed; audio stopped");
-                        break;
+                    Ok(false) if live => {
+                        break Some(format!("the microphone ({source:?}) stopped giving audio"))
                     }
+                    Ok(false) => break None,
+                    Err(e) => break Some(format!("audio read failed: {e}")),
                 }
-            }
+            };
             if let Err(e) = recognizer.finish(&mut send) {
-                tracing::warn!(error = %e, "sphinx decode failed at the end of the audio");
+                let _ = tx.send(Err(format!("sphinx decode failed at the end of the audio: {e}")));
+                return;
+            }
+            let vad = recognizer.vad_counters();
+            tracing::info!(?vad, "sphinx audio ended");
+            if let Some(e) = failure {
+                let _ = tx.send(Err(e));
             }
         })
         .map_err(|e| SpeechError::SphinxInit(e.to_string()))?;
@@ -702,64 +660,4 @@ pub fn start_recognizer(args: &SpeechArgs) -> Result<mpsc::Receiver<Recognized>,
 /// boundary).
 pub fn text_line(text: &str, spoken_at_ns: u64) -> TextLine {
     TextLine::new(fixed_text::<128>(text).0, spoken_at_ns)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn fractions_outside_0_1_are_refused() {
-        assert_eq!(parse_fraction("0.3"), Ok(0.3));
-        assert_eq!(parse_fraction("1"), Ok(1.0));
-        assert!(parse_fraction("1.5").unwrap_err().contains("0..=1"));
-        assert!(parse_fraction("-0.1").is_err());
-        assert!(parse_fraction("NaN").is_err());
-        assert!(parse_fraction("x").is_err());
-    }
-
-    #[test]
-    fn text_is_cut_at_a_character_boundary() {
-        let (f, cut) = fixed_text::<4>("abcdé");
-        assert!(cut);
-        assert_eq!(f, "abcd");
-        let (f, cut) = fixed_text::<4>("abé");
-        assert!(!cut);
-        assert_eq!(f, "abé");
-        let (f, cut) = fixed_text::<4>("abcé"); // 'é' does not fit whole
-        assert!(cut);
-        assert_eq!(f, "abc");
-        assert_eq!(fixed_text::<8>("a\0b").0, "ab");
-    }
-
-    #[test]
-    fn acts_that_do_not_fit_the_wire_are_refused() {
-        let spec = BoxSpec::paper();
-        let long = "x".repeat(40);
-        assert!(act_from(
-            &spec,
-            &Parsed::ActionSuggestion {
-                action: long.clone()
-            }
-        )
-        .is_none());
-        assert!(act_from(&spec, &Parsed::TaskTest { label: long }).is_none());
-        let a = act_from(
-            &spec,
-            &Parsed::TaskLabel {
-                labels: vec!["open".into(), "green".into()],
-            },
-        )
-        .unwrap();
-        assert_eq!(a.labels().len(), 2);
-        let p = act_from(
-            &spec,
-            &Parsed::Point {
-                object: "lid".into(),
-            },
-        )
-        .unwrap();
-        assert_eq!(p.kind(), Ok(ScaffoldKind::Point));
-        assert_eq!(p.point_target, "lid");
-    }
 }

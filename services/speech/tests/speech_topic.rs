@@ -3,8 +3,6 @@
 //! act on `sge/speech/utterance`; garbage comes out as `DidNotParse` with its
 //! text, never dropped (R9.1).
 
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use clap::Parser;
@@ -87,11 +85,11 @@ fn every_sentence_becomes_its_act_and_garbage_does_not_parse() {
     // Subscribe before the service starts publishing (no history on acts).
     let utterances = Subscriber::create(&node, &topic::SPEECH_UTTERANCE).unwrap();
     let mut text = Publisher::create(&node, &topic::SPEECH_TEXT, 4).unwrap();
-    let stop = Arc::new(AtomicBool::new(false));
+    let stop = sge_ipc::Stop::new();
     let s = stop.clone();
     let service = std::thread::spawn(move || {
         let args = SpeechArgs::parse_from(["sge-speech", "--prefix", &prefix, "--stdin", "off"]);
-        sge_speech::run(&args, &|| s.load(Ordering::Relaxed)).unwrap()
+        sge_speech::run(&args, &s).unwrap()
     });
     // The service's subscriber connects on its start; resend the first line
     // until the service is up.
@@ -146,7 +144,7 @@ fn every_sentence_becomes_its_act_and_garbage_does_not_parse() {
     assert_eq!(u.act.kind(), Ok(ScaffoldKind::DidNotParse));
     assert_eq!(u.text, "go");
 
-    stop.store(true, Ordering::Relaxed);
+    stop.request();
     let c = service.join().unwrap();
     assert_eq!(c.bad_utf8, 1);
     assert_eq!(c.truncated, 0); // a TextLine holds 128 bytes at most: cut by the sender

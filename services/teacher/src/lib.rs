@@ -38,17 +38,16 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 #![deny(missing_docs)]
+#![forbid(unsafe_code)]
 
 use std::path::PathBuf;
 use std::time::Duration;
 
-use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
 use sge_hal::puzzle_box::{BoxLoadError, BoxSpec, BoxState, PerceptSource};
-use sge_ipc::{iceoryx2, topic, Publisher, Subscriber};
+use sge_ipc::{topic, Publisher, SetupError, Stop, Subscriber, WaitLoop};
 use sge_learner::{CueKind, TransparencyCue};
-use sge_tools::session::{Seen, SessionTeacher};
-use sge_tools::teacher::{SimulatedTeacher, TeacherConfig, TeacherNewError, TeacherStyle};
+use sge_sim::session::{Seen, SessionTeacher};
+use sge_sim::teacher::{SimulatedTeacher, TeacherConfig, TeacherNewError, TeacherStyle};
 use sge_types::{
     BeliefState, FaceCue, FixedStr, MotorState, MotorStatus, TextLine, TransparencyCue as WireCue,
 };
@@ -64,7 +63,8 @@ pub struct TeacherArgs {
     #[arg(long = "box", value_name = "FILE")]
     pub box_file: Option<PathBuf>,
     /// Teacher style.
-    #[arg(long, value_enum, default_value_t = TeacherStyle::Paper)]
+    #[arg(long, default_value_t = TeacherStyle::Paper, value_parser = clap::builder::TypedValueParser::try_map(
+        clap::builder::PossibleValuesParser::new(TeacherStyle::names()), |s| s.parse::<TeacherStyle>()))]
     pub style: TeacherStyle,
     /// Seed of the teacher's choices.
     #[arg(long, default_value_t = 0)]
@@ -89,22 +89,11 @@ pub enum TeacherError {
     /// The teacher.
     #[error("cannot build the simulated teacher: {0}")]
     Teacher(#[from] TeacherNewError),
-    /// The prefix.
+    /// The prefix, the node, a port or the WaitSet.
     #[error(transparent)]
-    Prefix(#[from] sge_ipc::PrefixError),
-    /// The node.
-    #[error(transparent)]
-    Node(#[from] sge_ipc::NodeCreateError),
-    /// A publisher.
-    #[error(transparent)]
-    Publisher(#[from] sge_ipc::PublisherOpenError),
-    /// A subscriber.
-    #[error(transparent)]
-    Subscriber(#[from] sge_ipc::SubscriberOpenError),
-    /// The WaitSet.
-    #[error("iceoryx2 WaitSet failed: {0}")]
-    WaitSet(String),
+    Setup(#[from] SetupError),
 }
+sge_ipc::setup_error_conversions!(TeacherError);
 
 /// The learner's cue kind of a wire cue (same meaning, same order).
 pub fn cue_kind(cue: WireCue) -> CueKind {
@@ -324,76 +313,53 @@ impl TeacherBridge {
     }
 }
 
-/// Runs `sge-teacher` until SIGINT/SIGTERM or `stop()`; returns the number
+/// Runs `sge-teacher` until SIGINT/SIGTERM or `stop`; returns the number
 /// of sentences said.
 ///
 /// # Errors
 /// [`TeacherError`].
-pub fn run(args: &TeacherArgs, stop: &dyn Fn() -> bool) -> Result<u64, TeacherError> {
+pub fn run(args: &TeacherArgs, stop: &Stop) -> Result<u64, TeacherError> {
     let spec = match &args.box_file {
         Some(p) => BoxSpec::load(p)?,
         None => BoxSpec::paper(),
     };
     let teacher = SimulatedTeacher::new(TeacherConfig::style(args.style), &spec, args.seed)?;
     let mut bridge = TeacherBridge::new(spec, teacher, args.settle_ms as f64 / 1000.0);
-    let prefix = sge_ipc::Prefix::resolve(args.prefix.as_deref())?;
-    let node = sge_ipc::node("sge-teacher", &prefix.config())?;
+    let (prefix, node) = sge_ipc::open_node("sge-teacher", args.prefix.as_deref())?;
     let beliefs = Subscriber::create(&node, &topic::BELIEF_STATE)?;
     let status = Subscriber::create(&node, &topic::MOTOR_STATUS)?;
     let cues = Subscriber::create(&node, &topic::FACE_CUE)?;
     let mut text: Publisher<TextLine> =
         Publisher::create(&node, &topic::SPEECH_TEXT, args.source_id)?;
-    let waitset = WaitSetBuilder::new()
-        .create::<ipc::Service>()
-        .map_err(|e| TeacherError::WaitSet(format!("{e:?}")))?;
-    let ws = |e| TeacherError::WaitSet(format!("{e:?}"));
-    let _g1 = waitset
-        .attach_notification(beliefs.listener())
-        .map_err(ws)?;
-    let _g2 = waitset.attach_notification(status.listener()).map_err(ws)?;
-    let _g3 = waitset.attach_notification(cues.listener()).map_err(ws)?;
-    let tick = waitset
-        .attach_interval(Duration::from_millis(args.speak_period_ms.max(1)))
-        .map_err(ws)?;
     tracing::info!(prefix = %prefix, style = args.style.name(), seed = args.seed, "teacher ready");
     let t0 = sge_ipc::now_ns();
     let secs = || (sge_ipc::now_ns().saturating_sub(t0)) as f64 / 1e9;
     let mut out = Vec::new();
-    loop {
-        if stop() {
-            break;
-        }
-        // Woken by a sample or by the speak tick; either way everything is
-        // drained and the teacher gets to speak.
-        match waitset.wait_and_process_once_with_timeout(
-            |id| {
-                let _ = id.has_event_from(&tick);
-                CallbackProgression::Continue
-            },
-            Duration::from_millis(100),
-        ) {
-            Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break,
-            Ok(_) => {}
-            Err(e) => return Err(TeacherError::WaitSet(format!("{e:?}"))),
-        }
-        // Beliefs first: a status is judged against the freshest state.
-        let _ = beliefs.drain(|_, b| bridge.on_beliefs(b));
-        let now = secs();
-        let _ = status.drain(|_, s| bridge.on_status(s, now));
-        let _ = cues.drain(|_, c| bridge.on_cue(c, now));
-        out.clear();
-        bridge.tick(secs(), &mut out);
-        for sentence in &out {
-            let at = sge_ipc::now_ns();
-            let (fixed, _) = fixed_text(sentence);
-            match text.send_copy(TextLine::new(fixed, at), at) {
-                Ok(_) => tracing::info!(sentence = %sentence, "teacher says"),
-                Err(e) => {
-                    tracing::warn!(error = %e, sentence = %sentence, "cannot publish a sentence")
+    // Woken by a sample or by the speak tick; either way everything is
+    // drained and the teacher gets to speak.
+    WaitLoop::new()
+        .listeners([beliefs.listener(), status.listener(), cues.listener()])
+        .interval(Duration::from_millis(args.speak_period_ms.max(1)))
+        .timeout(Duration::from_millis(100))
+        .run(stop, |_| {
+            // Beliefs first: a status is judged against the freshest state.
+            let _ = beliefs.drain(|_, b| bridge.on_beliefs(b));
+            let now = secs();
+            let _ = status.drain(|_, s| bridge.on_status(s, now));
+            let _ = cues.drain(|_, c| bridge.on_cue(c, now));
+            out.clear();
+            bridge.tick(secs(), &mut out);
+            for sentence in &out {
+                let at = sge_ipc::now_ns();
+                let (fixed, _) = fixed_text(sentence);
+                match text.send_copy(TextLine::new(fixed, at), at) {
+                    Ok(_) => tracing::info!(sentence = %sentence, "teacher says"),
+                    Err(e) => {
+                        tracing::warn!(error = %e, sentence = %sentence, "cannot publish a sentence")
+                    }
                 }
             }
-        }
-    }
+        })?;
     tracing::info!(sentences = bridge.sentences(), "teacher stopped");
     Ok(bridge.sentences())
 }

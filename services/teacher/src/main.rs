@@ -1,17 +1,13 @@
 //! `sge-teacher`: the simulated teacher as a process (see the library docs).
 
+#![forbid(unsafe_code)]
+
 use clap::Parser;
 use sge_teacher::TeacherArgs;
 
 fn main() -> anyhow::Result<()> {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
-        )
-        .with_writer(std::io::stderr)
-        .init();
+    sge_ipc::init_tracing("sge-teacher");
     let args = TeacherArgs::parse();
-    sge_teacher::run(&args, &|| false)?;
+    sge_teacher::run(&args, &sge_ipc::Stop::new())?;
     Ok(())
 }

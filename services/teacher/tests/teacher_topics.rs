@@ -1,8 +1,6 @@
 //! The teacher process end to end over iceoryx2: beliefs, motor statuses and
 //! face cues in, sentences of the grammar out on `sge/speech/text`.
 
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use clap::Parser;
@@ -43,11 +41,11 @@ fn the_teacher_process_speaks_sentences_of_the_grammar() {
     let mut beliefs = Publisher::create(&node, &topic::BELIEF_STATE, 0).unwrap();
     let mut statuses = Publisher::create(&node, &topic::MOTOR_STATUS, 0).unwrap();
     let mut cues = Publisher::create(&node, &topic::FACE_CUE, 0).unwrap();
-    let stop = Arc::new(AtomicBool::new(false));
+    let stop = sge_ipc::Stop::new();
     let s = stop.clone();
     let teacher = std::thread::spawn(move || {
         let args = TeacherArgs::parse_from(["sge-teacher", "--prefix", &prefix, "--seed", "3"]);
-        sge_teacher::run(&args, &|| s.load(Ordering::Relaxed)).unwrap()
+        sge_teacher::run(&args, &s).unwrap()
     });
     std::thread::sleep(Duration::from_millis(300)); // the teacher's ports connect
 
@@ -83,7 +81,7 @@ fn the_teacher_process_speaks_sentences_of_the_grammar() {
         collect(&mut said);
         std::thread::sleep(Duration::from_millis(20));
     }
-    stop.store(true, Ordering::Relaxed);
+    stop.request();
     let n = teacher.join().unwrap();
     assert!(!said.is_empty(), "no sentence in 12 actions");
     assert_eq!(n as usize, said.len());

@@ -1,8 +1,9 @@
 //! `sge-vicon`: the Vicon Tracker UDP object stream → `sge/mocap/frame`.
 //!
-//! Binds `--bind` (default `0.0.0.0:51001`), parses every datagram with
-//! `sge_hal::vicon::ViconReceiver` (pure parser in
-//! `sge-hal`), and publishes each accepted datagram as one
+//! Binds `--bind` (default `0.0.0.0:51001`), reads the object stream through
+//! the [`MotionCapture`] driver `sge_hal::vicon::ViconCapture` (the UDP
+//! socket and the pure parser/receiver of `sge-hal`), and publishes each
+//! accepted datagram as one
 //! `sge::MocapFrame` built in loaned shared memory, with `born_at_ns` = the
 //! datagram's arrival time. A frame that Vicon splits over several
 //! datagrams (same frame number) becomes several samples with that frame
@@ -15,8 +16,8 @@
 //! # Examples
 //!
 //! ```
-//! use std::sync::atomic::{AtomicBool, Ordering};
 //! use clap::Parser;
+//! use sge_ipc::Stop;
 //! use sge_vicon::{ViconArgs, ViconService};
 //!
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -25,22 +26,24 @@
 //! let service = ViconService::new(&args)?;
 //! let addr = service.local_addr()?; // the ephemeral port
 //! assert!(addr.port() != 0);
-//! let stop = AtomicBool::new(true); // stop at once
-//! let stats = service.run(&|| stop.load(Ordering::Relaxed))?;
+//! let stop = Stop::new();
+//! stop.request(); // stop at once
+//! let stats = service.run(&stop)?;
 //! assert_eq!(stats.datagrams, 0);
 //! # Ok(())
 //! # }
 //! ```
 #![deny(missing_docs)]
+#![forbid(unsafe_code)]
 
 use std::net::SocketAddr;
 use std::time::Duration;
 
 use sge_hal::vicon::{
-    ViconBindError, ViconPacket, ViconParseError, ViconReceiver, ViconStats, ViconUdpSource,
-    MAX_DATAGRAM,
+    MocapEvent, MotionCapture, ViconBindError, ViconCapture, ViconPacket, ViconParseError,
+    ViconStats,
 };
-use sge_ipc::{topic, Publisher};
+use sge_ipc::{topic, Publisher, SetupError, Stop};
 use sge_types::{FixedStr, MocapFrame, RigidBody};
 
 /// Command-line arguments of `sge-vicon`.
@@ -70,19 +73,14 @@ pub enum ViconServiceError {
     /// The UDP port.
     #[error(transparent)]
     Bind(#[from] ViconBindError),
-    /// The prefix.
+    /// The prefix, the node or the publisher.
     #[error(transparent)]
-    Prefix(#[from] sge_ipc::PrefixError),
-    /// The node.
-    #[error(transparent)]
-    Node(#[from] sge_ipc::NodeCreateError),
-    /// The publisher.
-    #[error(transparent)]
-    Publisher(#[from] sge_ipc::PublisherOpenError),
+    Setup(#[from] SetupError),
     /// The socket failed while running.
     #[error("UDP receive failed: {0}")]
     Recv(std::io::Error),
 }
+sge_ipc::setup_error_conversions!(ViconServiceError);
 
 /// The [`KindLimiter`] slot of publish failures (after the 8 parse kinds).
 pub const PUBLISH_ERROR_KIND: usize = 8;
@@ -158,9 +156,10 @@ pub struct ViconServiceStats {
 
 /// The vicon process: socket, receiver and publisher.
 pub struct ViconService {
-    node: sge_ipc::IpcNode,
-    source: ViconUdpSource,
-    receiver: ViconReceiver,
+    /// Keeps the node (and so its ports) alive.
+    _node: sge_ipc::IpcNode,
+    /// The socket and the receiver (frame order, statistics).
+    capture: ViconCapture,
     publisher: Publisher<MocapFrame>,
     stats_period_ns: u64,
 }
@@ -172,15 +171,13 @@ impl ViconService {
     /// # Errors
     /// [`ViconServiceError`]; a busy port says what to do.
     pub fn new(args: &ViconArgs) -> Result<Self, ViconServiceError> {
-        let source = ViconUdpSource::bind(args.bind, Duration::from_millis(50))?;
-        let prefix = sge_ipc::Prefix::resolve(args.prefix.as_deref())?;
-        let node = sge_ipc::node("sge-vicon", &prefix.config())?;
+        let capture = ViconCapture::bind(args.bind, Duration::from_millis(50), sge_ipc::now_ns)?;
+        let (prefix, node) = sge_ipc::open_node("sge-vicon", args.prefix.as_deref())?;
         let publisher = Publisher::create(&node, &topic::MOCAP_FRAME, args.source_id)?;
         tracing::info!(bind = %args.bind, prefix = %prefix, "vicon ready");
         Ok(Self {
-            node,
-            source,
-            receiver: ViconReceiver::new(),
+            _node: node,
+            capture,
             publisher,
             stats_period_ns: args.stats_period_s.max(1) * 1_000_000_000,
         })
@@ -191,16 +188,16 @@ impl ViconService {
     /// # Errors
     /// The OS error.
     pub fn local_addr(&self) -> std::io::Result<SocketAddr> {
-        self.source.local_addr()
+        self.capture.local_addr()
     }
 
-    /// Receives and publishes until SIGINT/SIGTERM or `stop()`; returns the
+    /// Receives and publishes until SIGINT/SIGTERM or `stop`; returns the
     /// receiver's statistics ([`run_with_stats`](Self::run_with_stats) also
     /// returns the publishing side).
     ///
     /// # Errors
     /// [`ViconServiceError::Recv`] if the socket fails.
-    pub fn run(self, stop: &dyn Fn() -> bool) -> Result<ViconStats, ViconServiceError> {
+    pub fn run(self, stop: &Stop) -> Result<ViconStats, ViconServiceError> {
         Ok(self.run_with_stats(stop)?.receiver)
     }
 
@@ -208,49 +205,43 @@ impl ViconService {
     ///
     /// # Errors
     /// [`ViconServiceError::Recv`] if the socket fails.
-    pub fn run_with_stats(
-        mut self,
-        stop: &dyn Fn() -> bool,
-    ) -> Result<ViconServiceStats, ViconServiceError> {
-        let mut buf = [0u8; MAX_DATAGRAM];
+    pub fn run_with_stats(mut self, stop: &Stop) -> Result<ViconServiceStats, ViconServiceError> {
         let mut limiter = KindLimiter::new(1_000_000_000);
         let started = sge_ipc::now_ns();
         let mut next_stats = started + self.stats_period_ns;
         let mut publish_errors = 0u64;
         let mut published = 0u64;
         loop {
-            // node.wait(0) also installs and checks iceoryx2's SIGINT/SIGTERM
-            // handling.
-            if stop() || self.node.wait(Duration::ZERO).is_err() {
+            // Also installs and checks iceoryx2's SIGINT/SIGTERM handling
+            // (once per datagram or 50 ms socket timeout).
+            if stop.should_stop() {
                 break;
             }
-            let received = self
-                .source
-                .recv(&mut buf)
-                .map_err(ViconServiceError::Recv)?;
-            let now = sge_ipc::now_ns();
-            if let Some((n, from)) = received {
-                match self.receiver.receive(&buf[..n], now) {
-                    Ok(packet) => {
-                        let sent = self
-                            .publisher
-                            .send_with(now, |frame| fill_frame(frame, &packet));
-                        match sent {
-                            Ok(_) => published += 1,
-                            Err(e) => {
-                                publish_errors += 1;
-                                if limiter.allow(PUBLISH_ERROR_KIND, now) {
-                                    tracing::warn!(error = %e, publish_errors, "cannot publish a mocap frame");
-                                }
+            let read = self.capture.read().map_err(ViconServiceError::Recv)?;
+            let now = read.at_ns;
+            match read.event {
+                MocapEvent::Idle => {}
+                MocapEvent::Frame(packet) => {
+                    let sent = self
+                        .publisher
+                        .send_with(now, |frame| fill_frame(frame, &packet));
+                    match sent {
+                        Ok(_) => published += 1,
+                        Err(e) => {
+                            publish_errors += 1;
+                            if limiter.allow(PUBLISH_ERROR_KIND, now) {
+                                tracing::warn!(error = %e, publish_errors, "cannot publish a mocap frame");
                             }
                         }
                     }
-                    Err(e) => log_error(&e, &self.receiver, &mut limiter, now, from),
+                }
+                MocapEvent::Rejected { error, from } => {
+                    log_error(&error, self.capture.stats(), &mut limiter, now, from)
                 }
             }
             if now >= next_stats {
                 next_stats = now + self.stats_period_ns;
-                let s = self.receiver.stats();
+                let s = self.capture.stats();
                 tracing::debug!(
                     rate_hz = s.rate_hz,
                     frames = s.frames,
@@ -265,7 +256,7 @@ impl ViconService {
             }
         }
         let stats = ViconServiceStats {
-            receiver: *self.receiver.stats(),
+            receiver: *self.capture.stats(),
             published,
             publish_errors,
             elapsed_s: sge_ipc::now_ns().saturating_sub(started) as f64 / 1e9,
@@ -277,7 +268,7 @@ impl ViconService {
 
 fn log_error(
     e: &ViconParseError,
-    rx: &ViconReceiver,
+    stats: &ViconStats,
     limiter: &mut KindLimiter,
     now: u64,
     from: SocketAddr,
@@ -286,7 +277,7 @@ fn log_error(
     if limiter.allow(kind, now) {
         tracing::warn!(
             kind = e.kind_name(),
-            count = rx.stats().errors.0[kind],
+            count = stats.errors.0[kind],
             %from,
             error = %e,
             "bad Vicon datagram dropped (logged at most once per second per kind)"

@@ -1,18 +1,14 @@
 //! `sge-vicon`: Vicon UDP object stream → `sge/mocap/frame` (see the library docs).
 
+#![forbid(unsafe_code)]
+
 use clap::Parser;
 use sge_vicon::{ViconArgs, ViconService};
 
 fn main() -> anyhow::Result<()> {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
-        )
-        .with_writer(std::io::stderr)
-        .init();
+    sge_ipc::init_tracing("sge-vicon");
     let args = ViconArgs::parse();
     let service = ViconService::new(&args)?;
-    service.run(&|| false)?;
+    service.run(&sge_ipc::Stop::new())?;
     Ok(())
 }

@@ -5,25 +5,24 @@
 //! (`TestPrefix`, files removed on drop). Wall time: about 4 s.
 
 use std::net::{SocketAddr, UdpSocket};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{mpsc, Arc};
+use std::sync::mpsc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use clap::Parser;
 use sge_hal::vicon::faults::{self, Malformation, NOMINAL_RATE_HZ};
-use sge_ipc::{topic, Subscriber, TestPrefix};
+use sge_ipc::{topic, Stop, Subscriber, TestPrefix};
 use sge_vicon::{ViconArgs, ViconService, ViconServiceStats};
 
 struct Running {
     addr: SocketAddr,
-    stop: Arc<AtomicBool>,
+    stop: Stop,
     handle: JoinHandle<ViconServiceStats>,
 }
 
 fn start(t: &TestPrefix) -> Running {
     let prefix = t.prefix().as_str().to_string();
-    let stop = Arc::new(AtomicBool::new(false));
+    let stop = Stop::new();
     let (tx, rx) = mpsc::channel();
     let s = stop.clone();
     let handle = std::thread::spawn(move || {
@@ -31,9 +30,7 @@ fn start(t: &TestPrefix) -> Running {
             ViconArgs::parse_from(["sge-vicon", "--prefix", &prefix, "--bind", "127.0.0.1:0"]);
         let service = ViconService::new(&args).unwrap();
         tx.send(service.local_addr().unwrap()).unwrap();
-        service
-            .run_with_stats(&|| s.load(Ordering::Relaxed))
-            .unwrap()
+        service.run_with_stats(&s).unwrap()
     });
     let addr = rx.recv_timeout(Duration::from_secs(10)).unwrap();
     Running { addr, stop, handle }
@@ -43,7 +40,7 @@ impl Running {
     fn finish(self) -> ViconServiceStats {
         // Let the last datagrams be read (the socket timeout is 50 ms).
         std::thread::sleep(Duration::from_millis(150));
-        self.stop.store(true, Ordering::Relaxed);
+        self.stop.request();
         self.handle.join().unwrap()
     }
 }

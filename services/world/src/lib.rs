@@ -21,20 +21,21 @@
 //! # Examples
 //!
 //! ```no_run
-//! use std::sync::atomic::{AtomicBool, Ordering};
 //! use clap::Parser;
+//! use sge_ipc::Stop;
 //! use sge_world::{WorldArgs, WorldService};
 //!
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! let args = WorldArgs::parse_from(["sge-world", "--prefix", "sge_doc_", "--camera-period-ms", "0"]);
 //! let service = WorldService::new(&args)?;
-//! let stop = AtomicBool::new(false);
-//! let report = service.run(&|| stop.load(Ordering::Relaxed))?; // until SIGINT/SIGTERM or stop
+//! let stop = Stop::new();
+//! let report = service.run(&stop)?; // until SIGINT/SIGTERM or stop.request()
 //! println!("{} actions", report.counters.actions);
 //! # Ok(())
 //! # }
 //! ```
 #![deny(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod poses;
 pub mod sim;
@@ -43,13 +44,11 @@ use std::net::{SocketAddr, UdpSocket};
 use std::path::PathBuf;
 use std::time::Duration;
 
-use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
 use sge_hal::camera::BoxScene;
 use sge_hal::puzzle_box::{BoxLoadError, BoxSpec};
 use sge_hal::vicon::{encode_into, MAX_DATAGRAM};
 use sge_ipc::frame::FrameInfo;
-use sge_ipc::{iceoryx2, topic, FramePublisher, Publisher, Subscriber};
+use sge_ipc::{iceoryx2, topic, FramePublisher, Publisher, SetupError, Stop, Subscriber, WaitLoop};
 use sge_types::{MotorStatus, SoundLevel};
 
 use crate::sim::{CommandOutcome, World, WorldCounters};
@@ -91,6 +90,10 @@ pub struct WorldArgs {
     /// `source_id` stamped into every sample header.
     #[arg(long, default_value_t = 0)]
     pub source_id: u32,
+    /// The box state file: restored at start if present (a restarted world
+    /// resumes the box as it was), rewritten after every applied action.
+    #[arg(long, value_name = "FILE")]
+    pub state: Option<PathBuf>,
 }
 
 /// Why the world could not start or stopped with an error.
@@ -99,18 +102,9 @@ pub enum WorldError {
     /// The box file.
     #[error(transparent)]
     Box(#[from] BoxLoadError),
-    /// The prefix.
+    /// The prefix, the node, a port or the WaitSet.
     #[error(transparent)]
-    Prefix(#[from] sge_ipc::PrefixError),
-    /// The node.
-    #[error(transparent)]
-    Node(#[from] sge_ipc::NodeCreateError),
-    /// A publisher.
-    #[error(transparent)]
-    Publisher(#[from] sge_ipc::PublisherOpenError),
-    /// A subscriber.
-    #[error(transparent)]
-    Subscriber(#[from] sge_ipc::SubscriberOpenError),
+    Setup(#[from] SetupError),
     /// The UDP socket for the Vicon stream.
     #[error("cannot open a UDP socket to send the Vicon stream: {0}")]
     Udp(std::io::Error),
@@ -122,10 +116,8 @@ pub enum WorldError {
         /// Height.
         height: u32,
     },
-    /// The WaitSet.
-    #[error("iceoryx2 WaitSet failed: {0}")]
-    WaitSet(String),
 }
+sge_ipc::setup_error_conversions!(WorldError);
 
 /// What the world did, returned when it stops.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -142,6 +134,8 @@ pub struct WorldReport {
     pub sound_samples: u64,
     /// Publish failures (any topic).
     pub publish_errors: u64,
+    /// Box state saves that failed (`--state`).
+    pub state_save_errors: u64,
 }
 
 /// The world process: node, ports, socket and simulation, ready to run.
@@ -166,9 +160,11 @@ impl WorldService {
             Some(path) => BoxSpec::load(path)?,
             None => BoxSpec::paper(),
         };
-        let prefix = sge_ipc::Prefix::resolve(args.prefix.as_deref())?;
-        let node = sge_ipc::node("sge-world", &prefix.config())?;
-        let world = World::new(spec, args.noise_mm, args.seed);
+        let (prefix, node) = sge_ipc::open_node("sge-world", args.prefix.as_deref())?;
+        let mut world = World::new(spec, args.noise_mm, args.seed);
+        if let Some(path) = &args.state {
+            restore_state(&mut world, path);
+        }
         if world.bodies().len() > sge_hal::vicon::MAX_OBJECTS {
             tracing::warn!(
                 bodies = world.bodies().len(),
@@ -233,13 +229,13 @@ impl WorldService {
     }
 
     /// Runs until SIGINT/SIGTERM (iceoryx2's termination request) or
-    /// `stop()` returns `true`; returns what was done.
+    /// `stop` is requested; returns what was done.
     ///
     /// # Errors
-    /// [`WorldError::WaitSet`] if the WaitSet fails.
-    pub fn run(self, stop: &dyn Fn() -> bool) -> Result<WorldReport, WorldError> {
+    /// [`WorldError::Setup`] if the WaitSet fails.
+    pub fn run(self, stop: &Stop) -> Result<WorldReport, WorldError> {
         let WorldService {
-            node,
+            node: _node,
             mut world,
             actuation,
             mut done,
@@ -248,16 +244,6 @@ impl WorldService {
             udp,
             args,
         } = self;
-        // Installs iceoryx2's SIGINT/SIGTERM handler now, not at the first wait.
-        if node.wait(Duration::ZERO).is_err() {
-            return Ok(WorldReport::default());
-        }
-        let waitset = WaitSetBuilder::new()
-            .create::<ipc::Service>()
-            .map_err(|e| WorldError::WaitSet(format!("{e:?}")))?;
-        let guard = waitset
-            .attach_notification(actuation.listener())
-            .map_err(|e| WorldError::WaitSet(format!("{e:?}")))?;
         let ms = 1_000_000u64;
         let vicon_period = args.vicon_period_ms * ms;
         let camera_period = args.camera_period_ms * ms;
@@ -269,91 +255,83 @@ impl WorldService {
         let mut camera_frame: u64 = 0;
         let mut datagram = [0u8; MAX_DATAGRAM];
         let mut last_send_error_log = 0u64;
-        loop {
-            if stop() {
-                break;
-            }
-            drain_commands(&actuation, &mut world, &mut done, &mut report);
-            let now = sge_ipc::now_ns();
-            if let Some(s) = world.poll(now) {
-                publish_status(&mut done, s, now, &mut report);
-            }
-            if let Some((socket, addr)) = &udp {
-                if now >= next_vicon {
-                    let packet = world.vicon_packet(frame_number);
-                    frame_number = frame_number.wrapping_add(1);
-                    let n = encode_into(&packet, &mut datagram).unwrap_or(0);
-                    match socket.send_to(&datagram[..n], addr) {
-                        Ok(_) => report.vicon_packets += 1,
-                        Err(e) => {
-                            report.vicon_send_errors += 1;
-                            if now.saturating_sub(last_send_error_log) >= 1_000_000_000 {
-                                last_send_error_log = now;
-                                tracing::warn!(error = %e, %addr, errors = report.vicon_send_errors, "cannot send Vicon datagram");
+        // Woken by a command or at the next emission; never asleep so long
+        // that `stop` goes unchecked.
+        WaitLoop::new()
+            .listener(actuation.listener())
+            .timeout(Duration::from_nanos(100 * ms))
+            .step_first()
+            .run(stop, |wake| {
+                drain_commands(&actuation, &mut world, &mut done, &mut report);
+                let now = sge_ipc::now_ns();
+                if let Some(s) = world.poll(now) {
+                    publish_status(&mut done, s, now, &mut report);
+                    if let Some(path) = &args.state {
+                        save_state(&world, path, &mut report);
+                    }
+                }
+                if let Some((socket, addr)) = &udp {
+                    if now >= next_vicon {
+                        let packet = world.vicon_packet(frame_number);
+                        frame_number = frame_number.wrapping_add(1);
+                        let n = encode_into(&packet, &mut datagram).unwrap_or(0);
+                        match socket.send_to(&datagram[..n], addr) {
+                            Ok(_) => report.vicon_packets += 1,
+                            Err(e) => {
+                                report.vicon_send_errors += 1;
+                                if now.saturating_sub(last_send_error_log) >= 1_000_000_000 {
+                                    last_send_error_log = now;
+                                    tracing::warn!(error = %e, %addr, errors = report.vicon_send_errors, "cannot send Vicon datagram");
+                                }
                             }
                         }
+                        next_vicon = next_after(next_vicon, vicon_period, now);
                     }
-                    next_vicon = next_after(next_vicon, vicon_period, now);
                 }
-            }
-            if let Some((publisher, scene)) = &mut camera {
-                if now >= next_camera {
-                    match publish_frame(publisher, scene, &world, camera_frame, now) {
-                        Ok(()) => {
-                            report.frames += 1;
-                            camera_frame += 1;
+                if let Some((publisher, scene)) = &mut camera {
+                    if now >= next_camera {
+                        match publish_frame(publisher, scene, &world, camera_frame, now) {
+                            Ok(()) => {
+                                report.frames += 1;
+                                camera_frame += 1;
+                            }
+                            Err(e) => {
+                                report.publish_errors += 1;
+                                tracing::warn!(error = %e, "cannot publish a camera frame");
+                            }
                         }
+                        next_camera = next_after(next_camera, camera_period, now);
+                    }
+                }
+                if sound_period > 0 && now >= next_sound {
+                    let level = SoundLevel::new(world.sound_db(), world.playing(), now);
+                    match sound.send_copy(level, now) {
+                        Ok(_) => report.sound_samples += 1,
                         Err(e) => {
                             report.publish_errors += 1;
-                            tracing::warn!(error = %e, "cannot publish a camera frame");
+                            tracing::warn!(error = %e, "cannot publish the sound level");
                         }
                     }
-                    next_camera = next_after(next_camera, camera_period, now);
+                    next_sound = next_after(next_sound, sound_period, now);
                 }
-            }
-            if sound_period > 0 && now >= next_sound {
-                let level = SoundLevel::new(world.sound_db(), world.playing(), now);
-                match sound.send_copy(level, now) {
-                    Ok(_) => report.sound_samples += 1,
-                    Err(e) => {
-                        report.publish_errors += 1;
-                        tracing::warn!(error = %e, "cannot publish the sound level");
-                    }
+                // Sleep until the next emission or a command.
+                let mut next = u64::MAX;
+                if udp.is_some() {
+                    next = next.min(next_vicon);
                 }
-                next_sound = next_after(next_sound, sound_period, now);
-            }
-            // Sleep until the next emission or a command.
-            let mut next = u64::MAX;
-            if udp.is_some() {
-                next = next.min(next_vicon);
-            }
-            if camera.is_some() {
-                next = next.min(next_camera);
-            }
-            if sound_period > 0 {
-                next = next.min(next_sound);
-            }
-            if let Some(due) = world.due_ns() {
-                next = next.min(due);
-            }
-            // Never sleep so long that `stop()` goes unchecked.
-            let timeout =
-                Duration::from_nanos(next.saturating_sub(sge_ipc::now_ns()).min(100 * ms));
-            match waitset.wait_and_process_once_with_timeout(
-                |id| {
-                    let _ = id.has_event_from(&guard);
-                    CallbackProgression::Continue
-                },
-                timeout,
-            ) {
-                Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => {
-                    tracing::info!("termination requested");
-                    break;
+                if camera.is_some() {
+                    next = next.min(next_camera);
                 }
-                Ok(_) => {}
-                Err(e) => return Err(WorldError::WaitSet(format!("{e:?}"))),
-            }
-        }
+                if sound_period > 0 {
+                    next = next.min(next_sound);
+                }
+                if let Some(due) = world.due_ns() {
+                    next = next.min(due);
+                }
+                wake.sleep_at_most(Duration::from_nanos(
+                    next.saturating_sub(sge_ipc::now_ns()),
+                ));
+            })?;
         report.counters = world.counters();
         tracing::info!(?report, "world stopped");
         Ok(report)
@@ -376,6 +354,40 @@ fn drain_commands(
     for o in outcomes {
         if let CommandOutcome::Rejected(s) = o {
             publish_status(done, s, sge_ipc::now_ns(), report);
+        }
+    }
+}
+
+/// Puts the box in the state saved at `path` by an earlier run of this
+/// world; a missing file is the initial state, a bad one is logged (and the
+/// box starts from its initial state).
+fn restore_state(world: &mut World, path: &std::path::Path) {
+    match std::fs::read_to_string(path) {
+        Ok(text) => match world.restore_state_text(&text) {
+            Ok(()) => {
+                tracing::info!(path = %path.display(), state = %text.trim().replace('\n', " "), "resumed the box state")
+            }
+            Err(e) => {
+                tracing::error!(path = %path.display(), error = %e, "box state file refused; starting from the initial state")
+            }
+        },
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+        Err(e) => {
+            tracing::error!(path = %path.display(), error = %e, "cannot read the box state file; starting from the initial state")
+        }
+    }
+}
+
+/// Writes the box state to `path` (a temporary file renamed over it).
+fn save_state(world: &World, path: &std::path::Path, report: &mut WorldReport) {
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let written =
+        std::fs::write(&tmp, world.state_text()).and_then(|()| std::fs::rename(&tmp, path));
+    if let Err(e) = written {
+        report.state_save_errors += 1;
+        if report.state_save_errors == 1 || report.state_save_errors.is_power_of_two() {
+            tracing::warn!(path = %path.display(), error = %e, errors = report.state_save_errors, "cannot save the box state");
         }
     }
 }

@@ -26,6 +26,7 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use sge_hal::camera::LedColour;
+use sge_hal::manipulator::SIM_STOP_ACTION;
 use sge_hal::puzzle_box::{BoxSpec, PerceptSource, PuzzleBox};
 use sge_hal::vicon::{ViconObject, ViconPacket};
 use sge_types::{MotorCommand, MotorState, MotorStatus, RejectReason};
@@ -49,7 +50,8 @@ pub enum CommandOutcome {
         /// When the action is applied and `Completed` is reported.
         due_ns: u64,
     },
-    /// Refused at once; the status to publish.
+    /// Refused (or, for a stop request, stopped) at once; the status to
+    /// publish.
     Rejected(MotorStatus),
 }
 
@@ -62,6 +64,8 @@ pub struct WorldCounters {
     pub rejected: u64,
     /// Actions that failed in the box (rule loop).
     pub failed: u64,
+    /// Actions stopped before they were applied.
+    pub stopped: u64,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -151,8 +155,13 @@ impl World {
 
     /// A command arrives at `now_ns`. Unknown actions and commands arriving
     /// while another executes are rejected at once.
+    /// A stop request ([`SIM_STOP_ACTION`]) cancels the executing action with
+    /// its `command_seq` (any, for 0) without applying it: `Stopped`.
     pub fn on_command(&mut self, cmd: &MotorCommand, now_ns: u64) -> CommandOutcome {
         let name = cmd.action.try_as_str().unwrap_or("");
+        if name == SIM_STOP_ACTION {
+            return self.stop(cmd, now_ns);
+        }
         let Some(action) = self.puzzle.spec().action_index(name) else {
             self.counters.rejected += 1;
             tracing::warn!(action = %cmd.action, seq = cmd.command_seq, known = ?self.action_names(), "unknown action rejected");
@@ -190,6 +199,68 @@ impl World {
             due_ns,
         });
         CommandOutcome::Scheduled { due_ns }
+    }
+
+    fn stop(&mut self, cmd: &MotorCommand, now_ns: u64) -> CommandOutcome {
+        let target = self
+            .pending
+            .filter(|p| cmd.command_seq == 0 || p.cmd.command_seq == cmd.command_seq);
+        let mut s = match target {
+            Some(p) => {
+                self.pending = None;
+                self.counters.stopped += 1;
+                tracing::info!(action = %p.cmd.action, seq = p.cmd.command_seq, "action stopped before it was applied");
+                let mut s = status(&p.cmd, MotorState::Stopped, RejectReason::None);
+                s.started_at_ns = p.started_ns;
+                s
+            }
+            // Nothing of that number executes: the stop is done.
+            None => status(cmd, MotorState::Stopped, RejectReason::None),
+        };
+        s.finished_at_ns = now_ns;
+        CommandOutcome::Rejected(s)
+    }
+
+    /// The box state as text, one `variable=value` line per variable (what
+    /// a restarted world resumes from, see [`World::restore_state_text`]).
+    pub fn state_text(&self) -> String {
+        let spec = self.puzzle.spec();
+        let state = self.puzzle.state();
+        let mut out = String::new();
+        for (v, &i) in spec.variables().iter().zip(state.as_slice()) {
+            let value = v.values.get(usize::from(i)).map_or("?", String::as_str);
+            out.push_str(&format!("{}={value}\n", v.name));
+        }
+        out
+    }
+
+    /// Puts the box in the state of `text` ([`World::state_text`]'s format;
+    /// variables not named keep their initial value).
+    ///
+    /// # Errors
+    /// A message naming the bad line (unknown variable or value, no `=`);
+    /// the box is left as it was.
+    pub fn restore_state_text(&mut self, text: &str) -> Result<(), String> {
+        let spec = self.puzzle.spec();
+        let mut indices: Vec<u8> = spec.variables().iter().map(|v| v.initial).collect();
+        for line in text.lines().map(str::trim).filter(|l| !l.is_empty()) {
+            let (name, value) = line
+                .split_once('=')
+                .ok_or_else(|| format!("line {line:?} is not variable=value"))?;
+            let vi = spec
+                .variable_index(name)
+                .ok_or_else(|| format!("unknown variable {name:?}"))?;
+            let var = &spec.variables()[vi];
+            let k = var
+                .values
+                .iter()
+                .position(|x| x == value)
+                .ok_or_else(|| format!("variable {name:?} has no value {value:?}"))?;
+            indices[vi] = u8::try_from(k).map_err(|_| format!("value index {k} out of range"))?;
+        }
+        let state =
+            sge_hal::puzzle_box::BoxState::from_indices(&indices).map_err(|e| e.to_string())?;
+        self.puzzle.set_state(&state).map_err(|e| e.to_string())
     }
 
     fn action_names(&self) -> Vec<&str> {
@@ -316,6 +387,52 @@ mod tests {
 
     fn pose<'a>(p: &'a ViconPacket, name: &str) -> &'a ViconObject {
         p.objects().iter().find(|o| o.name() == name).unwrap()
+    }
+
+    #[test]
+    fn a_restarted_world_resumes_the_box_as_it_was() {
+        let mut w = World::new(BoxSpec::paper(), 0.0, 0);
+        w.on_command(&cmd(1, "Button-Press", 0), 0);
+        w.poll(0).unwrap();
+        w.on_command(&cmd(2, "Switch-Left", 0), 1);
+        w.poll(1).unwrap();
+        let text = w.state_text();
+        assert!(
+            text.contains("light=red") && text.contains("switch=left"),
+            "{text}"
+        );
+        let mut again = World::new(BoxSpec::paper(), 0.0, 0);
+        again.restore_state_text(&text).unwrap();
+        assert_eq!(again.puzzle().state(), w.puzzle().state());
+        // A damaged file is refused and leaves the initial state.
+        let mut bad = World::new(BoxSpec::paper(), 0.0, 0);
+        let initial = bad.puzzle().state();
+        for text in ["light=ultraviolet\n", "nosuchvariable=1\n", "light\n"] {
+            assert!(bad.restore_state_text(text).is_err(), "{text}");
+            assert_eq!(bad.puzzle().state(), initial);
+        }
+    }
+
+    #[test]
+    fn a_stop_cancels_the_executing_action_and_the_box_stays() {
+        let mut w = World::new(BoxSpec::paper(), 0.0, 0);
+        let before = w.puzzle().state();
+        assert!(matches!(
+            w.on_command(&cmd(5, "Button-Press", 1_000), 0),
+            CommandOutcome::Scheduled { .. }
+        ));
+        let stop = cmd(5, sge_hal::manipulator::SIM_STOP_ACTION, 0);
+        let CommandOutcome::Rejected(s) = w.on_command(&stop, 10) else {
+            panic!("a stop is answered at once")
+        };
+        assert_eq!((s.command_seq, s.state()), (5, Ok(MotorState::Stopped)));
+        assert!(w.poll(2_000).is_none(), "a stopped action was applied");
+        assert_eq!(w.puzzle().state(), before);
+        assert_eq!((w.counters().stopped, w.counters().actions), (1, 0));
+        // A stop about another command leaves the executing one alone.
+        w.on_command(&cmd(6, "Button-Press", 1_000), 3_000);
+        w.on_command(&cmd(99, sge_hal::manipulator::SIM_STOP_ACTION, 0), 3_010);
+        assert_eq!(w.poll(4_000).map(|s| s.command_seq), Some(6));
     }
 
     #[test]

@@ -3,12 +3,11 @@
 //! one process with a private iceoryx2 prefix.
 
 use std::net::SocketAddr;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{mpsc, Arc};
+use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use clap::Parser;
-use sge_ipc::{topic, FrameSubscriber, Publisher, Subscriber, TestPrefix};
+use sge_ipc::{topic, FrameSubscriber, Publisher, Stop, Subscriber, TestPrefix};
 use sge_types::{FixedStr, MocapFrame, MotorCommand, MotorState, MotorStatus, RejectReason};
 use sge_vicon::{ViconArgs, ViconService};
 use sge_world::{WorldArgs, WorldService};
@@ -45,7 +44,7 @@ fn command(seq: u64, action: &str) -> MotorCommand {
 fn world_drives_vicon_over_udp_and_answers_actuation() {
     let t = TestPrefix::new();
     let prefix = t.prefix().as_str().to_string();
-    let stop = Arc::new(AtomicBool::new(false));
+    let stop = Stop::new();
 
     // vicon on an ephemeral port; its thread reports the port back.
     let (addr_tx, addr_rx) = mpsc::channel::<SocketAddr>();
@@ -54,7 +53,7 @@ fn world_drives_vicon_over_udp_and_answers_actuation() {
         let args = ViconArgs::parse_from(["sge-vicon", "--prefix", &p, "--bind", "127.0.0.1:0"]);
         let service = ViconService::new(&args).unwrap();
         addr_tx.send(service.local_addr().unwrap()).unwrap();
-        service.run(&|| s.load(Ordering::Relaxed)).unwrap()
+        service.run(&s).unwrap()
     });
     let addr = addr_rx.recv_timeout(Duration::from_secs(10)).unwrap();
 
@@ -75,10 +74,7 @@ fn world_drives_vicon_over_udp_and_answers_actuation() {
             "--sound-period-ms",
             "20",
         ]);
-        WorldService::new(&args)
-            .unwrap()
-            .run(&|| s.load(Ordering::Relaxed))
-            .unwrap()
+        WorldService::new(&args).unwrap().run(&s).unwrap()
     });
 
     let node = sge_ipc::node("sge-world-test", t.config()).unwrap();
@@ -172,7 +168,7 @@ fn world_drives_vicon_over_udp_and_answers_actuation() {
     tx.send_to(&[0, 0, 0, 0, 1, 9, 72, 0], addr).unwrap();
     std::thread::sleep(Duration::from_millis(200));
 
-    stop.store(true, Ordering::Relaxed);
+    stop.request();
     let stats = vicon.join().unwrap();
     let report = world.join().unwrap();
     assert_eq!(report.counters.actions, 2);

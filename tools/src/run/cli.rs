@@ -23,6 +23,7 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
+use super::check::{check, CheckReport};
 use super::graph::{Condition, Graph, GraphLoadError, DEFAULT_GRAPH};
 use super::{default_prefix, iox, run, RunError, RunOptions, StopSignal, SummaryWriteError};
 
@@ -73,6 +74,14 @@ pub struct RunArgs {
     /// Print the default graph file, and exit.
     #[arg(long)]
     pub print_graph: bool,
+    /// Validate the graph's connections (every subscription has a
+    /// publisher, types match the sge-types registry, no unknown topic),
+    /// print the result, and exit (non-zero on a problem).
+    #[arg(long)]
+    pub check: bool,
+    /// Record every topic into this MCAP file (docs/introspection.md).
+    #[arg(long, value_name = "OUT.mcap")]
+    pub record: Option<PathBuf>,
 }
 
 /// Why `sge run` failed.
@@ -93,6 +102,9 @@ pub enum RunCommandError {
     /// The summary could not be written.
     #[error(transparent)]
     Summary(#[from] SummaryWriteError),
+    /// The graph's connections do not hold together (`sge run --check`).
+    #[error("{0}")]
+    Topology(CheckReport),
 }
 
 impl RunArgs {
@@ -115,6 +127,7 @@ impl RunArgs {
             build: !self.no_build,
             progress: !self.quiet,
             grace: Duration::from_millis(self.grace_ms),
+            record: self.record.clone(),
             ..RunOptions::new(graph, self.condition)
         })
     }
@@ -137,6 +150,18 @@ pub fn command(args: &RunArgs) -> Result<bool, RunCommandError> {
         return Ok(true);
     }
     let opts = args.options()?;
+    let report = check(&opts.graph);
+    if args.check {
+        println!("{report}");
+        return if report.is_ok() {
+            Ok(true)
+        } else {
+            Err(RunCommandError::Topology(report))
+        };
+    }
+    if !report.is_ok() {
+        return Err(RunCommandError::Topology(report));
+    }
     // iceoryx2's own log (e.g. "no config file loaded") would break the
     // progress line; IOX2_LOG_LEVEL=info brings it back.
     iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
@@ -158,13 +183,50 @@ pub fn command(args: &RunArgs) -> Result<bool, RunCommandError> {
         summary.write_json(p)?;
         println!("summary written to {}", p.display());
     }
-    let failed = summary.failed_processes();
-    if !failed.is_empty() {
-        eprintln!(
-            "sge run: {} used up their restarts; see their logs in {}",
-            failed.join(", "),
-            summary.run_dir
-        );
+    let problems = summary.problems();
+    for p in &problems {
+        eprintln!("sge run: {p}");
     }
-    Ok(failed.is_empty())
+    Ok(problems.is_empty())
+}
+
+/// The options of `sge graph`: look at a process graph without running it.
+#[derive(Debug, Clone, clap::Args)]
+pub struct GraphArgs {
+    /// The process graph (TOML; default: the shipped tools/graph/default.toml).
+    #[arg(long)]
+    pub graph: Option<PathBuf>,
+    /// Print the graph in Graphviz DOT (`sge graph --dot | dot -Tsvg > graph.svg`).
+    #[arg(long)]
+    pub dot: bool,
+    /// List every topic of the sge-types registry with the type a graph file names it by.
+    #[arg(long)]
+    pub topics: bool,
+}
+
+/// Runs `sge graph`: `--dot` prints DOT, `--topics` the registry, and
+/// without either the check report ([`check`]). Returns `false` if the
+/// graph has a problem.
+///
+/// # Errors
+/// [`RunCommandError::Graph`] if the graph file is unusable.
+pub fn graph_command(args: &GraphArgs) -> Result<bool, RunCommandError> {
+    if args.topics {
+        print!("{}", super::check::topic_list());
+        return Ok(true);
+    }
+    let graph = match &args.graph {
+        Some(p) => Graph::load(p)?,
+        None => Graph::default_graph()?,
+    };
+    let report = check(&graph);
+    if args.dot {
+        print!("{}", super::check::dot(&graph));
+        if !report.is_ok() {
+            eprint!("{report}");
+        }
+    } else {
+        println!("{report}");
+    }
+    Ok(report.is_ok())
 }

@@ -26,7 +26,19 @@
 //! binary = "sge-teacher"
 //! args = ["--prefix", "{prefix}"]
 //! only_in = "guide"          # started only with --condition guide
+//! publishes = [{ topic = "sge/speech/text", type = "sge::TextLine" }]
+//! subscribes = [
+//!     { topic = "sge/belief/state", type = "sge::BeliefState" },
+//!     # optional: no publisher in the graph is fine (a tool may publish)
+//!     { topic = "sge/face/cue", type = "sge::FaceCue", optional = true },
+//! ]
 //! ```
+//!
+//! `publishes` and `subscribes` declare the process's connections: topic
+//! and payload type as the `sge-types` registry names them (`[u8]` for
+//! camera frames). [`super::check`] validates them (every subscription has a
+//! publisher, no unknown topic, types match the registry) and draws the
+//! graph for Graphviz.
 //!
 //! # Examples
 //!
@@ -211,6 +223,44 @@ struct RawProcess {
     stable_after_ms: Option<u64>,
     #[serde(default)]
     only_in: Option<Condition>,
+    #[serde(default)]
+    publishes: Vec<RawPort>,
+    #[serde(default)]
+    subscribes: Vec<RawSubscription>,
+}
+
+/// One entry of `publishes` as written in the file.
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPort {
+    topic: String,
+    #[serde(rename = "type")]
+    type_name: String,
+}
+
+/// One entry of `subscribes` as written in the file.
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSubscription {
+    topic: String,
+    #[serde(rename = "type")]
+    type_name: String,
+    #[serde(default)]
+    optional: bool,
+}
+
+/// A topic a process publishes or subscribes to, as the graph declares it.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize)]
+pub struct Port {
+    /// The iceoryx2 service name (`sge/mocap/frame`).
+    pub topic: String,
+    /// The payload type as the `sge-types` registry names it
+    /// (`sge::MocapFrame`; a slice of bytes is `[u8]`).
+    pub type_name: String,
+    /// For a subscription: it may have no publisher in the graph (a tool
+    /// outside the graph, such as `sge speech say`, may publish). Always
+    /// `false` for a publication.
+    pub optional: bool,
 }
 
 #[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
@@ -245,6 +295,10 @@ pub struct ProcessSpec {
     pub backoff: Backoff,
     /// Started only in this condition; `None` = always.
     pub only_in: Option<Condition>,
+    /// The topics it publishes.
+    pub publishes: Vec<Port>,
+    /// The topics it subscribes to.
+    pub subscribes: Vec<Port>,
 }
 
 /// The values substituted into arguments and environment values.
@@ -457,6 +511,24 @@ impl Graph {
                     ),
                 },
                 only_in: p.only_in,
+                publishes: p
+                    .publishes
+                    .into_iter()
+                    .map(|q| Port {
+                        topic: q.topic,
+                        type_name: q.type_name,
+                        optional: false,
+                    })
+                    .collect(),
+                subscribes: p
+                    .subscribes
+                    .into_iter()
+                    .map(|q| Port {
+                        topic: q.topic,
+                        type_name: q.type_name,
+                        optional: q.optional,
+                    })
+                    .collect(),
             });
         }
         Ok(Self {

@@ -280,6 +280,12 @@ struct Topic<T: std::fmt::Debug + ZeroCopySend + 'static> {
     topic: sge_ipc::topic::Topic<T>,
     sub: Option<sge_ipc::Subscriber<T>>,
     received: u64,
+    /// Why the subscriber could not be created, not yet reported.
+    open_error: Option<String>,
+    /// The last reason reported (each new reason is reported once).
+    reported: Option<String>,
+    /// Notifier-dead events seen (a publisher died), not yet taken.
+    publisher_deaths: u64,
 }
 
 impl<T: std::fmt::Debug + ZeroCopySend + 'static> Topic<T> {
@@ -288,6 +294,9 @@ impl<T: std::fmt::Debug + ZeroCopySend + 'static> Topic<T> {
             topic,
             sub: None,
             received: 0,
+            open_error: None,
+            reported: None,
+            publisher_deaths: 0,
         }
     }
 
@@ -297,14 +306,37 @@ impl<T: std::fmt::Debug + ZeroCopySend + 'static> Topic<T> {
 
     fn try_open(&mut self, node: &Node<ipc::Service>) {
         if self.sub.is_none() {
-            self.sub = sge_ipc::Subscriber::create(node, &self.topic).ok();
+            match sge_ipc::Subscriber::create(node, &self.topic) {
+                Ok(s) => self.sub = Some(s),
+                Err(e) => {
+                    let reason = e.to_string();
+                    if self.reported.as_deref() != Some(reason.as_str()) {
+                        self.open_error = Some(reason);
+                    }
+                }
+            }
         }
+    }
+
+    /// A reason the subscriber could not be created, once per new reason.
+    fn take_open_error(&mut self) -> Option<String> {
+        let e = self.open_error.take()?;
+        self.reported = Some(e.clone());
+        Some(e)
     }
 
     fn drain(&mut self, mut f: impl FnMut(&T)) -> Result<(), MonitorError> {
         let Some(sub) = &self.sub else {
             return Ok(());
         };
+        // Before the drain (which clears the events): a publisher's death.
+        let mut deaths = 0;
+        let _ = sub.listener().try_wait(|event| {
+            if event.id == sge_ipc::topic::NOTIFIER_DEAD_EVENT {
+                deaths += event.count;
+            }
+        });
+        self.publisher_deaths += deaths;
         let n = sub.drain(|_, v| f(v)).map_err(|e| MonitorError::Receive {
             service: self.topic.name,
             reason: format!("{e:?}"),
@@ -317,6 +349,8 @@ impl<T: std::fmt::Debug + ZeroCopySend + 'static> Topic<T> {
 /// A topic the monitor only counts.
 trait Counted {
     fn try_open(&mut self, node: &Node<ipc::Service>);
+    fn take_open_error(&mut self) -> Option<String>;
+    fn take_publisher_deaths(&mut self) -> u64;
     fn count(&mut self) -> Result<(), MonitorError>;
     fn service(&self) -> &'static str;
     fn received(&self) -> u64;
@@ -326,6 +360,12 @@ trait Counted {
 impl<T: std::fmt::Debug + ZeroCopySend + 'static> Counted for Topic<T> {
     fn try_open(&mut self, node: &Node<ipc::Service>) {
         Topic::try_open(self, node);
+    }
+    fn take_open_error(&mut self) -> Option<String> {
+        Topic::take_open_error(self)
+    }
+    fn take_publisher_deaths(&mut self) -> u64 {
+        std::mem::take(&mut self.publisher_deaths)
     }
     fn count(&mut self) -> Result<(), MonitorError> {
         self.drain(|_| {})
@@ -456,6 +496,36 @@ impl Monitor {
             c.count()?;
         }
         Ok(())
+    }
+
+    /// Topics whose subscriber could not be created, with the reason (a
+    /// foreign client created the service with other limits, …); each new
+    /// reason of a topic once.
+    pub fn take_open_errors(&mut self) -> Vec<String> {
+        let mut out = Vec::new();
+        for e in [
+            self.events.take_open_error(),
+            self.status.take_open_error(),
+            self.utterances.take_open_error(),
+            self.cues.take_open_error(),
+        ]
+        .into_iter()
+        .flatten()
+        {
+            out.push(e);
+        }
+        out.extend(self.counted.iter_mut().filter_map(|c| c.take_open_error()));
+        out
+    }
+
+    /// Publishers that died per counted topic since the last call
+    /// (iceoryx2's notifier-dead event), topics with none left out.
+    pub fn take_publisher_deaths(&mut self) -> Vec<(&'static str, u64)> {
+        self.counted
+            .iter_mut()
+            .map(|c| (c.service(), c.take_publisher_deaths()))
+            .filter(|(_, n)| *n > 0)
+            .collect()
     }
 
     /// Samples received per topic.

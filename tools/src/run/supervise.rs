@@ -231,6 +231,11 @@ pub struct ProcessRecord {
     pub final_state: &'static str,
     /// Every pid it had, in order.
     pub pids: Vec<u32>,
+    /// Its restart policy: a process that `exited` under `on-failure` or
+    /// `always` stayed down although it should run.
+    pub restart: RestartPolicy,
+    /// The last error line of its log when it last ended, if it ended.
+    pub cause: Option<String>,
 }
 
 struct Supervised {
@@ -250,6 +255,8 @@ pub struct Supervisor {
     procs: Vec<Supervised>,
     base_env: Vec<(String, String)>,
     parent: u32,
+    /// Stops the groups if the supervisor dies ([`super::guard`]).
+    guard: Option<super::guard::Guard>,
 }
 
 impl std::fmt::Debug for Supervisor {
@@ -260,6 +267,7 @@ impl std::fmt::Debug for Supervisor {
     }
 }
 
+#[allow(unsafe_code)] // kill(2)
 fn signal_group(pgid: u32, sig: i32) -> bool {
     let Ok(pgid) = i32::try_from(pgid) else {
         return false;
@@ -299,6 +307,50 @@ pub fn group_alive(pgid: u32) -> bool {
     })
 }
 
+/// Marks every file descriptor above stdin/stdout/stderr close-on-exec
+/// (`close_range(3, ~0, CLOSE_RANGE_CLOEXEC)`, else `fcntl` on 3..4096), so
+/// an exec'd child inherits nothing but its stdio. Only async-signal-safe
+/// calls: usable in `pre_exec`.
+#[allow(unsafe_code)] // close_range(2), fcntl(2)
+pub(crate) fn cloexec_above_stdio() {
+    // SAFETY: plain syscalls on descriptor numbers; no memory is passed.
+    unsafe {
+        if libc::close_range(
+            3,
+            libc::c_uint::MAX,
+            libc::CLOSE_RANGE_CLOEXEC as libc::c_int,
+        ) != 0
+        {
+            for fd in 3..4096 {
+                libc::fcntl(fd, libc::F_SETFD, libc::FD_CLOEXEC);
+            }
+        }
+    }
+}
+
+/// The last line of a process log that says why it ended (an `ERROR` log
+/// line, anyhow's `Error:`, a panic), cut to 300 bytes; read from the last
+/// 64 KiB of the file.
+pub fn log_cause(log: &std::path::Path) -> Option<String> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut f = std::fs::File::open(log).ok()?;
+    let len = f.metadata().ok()?.len();
+    f.seek(SeekFrom::Start(len.saturating_sub(64 << 10))).ok()?;
+    let mut buf = Vec::new();
+    f.read_to_end(&mut buf).ok()?;
+    let text = String::from_utf8_lossy(&buf);
+    let line = text
+        .lines()
+        .rev()
+        .find(|l| l.contains("ERROR") || l.starts_with("Error:") || l.contains("panicked at"))?;
+    let line = line.trim();
+    let mut end = line.len().min(300);
+    while !line.is_char_boundary(end) {
+        end -= 1;
+    }
+    Some(line[..end].to_owned())
+}
+
 impl Supervisor {
     /// Starts every process, in order. `base_env` goes to every child (e.g.
     /// `SGE_IOX2_PREFIX`), then each process's own `env`.
@@ -311,10 +363,23 @@ impl Supervisor {
             procs: Vec::with_capacity(launches.len()),
             base_env: base_env.to_vec(),
             parent: std::process::id(),
+            guard: match super::guard::Guard::start() {
+                Ok(g) => Some(g),
+                Err(e) => {
+                    eprintln!(
+                        "sge run: cannot start the group guard ({e}); if sge run is killed, \
+                         processes started by the graph's processes may stay behind"
+                    );
+                    None
+                }
+            },
         };
         for launch in launches {
             let child = sup.spawn(&launch, 0)?; // on error, Drop stops the others
             let pid = child.id();
+            if let Some(g) = &mut sup.guard {
+                g.watch(pid);
+            }
             sup.procs.push(Supervised {
                 launch,
                 child: Some(child),
@@ -365,10 +430,15 @@ impl Supervisor {
             }
         }
         let parent = self.parent;
+        #[allow(unsafe_code)] // pre_exec: PR_SET_PDEATHSIG in the child
         // SAFETY: the closure runs in the forked child before exec and calls
         // only async-signal-safe functions (prctl, getppid, _exit).
         unsafe {
             cmd.pre_exec(move || {
+                // The supervisor's own iceoryx2 files and sockets (opened
+                // without O_CLOEXEC) must not live on in the child: its node
+                // would look alive after its death.
+                cloexec_above_stdio();
                 // If the supervisor dies (even by SIGKILL), the child gets
                 // SIGTERM and shuts down like on Ctrl-C.
                 libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
@@ -459,6 +529,9 @@ impl Supervisor {
         match result {
             Ok(child) => {
                 let pid = child.id();
+                if let Some(g) = &mut self.guard {
+                    g.watch(pid);
+                }
                 p.child = Some(child);
                 p.pids.push(pid);
                 p.started_at = now;
@@ -535,6 +608,11 @@ impl Supervisor {
                     State::SpawnFailed => "spawn-failed",
                 },
                 pids: p.pids.clone(),
+                restart: p.launch.restart,
+                cause: match (&p.launch.output, p.exits.is_empty()) {
+                    (Output::File(log), false) => log_cause(log),
+                    _ => None,
+                },
             })
             .collect()
     }
@@ -611,6 +689,9 @@ impl Supervisor {
         while groups.iter().any(|&(_, g)| group_alive(g)) && Instant::now() < end {
             std::thread::sleep(Duration::from_millis(5));
         }
+        if let Some(g) = &mut self.guard {
+            g.release();
+        }
         report
     }
 }
@@ -624,250 +705,4 @@ impl Drop for Supervisor {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn sh(name: &str, script: &str, restart: RestartPolicy, max_restarts: u32) -> Launch {
-        Launch {
-            name: name.into(),
-            program: "/bin/sh".into(),
-            args: vec!["-c".into(), script.into()],
-            env: vec![],
-            restart,
-            max_restarts,
-            backoff: Backoff {
-                base: Duration::from_millis(50),
-                max: Duration::from_millis(200),
-                stable_after: Duration::from_secs(60),
-            },
-            output: Output::Null,
-        }
-    }
-
-    fn alive(pid: u32) -> bool {
-        // SAFETY: signal 0 only checks for existence.
-        unsafe { libc::kill(pid as i32, 0) == 0 }
-    }
-
-    /// Polls until `until` holds or `timeout` passes; returns every event.
-    fn poll_until(
-        sup: &mut Supervisor,
-        timeout: Duration,
-        mut until: impl FnMut(&Supervisor, &[Event]) -> bool,
-    ) -> Vec<Event> {
-        let end = Instant::now() + timeout;
-        let mut all = Vec::new();
-        while Instant::now() < end {
-            all.extend(sup.poll(Instant::now()));
-            if until(sup, &all) {
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(5));
-        }
-        all
-    }
-
-    #[test]
-    fn crashing_process_is_restarted_with_growing_backoff_then_given_up() {
-        let mut sup = Supervisor::start(
-            vec![sh("crash", "exit 1", RestartPolicy::OnFailure, 3)],
-            &[],
-        )
-        .unwrap();
-        let t0 = Instant::now();
-        let events = poll_until(&mut sup, Duration::from_secs(10), |s, _| s.all_down());
-        let delays: Vec<Duration> = events
-            .iter()
-            .filter_map(|e| match e {
-                Event::Exited { restart_in, .. } => Some(*restart_in),
-                _ => None,
-            })
-            .flatten()
-            .collect();
-        // 3 restarts: 50, 100, 200 ms; the 4th exit gives up.
-        assert_eq!(
-            delays,
-            [50, 100, 200].map(Duration::from_millis).to_vec(),
-            "{events:?}"
-        );
-        assert!(events.contains(&Event::GaveUp {
-            name: "crash".into()
-        }));
-        assert!(t0.elapsed() >= Duration::from_millis(350));
-        let rec = &sup.records()[0];
-        assert_eq!(rec.restarts, 3);
-        assert_eq!(rec.exits.len(), 4);
-        assert!(rec.exits.iter().all(|e| e.code == Some(1)));
-        assert_eq!(rec.final_state, "gave-up");
-        assert_eq!(rec.pids.len(), 4);
-        assert!(rec.pids.iter().all(|&p| !alive(p)), "every pid reaped");
-    }
-
-    #[test]
-    fn policy_decides_which_exits_restart() {
-        let mut sup = Supervisor::start(
-            vec![
-                sh("clean-never", "exit 0", RestartPolicy::Never, 5),
-                sh("fail-never", "exit 3", RestartPolicy::Never, 5),
-                sh("clean-onfail", "exit 0", RestartPolicy::OnFailure, 5),
-                sh("clean-always", "exit 0", RestartPolicy::Always, 2),
-            ],
-            &[],
-        )
-        .unwrap();
-        poll_until(&mut sup, Duration::from_secs(10), |s, _| s.all_down());
-        let r: Vec<(String, u32, &str)> = sup
-            .records()
-            .into_iter()
-            .map(|r| (r.name, r.restarts, r.final_state))
-            .collect();
-        assert_eq!(
-            r,
-            [
-                ("clean-never".into(), 0, "exited"),
-                ("fail-never".into(), 0, "exited"),
-                ("clean-onfail".into(), 0, "exited"),
-                ("clean-always".into(), 2, "gave-up"),
-            ]
-        );
-    }
-
-    #[test]
-    fn sigkilled_process_is_restarted_and_env_is_passed() {
-        let dir = tempdir();
-        let out = dir.join("env.txt");
-        let script = format!(
-            "echo \"$SGE_IOX2_PREFIX $EXTRA\" >> '{}'; exec sleep 30",
-            out.display()
-        );
-        let mut launch = sh("victim", &script, RestartPolicy::OnFailure, 5);
-        launch.env = vec![("EXTRA".into(), "x".into())];
-        let mut sup =
-            Supervisor::start(vec![launch], &[("SGE_IOX2_PREFIX".into(), "pfx_".into())]).unwrap();
-        let first = sup.pids()[0].1.unwrap();
-        std::thread::sleep(Duration::from_millis(100));
-        // SAFETY: plain kill of our own child.
-        unsafe { libc::kill(first as i32, libc::SIGKILL) };
-        let events = poll_until(&mut sup, Duration::from_secs(5), |_, ev| {
-            ev.iter().any(|e| matches!(e, Event::Restarted { .. }))
-        });
-        let exit = events
-            .iter()
-            .find_map(|e| match e {
-                Event::Exited { exit, .. } => Some(*exit),
-                _ => None,
-            })
-            .unwrap();
-        assert_eq!(exit.signal, Some(libc::SIGKILL), "{events:?}");
-        assert_eq!(exit.to_string(), "killed by SIGKILL");
-        let second = sup.pids()[0].1.unwrap();
-        assert_ne!(first, second);
-        assert!(alive(second));
-        std::thread::sleep(Duration::from_millis(100));
-        let report = sup.shutdown(Duration::from_secs(3));
-        assert_eq!(report.terminated, ["victim"]);
-        assert!(!alive(second));
-        let text = std::fs::read_to_string(&out).unwrap();
-        assert_eq!(text, "pfx_ x\npfx_ x\n");
-        let _ = std::fs::remove_dir_all(dir);
-    }
-
-    #[test]
-    fn shutdown_kills_sigterm_ignorers_and_their_children() {
-        // The shell ignores SIGTERM and starts a grandchild that does too.
-        let stubborn = sh(
-            "stubborn",
-            "trap '' TERM; sh -c \"trap '' TERM; sleep 30; true\" & sleep 30; true",
-            RestartPolicy::Always,
-            5,
-        );
-        let polite = sh("polite", "exec sleep 30", RestartPolicy::Always, 5);
-        let mut sup = Supervisor::start(vec![stubborn, polite], &[]).unwrap();
-        std::thread::sleep(Duration::from_millis(200));
-        let pids: Vec<u32> = sup.pids().iter().map(|p| p.1.unwrap()).collect();
-        let t0 = Instant::now();
-        let report = sup.shutdown(Duration::from_millis(500));
-        let took = t0.elapsed();
-        assert_eq!(report.killed, ["stubborn"]);
-        assert_eq!(report.terminated, ["polite"]);
-        assert!(took >= Duration::from_millis(500) && took < Duration::from_secs(3));
-        for pid in pids {
-            assert!(!alive(pid), "{pid} still exists");
-            assert!(!group_alive(pid), "group {pid} still has live members");
-        }
-        // No restart after shutdown.
-        assert!(sup
-            .poll(Instant::now() + Duration::from_secs(60))
-            .is_empty());
-        assert!(sup.all_down());
-    }
-
-    #[test]
-    fn drop_without_shutdown_leaves_no_process() {
-        let sup = Supervisor::start(
-            vec![sh("a", "exec sleep 30", RestartPolicy::Always, 1)],
-            &[],
-        )
-        .unwrap();
-        let pid = sup.pids()[0].1.unwrap();
-        drop(sup);
-        assert!(!alive(pid));
-    }
-
-    #[test]
-    fn failed_start_stops_the_processes_already_started() {
-        let dir = tempdir();
-        let pidfile = dir.join("pid");
-        let ok = sh(
-            "ok",
-            &format!("echo $$ > '{}'; exec sleep 30", pidfile.display()),
-            RestartPolicy::Always,
-            1,
-        );
-        let mut missing = sh("missing", "", RestartPolicy::Always, 1);
-        missing.program = "/nonexistent/sge-nothing".into();
-        let err = Supervisor::start(vec![ok, missing], &[]).unwrap_err();
-        assert!(err.to_string().contains("cannot start missing"), "{err}");
-        // The first one may not have written its pid before it was killed;
-        // if it did, that pid is gone.
-        if let Ok(text) = std::fs::read_to_string(&pidfile) {
-            if let Ok(pid) = text.trim().parse::<u32>() {
-                assert!(!alive(pid));
-            }
-        }
-        let _ = std::fs::remove_dir_all(dir);
-    }
-
-    #[test]
-    fn stable_run_resets_the_backoff() {
-        let mut l = sh("s", "sleep 0.3; exit 1", RestartPolicy::OnFailure, 5);
-        l.backoff.stable_after = Duration::from_millis(200);
-        let mut sup = Supervisor::start(vec![l], &[]).unwrap();
-        let events = poll_until(&mut sup, Duration::from_secs(5), |_, ev| {
-            ev.iter()
-                .filter(|e| matches!(e, Event::Exited { .. }))
-                .count()
-                >= 3
-        });
-        let delays: Vec<Option<Duration>> = events
-            .iter()
-            .filter_map(|e| match e {
-                Event::Exited { restart_in, .. } => Some(*restart_in),
-                _ => None,
-            })
-            .collect();
-        // Each run lasts 300 ms > 200 ms: always the base delay.
-        assert!(
-            delays.iter().all(|d| *d == Some(Duration::from_millis(50))),
-            "{delays:?}"
-        );
-    }
-
-    fn tempdir() -> PathBuf {
-        static N: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
-        let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let d = std::env::temp_dir().join(format!("sge-sup-test-{}-{n}", std::process::id()));
-        std::fs::create_dir_all(&d).unwrap();
-        d
-    }
-}
+mod tests;

@@ -1,0 +1,117 @@
+//! The rejection of out-of-grammar speech: the thresholds ([`Rejection`],
+//! a plain struct) and their command-line form ([`RejectArgs`], shared by
+//! `sge-speech` and `sge speech recognize|say`; its clap derive is behind
+//! this crate's `clap` feature).
+//!
+//! # Examples
+//!
+//! ```
+//! use sge_hal::speech::{RejectArgs, Rejection, DEFAULT_REJECT_MARGIN};
+//!
+//! let args = RejectArgs::default();
+//! assert_eq!(args.rejection(), Some(Rejection::default()));
+//! assert_eq!(Rejection::default().margin, DEFAULT_REJECT_MARGIN);
+//! let off = RejectArgs { no_reject: true, ..RejectArgs::default() };
+//! assert_eq!(off.rejection(), None); // every sound forced onto a sentence
+//! ```
+
+/// The default rejection margin (`--reject-margin`; tuned on espeak-ng
+/// speech, docs/speech.md).
+pub const DEFAULT_REJECT_MARGIN: f64 = 9.0;
+
+/// The default hidden-speech threshold (`--reject-hidden`; tuned on
+/// espeak-ng speech, docs/speech.md).
+pub const DEFAULT_REJECT_HIDDEN: f64 = 0.3;
+
+/// The rejection thresholds (see [`Evidence`](super::Evidence) and the
+/// `sphinx` module's docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rejection {
+    /// Reject when the phone loop's score beats the grammar's by more than
+    /// this per frame (PocketSphinx's scaled log units).
+    pub margin: f64,
+    /// Reject when more than this fraction of the phone loop's speech frames
+    /// are silence to the grammar search (0..=1).
+    pub hidden_speech: f64,
+}
+
+impl Default for Rejection {
+    fn default() -> Self {
+        Rejection {
+            margin: DEFAULT_REJECT_MARGIN,
+            hidden_speech: DEFAULT_REJECT_HIDDEN,
+        }
+    }
+}
+
+/// Parses a fraction in 0..=1 (`--reject-hidden`).
+///
+/// # Errors
+/// A message when `s` is not a number in 0..=1.
+pub fn parse_fraction(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|e| format!("{s:?}: {e}"))?;
+    if (0.0..=1.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{v} is not a fraction in 0..=1"))
+    }
+}
+
+/// The Sphinx rejection options (`sge-speech`, `sge speech recognize|say`).
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
+pub struct RejectArgs {
+    /// Sphinx rejection threshold: per-frame score advantage of the free
+    /// phone search over the grammar above which speech is "did not parse".
+    /// Lower rejects more out-of-grammar speech and more real sentences
+    /// (docs/speech.md has the measured trade-off).
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = DEFAULT_REJECT_MARGIN))]
+    pub reject_margin: f64,
+    /// Sphinx rejection threshold: the fraction of the phone search's speech
+    /// that the grammar search explains as silence above which speech is
+    /// "did not parse" (0..=1; docs/speech.md).
+    #[cfg_attr(
+        feature = "clap",
+        arg(long, default_value_t = DEFAULT_REJECT_HIDDEN, value_parser = parse_fraction)
+    )]
+    pub reject_hidden: f64,
+    /// Sphinx: no rejection (every sound is forced onto a sentence).
+    #[cfg_attr(feature = "clap", arg(long))]
+    pub no_reject: bool,
+}
+
+impl Default for RejectArgs {
+    /// The command line's defaults: rejection on, default thresholds.
+    fn default() -> Self {
+        RejectArgs {
+            reject_margin: DEFAULT_REJECT_MARGIN,
+            reject_hidden: DEFAULT_REJECT_HIDDEN,
+            no_reject: false,
+        }
+    }
+}
+
+impl RejectArgs {
+    /// The recognizer's rejection (`None` with `--no-reject`).
+    pub fn rejection(&self) -> Option<Rejection> {
+        (!self.no_reject).then_some(Rejection {
+            margin: self.reject_margin,
+            hidden_speech: self.reject_hidden,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fractions_outside_0_1_are_refused() {
+        assert_eq!(parse_fraction("0.3"), Ok(0.3));
+        assert_eq!(parse_fraction("1"), Ok(1.0));
+        assert!(parse_fraction("1.5").unwrap_err().contains("0..=1"));
+        assert!(parse_fraction("-0.1").is_err());
+        assert!(parse_fraction("NaN").is_err());
+        assert!(parse_fraction("x").is_err());
+    }
+}

@@ -1,0 +1,62 @@
+//! A search's best path as frame segments, and the rejection measures
+//! ([`Evidence`]) computed from the grammar search's and the phone loop's
+//! paths.
+
+use super::jsgf::GARBAGE_PREFIX;
+use crate::speech::recognizer::Evidence;
+
+/// One word of a search's best path: the word and its first and last frame
+/// (inclusive).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(super) struct Segment {
+    /// The word (`<sil>`, `<s>`, `</s>` for silence, `(NULL)` for a
+    /// grammar's empty transition).
+    pub(super) word: String,
+    /// First frame.
+    pub(super) start: i32,
+    /// Last frame.
+    pub(super) end: i32,
+}
+
+/// Marks `frames` frames: `true` where a segment whose word passes `keep`
+/// lies.
+fn frame_mask(segments: &[Segment], frames: u32, keep: impl Fn(&str) -> bool) -> Vec<bool> {
+    let mut mask = vec![false; frames as usize];
+    for s in segments.iter().filter(|s| keep(&s.word)) {
+        let start = usize::try_from(s.start.max(0)).unwrap_or(0);
+        let end = usize::try_from(s.end.saturating_add(1).max(0)).unwrap_or(0);
+        for m in mask.iter_mut().take(end).skip(start) {
+            *m = true;
+        }
+    }
+    mask
+}
+
+/// Whether a segment's word is speech (not silence, not an empty
+/// transition).
+fn is_speech_word(word: &str) -> bool {
+    !matches!(word, "<sil>" | "<s>" | "</s>" | "(NULL)" | "")
+}
+
+/// The rejection measures from the two searches' scores and best paths.
+pub(super) fn evidence(
+    grammar: (i32, &[Segment]),
+    garbage: (i32, &[Segment]),
+    frames: u32,
+) -> Evidence {
+    let heard = frame_mask(garbage.1, frames, |w| w.starts_with(GARBAGE_PREFIX));
+    let explained = frame_mask(grammar.1, frames, is_speech_word);
+    let speech_frames = heard.iter().filter(|&&h| h).count();
+    let hidden_frames = heard
+        .iter()
+        .zip(&explained)
+        .filter(|&(&h, &e)| h && !e)
+        .count();
+    Evidence {
+        grammar_score: grammar.0,
+        garbage_score: garbage.0,
+        frames,
+        speech_frames: u32::try_from(speech_frames).unwrap_or(u32::MAX),
+        hidden_frames: u32::try_from(hidden_frames).unwrap_or(u32::MAX),
+    }
+}

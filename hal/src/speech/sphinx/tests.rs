@@ -1,0 +1,101 @@
+//! The Sphinx module's unit tests (no model needed).
+
+use std::collections::BTreeSet;
+use std::path::Path;
+
+use super::jsgf::PHONES;
+use super::segments::{evidence, Segment};
+use super::*;
+use crate::speech::grammar::Grammar;
+
+#[test]
+fn jsgf_words_are_the_grammars_words() {
+    let g = Grammar::paper();
+    let words = jsgf_words(&g.to_jsgf());
+    for w in [
+        "leo", "try", "to", "press", "button", "it's", "let's", "good", "job",
+    ] {
+        assert!(words.contains(w), "{w} in {words:?}");
+    }
+    assert!(!words.iter().any(|w| w.contains('<') || w.contains('|')));
+    let garbage = jsgf_words(&garbage_jsgf());
+    assert_eq!(garbage.len(), PHONES.len());
+    assert!(garbage.contains("sge_aa") && garbage.contains("sge_zh"));
+}
+
+#[test]
+fn missing_words_are_reported() {
+    let p = std::env::temp_dir().join(format!("sge-dict-test-{}.dict", std::process::id()));
+    std::fs::write(&p, "leo L IY OW\ntry T R AY\ntry(2) T R AY\n").unwrap();
+    let words: BTreeSet<String> = ["leo", "try", "zork"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let (lines, missing) = dictionary_entries(&p, &words).unwrap();
+    assert_eq!(lines.len(), 3);
+    assert_eq!(missing, vec!["zork".to_string()]);
+    std::fs::remove_file(&p).unwrap();
+}
+
+fn seg(word: &str, start: i32, end: i32) -> Segment {
+    Segment {
+        word: word.into(),
+        start,
+        end,
+    }
+}
+
+#[test]
+fn hidden_speech_is_phone_loop_speech_the_grammar_calls_silence() {
+    // 100 frames; the phone loop hears speech in 10..=69 (60 frames);
+    // the grammar explains 10..=39 as words and 40..=69 as silence.
+    let garbage = [
+        seg("<sil>", 0, 9),
+        seg("sge_l", 10, 29),
+        seg("sge_iy", 30, 69),
+        seg("<sil>", 70, 99),
+    ];
+    let grammar = [
+        seg("<s>", 0, 9),
+        seg("leo", 10, 39),
+        seg("(NULL)", 40, 40),
+        seg("<sil>", 40, 69),
+        seg("</s>", 70, 99),
+    ];
+    let e = evidence((-5000, &grammar), (-4000, &garbage), 100);
+    assert_eq!((e.speech_frames, e.hidden_frames), (60, 30));
+    assert_eq!(e.hidden_speech(), 0.5);
+    assert_eq!(e.margin(), 10.0);
+    let r = Rejection {
+        margin: 12.0,
+        hidden_speech: 0.6,
+    };
+    assert!(!e.rejects(&r));
+    assert!(e.rejects(&Rejection { margin: 9.0, ..r }));
+    assert!(e.rejects(&Rejection {
+        hidden_speech: 0.4,
+        ..r
+    }));
+    // The smaller of 1 − 10/24 and 1 − 0.5/1.2.
+    let c = e.confidence(&r);
+    assert!((c - (1.0 - 10.0 / 24.0) as f32).abs() < 1e-6, "{c}");
+}
+
+#[test]
+fn segments_outside_the_utterance_are_clamped() {
+    let garbage = [seg("sge_aa", -5, 3), seg("sge_b", 8, 500)];
+    let e = evidence((0, &[]), (0, &garbage), 10);
+    assert_eq!((e.frames, e.speech_frames, e.hidden_frames), (10, 6, 6));
+    assert_eq!(e.hidden_speech(), 1.0);
+    let silent = evidence((0, &[]), (0, &[]), 0);
+    assert_eq!((silent.hidden_speech(), silent.margin()), (0.0, 0.0));
+}
+
+#[test]
+fn a_missing_model_says_what_to_install() {
+    let e = SphinxModel::locate(Some(Path::new("/nonexistent/model"))).unwrap_err();
+    assert!(
+        e.to_string().contains("apt-get install pocketsphinx-en-us"),
+        "{e}"
+    );
+}

@@ -1,0 +1,169 @@
+//! The mock teacher's voice: text → `espeak-ng` → `sox` → 16 kHz mono 16-bit
+//! samples, to feed the Sphinx backend (its stdin, or a recognizer in-process).
+//!
+//! # Examples
+//!
+//! ```no_run
+//! use sge_hal::speech::synth::{say, Voice};
+//!
+//! // Needs espeak-ng and sox (apt-get install espeak-ng sox).
+//! let samples = say("Leo, try to press the button", &Voice::default())?;
+//! assert!(samples.len() > 16_000 / 2); // more than half a second at 16 kHz
+//! # Ok::<(), sge_hal::speech::synth::SynthError>(())
+//! ```
+
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+
+use super::audio;
+
+/// An espeak-ng voice and speed.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Voice {
+    /// `espeak-ng -v`, e.g. `en-us`, `en`.
+    pub name: String,
+    /// `espeak-ng -s`: words per minute.
+    pub speed: u32,
+}
+
+impl Default for Voice {
+    fn default() -> Self {
+        Voice {
+            name: "en-us".into(),
+            speed: 160,
+        }
+    }
+}
+
+/// Why text could not be synthesized.
+#[derive(Debug, thiserror::Error)]
+pub enum SynthError {
+    /// espeak-ng is missing or failed.
+    #[error("espeak-ng failed: {0} (apt-get install espeak-ng)")]
+    Espeak(String),
+    /// The conversion to 16 kHz mono.
+    #[error(transparent)]
+    Convert(#[from] audio::AudioReadError),
+    /// A temporary file.
+    #[error("temporary file: {0}")]
+    Io(#[from] std::io::Error),
+}
+
+/// Whether `espeak-ng` and `sox` are installed (what [`say`] needs).
+pub fn available() -> Result<(), String> {
+    let missing: Vec<&str> = ["espeak-ng", "sox"]
+        .into_iter()
+        .filter(|p| !audio::have_program(p))
+        .collect();
+    if missing.is_empty() {
+        Ok(())
+    } else {
+        Err(format!(
+            "{} not installed (apt-get install espeak-ng sox)",
+            missing.join(" and ")
+        ))
+    }
+}
+
+/// Speaks `text` with `voice` into 16 kHz mono 16-bit samples:
+/// `espeak-ng -w TMP.wav -v V -s S TEXT`, then `sox TMP.wav -r 16000 -c 1 …`.
+///
+/// # Errors
+/// [`SynthError`].
+pub fn say(text: &str, voice: &Voice) -> Result<Vec<i16>, SynthError> {
+    static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let tmp: PathBuf = std::env::temp_dir().join(format!("sge-say-{}-{n}.wav", std::process::id()));
+    let out = Command::new("espeak-ng")
+        .arg("-w")
+        .arg(&tmp)
+        .args([
+            "-v",
+            &voice.name,
+            "-s",
+            &voice.speed.to_string(),
+            "--",
+            text,
+        ])
+        .stdin(Stdio::null())
+        .output()
+        .map_err(|e| SynthError::Espeak(format!("cannot start espeak-ng: {e}")))?;
+    let result = if out.status.success() {
+        audio::convert_with_sox(&tmp).map_err(SynthError::from)
+    } else {
+        Err(SynthError::Espeak(
+            String::from_utf8_lossy(&out.stderr).trim().to_string(),
+        ))
+    };
+    let _ = std::fs::remove_file(&tmp);
+    result
+}
+
+/// A noise sox generates (`sox -n … synth`), for testing that noise is
+/// never an act and for mixing speech at a signal-to-noise ratio.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Noise {
+    /// `synth whitenoise`: flat spectrum.
+    White,
+    /// `synth pinknoise`: −3 dB per octave.
+    Pink,
+    /// Room tone: `synth brownnoise` low-passed at 400 Hz (ventilation rumble).
+    Room,
+}
+
+impl Noise {
+    /// Its name (`white`, `pink`, `room`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Noise::White => "white",
+            Noise::Pink => "pink",
+            Noise::Room => "room",
+        }
+    }
+}
+
+impl std::str::FromStr for Noise {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "white" => Ok(Noise::White),
+            "pink" => Ok(Noise::Pink),
+            "room" => Ok(Noise::Room),
+            _ => Err(format!("{s:?} is not a noise (white, pink, room)")),
+        }
+    }
+}
+
+/// `seconds` of `kind` noise at `gain` (sox `vol`, 1 = full scale), 16 kHz
+/// mono, from sox.
+///
+/// # Errors
+/// [`SynthError::Convert`] when sox is missing or fails.
+pub fn noise(kind: Noise, seconds: f64, gain: f64) -> Result<Vec<i16>, SynthError> {
+    let mut args: Vec<String> = ["-n", "-r", "16000", "-c", "1", "-b", "16", "-e", "signed-integer"]
+        .map(String::from)
+        .to_vec();
+    args.extend(["-t", "raw", "-", "synth", &format!("{seconds:.3}")].map(String::from));
+    match kind {
+        Noise::White => args.push("whitenoise".into()),
+        Noise::Pink => args.push("pinknoise".into()),
+        Noise::Room => args.extend(["brownnoise", "lowpass", "400"].map(String::from)),
+    }
+    args.extend(["vol".to_string(), format!("{gain}")]);
+    let out = Command::new("sox")
+        .args(&args)
+        .stdin(Stdio::null())
+        .output()
+        .map_err(|e| audio::AudioReadError::Sox {
+            path: PathBuf::from("(sox synth)"),
+            why: format!("cannot start sox ({e}); apt-get install sox"),
+        })?;
+    if !out.status.success() {
+        return Err(audio::AudioReadError::Sox {
+            path: PathBuf::from("(sox synth)"),
+            why: String::from_utf8_lossy(&out.stderr).trim().to_string(),
+        }
+        .into());
+    }
+    Ok(audio::samples_from_le_bytes(&out.stdout))
+}

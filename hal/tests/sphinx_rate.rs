@@ -1,0 +1,282 @@
+//! The Sphinx backend on synthesized speech (R9): every sentence of the
+//! paper grammar, spoken by espeak-ng with two voices at two speeds, is
+//! recognized to the right scaffolding act at least 95 % of the time, and
+//! out-of-grammar speech is rejected (`DidNotParse`), not forced onto a
+//! sentence. The rate per voice/speed goes to stderr and to
+//! `target/sphinx-rate.txt`.
+//!
+//! Needs `--features sphinx`, the model (apt-get install pocketsphinx-en-us)
+//! and espeak-ng + sox. Without them each test prints why and skips; with
+//! `SGE_REQUIRE_SPHINX=1` (CI) a missing prerequisite fails instead.
+#![cfg(feature = "sphinx")]
+
+use sge_hal::speech::grammar::{Grammar, Utterance as Parsed};
+use sge_hal::speech::sphinx::{recognize_spoken, SphinxModel, SphinxOptions, SphinxRecognizer};
+use sge_hal::speech::synth::{self, Voice};
+use sge_hal::speech::{Hypothesis, Recognizer};
+
+const VOICES: [&str; 2] = ["en-us", "en"];
+const SPEEDS: [u32; 2] = [140, 175];
+/// The target is 95 % right acts with the default rejection; measured
+/// 96.6 % (docs/speech.md). Runs vary by about a point (the decoder's running
+/// cepstral mean depends on which thread takes which sentence), so the
+/// assertion is a regression floor below the target and the report marks a
+/// run below it.
+const REQUIRED_RATE: f64 = 0.93;
+const TARGET_RATE: f64 = 0.95;
+/// Out-of-grammar phrases that were not used to tune the rejection
+/// (hal/examples/out_of_grammar.txt was): everyday speech, robot commands outside
+/// the grammar, and phrases that share the grammar's words.
+const HELD_OUT: [&str; 30] = [
+    "good morning everyone",
+    "Leo, bring me the red cup",
+    "the button on the left is broken",
+    "what are you doing",
+    "Leo, jump up and down",
+    "I need to go home now",
+    "can we try something different",
+    "Leo, turn off the lights",
+    "this is a very long sentence about nothing at all",
+    "do you want to play a game",
+    "Leo, count to ten",
+    "where is the bathroom",
+    "switch the channel please",
+    "the slider is stuck",
+    "Leo, how old are you",
+    "let me think about it",
+    "it was nice talking to you",
+    "I forgot my password again",
+    "Leo, say hello to my friend",
+    "pick up the yellow block",
+    "why is the sky blue",
+    "we should take a break",
+    "Leo, do a little dance",
+    "my phone is ringing",
+    "please repeat that",
+    "Leo, shake my hand",
+    "thank you very much",
+    "the green light means go",
+    "open the door for me",
+    "see you tomorrow",
+];
+/// Regression floor of the held-out rejection with the default thresholds
+/// (measured in docs/speech.md; the target is every phrase).
+const REQUIRED_REJECTION: f64 = 0.95;
+
+/// Appends a line to `target/sphinx-rate.txt`, prefixed with the run's time.
+fn append_report(text: &str) {
+    use std::io::Write;
+    let target = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../target");
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    if std::fs::create_dir_all(&target).is_ok() {
+        if let Ok(mut f) = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(target.join("sphinx-rate.txt"))
+        {
+            for line in text.lines() {
+                let _ = writeln!(f, "[unix {secs}] {line}");
+            }
+        }
+    }
+}
+
+/// The model, or `None` (after printing why) when a prerequisite is missing.
+fn prerequisites(test: &str) -> Option<SphinxModel> {
+    let missing = match (SphinxModel::locate(None), synth::available()) {
+        (Ok(m), Ok(())) => return Some(m),
+        (Err(e), _) => e.to_string(),
+        (_, Err(e)) => e,
+    };
+    if std::env::var_os("SGE_REQUIRE_SPHINX").is_some_and(|v| v == "1") {
+        panic!("{test}: SGE_REQUIRE_SPHINX=1 but {missing}");
+    }
+    eprintln!("SKIPPED {test}: {missing}");
+    None
+}
+
+fn threads() -> usize {
+    std::thread::available_parallelism()
+        .map_or(2, |n| n.get())
+        .clamp(1, 8)
+}
+
+/// Speaks and decodes every `(text, voice)` job on one decoder per thread.
+fn decode_all(model: &SphinxModel, jobs: &[(String, Voice)]) -> Vec<Hypothesis> {
+    recognize_spoken(
+        &Grammar::paper(),
+        model,
+        &SphinxOptions::default(),
+        jobs,
+        threads(),
+    )
+    .expect("speak and decode")
+}
+
+fn voices() -> Vec<Voice> {
+    VOICES
+        .iter()
+        .flat_map(|v| {
+            SPEEDS.iter().map(|&s| Voice {
+                name: v.to_string(),
+                speed: s,
+            })
+        })
+        .collect()
+}
+
+// R9: spoken sentences become the right scaffolding acts.
+#[test]
+fn every_sentence_spoken_is_recognized_to_its_act() {
+    let Some(model) = prerequisites("every_sentence_spoken_is_recognized_to_its_act") else {
+        return;
+    };
+    let grammar = Grammar::paper();
+    let sentences = grammar.sentences();
+    assert_eq!(sentences.len(), 162);
+    let mut jobs = Vec::new();
+    for v in voices() {
+        for s in &sentences {
+            jobs.push((s.text.clone(), v.clone()));
+        }
+    }
+    let started = std::time::Instant::now();
+    let hyps = decode_all(&model, &jobs);
+    let mut report = String::new();
+    let (mut ok_all, mut n_all) = (0usize, 0usize);
+    for (vi, v) in voices().iter().enumerate() {
+        let mut ok = 0;
+        for (si, s) in sentences.iter().enumerate() {
+            let h = &hyps[vi * sentences.len() + si];
+            let got = grammar.parse(&h.text).ok();
+            if got.as_ref() == Some(&s.utterance) {
+                ok += 1;
+            } else {
+                eprintln!(
+                    "  miss [{} {}]: {:?} heard as {:?} ({})",
+                    v.name,
+                    v.speed,
+                    s.text,
+                    h.text,
+                    got.as_ref().map_or("did not parse", Parsed::kind)
+                );
+            }
+        }
+        let line = format!(
+            "voice {:<6} speed {}: {ok}/{} = {:.1} %\n",
+            v.name,
+            v.speed,
+            sentences.len(),
+            100.0 * ok as f64 / sentences.len() as f64
+        );
+        eprint!("{line}");
+        report.push_str(&line);
+        ok_all += ok;
+        n_all += sentences.len();
+    }
+    let rate = ok_all as f64 / n_all as f64;
+    let total = format!(
+        "overall: {ok_all}/{n_all} = {:.1} % ({} decoder threads, {:.0} s){}\n",
+        100.0 * rate,
+        threads(),
+        started.elapsed().as_secs_f64(),
+        if rate >= TARGET_RATE {
+            ""
+        } else {
+            " -- BELOW THE 95 % TARGET"
+        }
+    );
+    eprint!("{total}");
+    report.push_str(&total);
+    append_report(&report);
+    assert!(
+        rate >= REQUIRED_RATE,
+        "recognition rate {:.1} % < the regression floor {:.0} %",
+        100.0 * rate,
+        100.0 * REQUIRED_RATE
+    );
+}
+
+// R9.1: speech outside the grammar is "did not parse", never a wrong act.
+#[test]
+fn out_of_grammar_speech_is_rejected() {
+    let Some(model) = prerequisites("out_of_grammar_speech_is_rejected") else {
+        return;
+    };
+    let grammar = Grammar::paper();
+    for p in HELD_OUT {
+        assert!(grammar.parse(p).is_err(), "{p:?} is in the grammar");
+    }
+    let mut jobs = Vec::new();
+    for v in voices() {
+        for p in HELD_OUT {
+            jobs.push((p.to_string(), v.clone()));
+        }
+    }
+    let hyps = decode_all(&model, &jobs);
+    let mut rejected = 0;
+    for ((text, v), h) in jobs.iter().zip(&hyps) {
+        let ok = grammar.parse(&h.text).is_err();
+        rejected += usize::from(ok);
+        eprintln!(
+            "  [{} {}] {text:?} -> {:?} (heard {:?}, margin {:?}, hidden speech {:?}){}",
+            v.name,
+            v.speed,
+            h.text,
+            h.words,
+            h.evidence.map(|e| e.margin()),
+            h.evidence.map(|e| e.hidden_speech()),
+            if ok { "" } else { "  WRONG ACT" }
+        );
+    }
+    let rate = rejected as f64 / jobs.len() as f64;
+    let line = format!(
+        "held-out out-of-grammar rejected: {rejected}/{} = {:.1} % (target 100 %)\n",
+        jobs.len(),
+        100.0 * rate
+    );
+    eprint!("{line}");
+    append_report(&line);
+    assert!(
+        rate >= REQUIRED_REJECTION,
+        "out-of-grammar rejection {:.1} % < the regression floor {:.0} %",
+        100.0 * rate,
+        100.0 * REQUIRED_REJECTION
+    );
+}
+
+// The stream path: the VAD cuts a recording of two sentences into two
+// utterances.
+#[test]
+fn a_stream_is_cut_into_utterances() {
+    let Some(model) = prerequisites("a_stream_is_cut_into_utterances") else {
+        return;
+    };
+    let grammar = Grammar::paper();
+    let v = Voice::default();
+    let silence = vec![0i16; 16_000];
+    let mut stream = silence.clone();
+    stream.extend(synth::say("Leo, try to press the button", &v).unwrap());
+    stream.extend(&silence);
+    stream.extend(synth::say("good job", &v).unwrap());
+    stream.extend(&silence);
+    let mut rec = SphinxRecognizer::new(&grammar, &model, &SphinxOptions::default()).unwrap();
+    let mut heard = Vec::new();
+    for chunk in stream.chunks(1024) {
+        rec.feed(chunk, &mut |h| heard.push(h)).unwrap();
+    }
+    rec.finish(&mut |h| heard.push(h)).unwrap();
+    let acts: Vec<_> = heard
+        .iter()
+        .filter(|h| !h.text.is_empty())
+        .map(|h| {
+            grammar
+                .parse(&h.text)
+                .map(|u| u.kind())
+                .unwrap_or("did not parse")
+        })
+        .collect();
+    assert_eq!(acts, vec!["action_suggestion", "feedback"], "{heard:?}");
+}

@@ -1,0 +1,175 @@
+//! What the core publishes besides commands: learner events, face cues,
+//! the belief state when it changed, the heartbeat; and the rate-limited
+//! warning when publishing fails.
+
+use sge_ipc::PublishError;
+use sge_learner::EventKind;
+use sge_types::learner::NO_TASK;
+use sge_types::{BeliefState, FaceCue, Heartbeat, LearnerEvent as WireEvent, LearnerEventKind};
+
+use super::Core;
+use crate::wire::{self, fit};
+
+impl Core {
+    pub(super) fn publish_failed(&mut self, topic: &str, e: &PublishError, now_ns: u64) {
+        self.counters.publish_errors += 1;
+        if let Some(s) = self.warn_publish.allow(now_ns) {
+            tracing::warn!(topic, error = %e, suppressed = s, "publish failed");
+        }
+    }
+
+    pub(super) fn publish_events(&mut self, now_ns: u64) {
+        let born = self.obs.newest_born_ns().max(1);
+        let mut events = std::mem::take(&mut self.event_buf);
+        events.extend(self.learner.drain_events());
+        if events.is_empty() {
+            self.event_buf = events;
+            return;
+        }
+        let (novelty, mastery) = self.learner.drives();
+        let task_count = self.learner.tasks().len() as u32;
+        for e in events.drain(..) {
+            let base = WireEvent {
+                at_ns: self.clock_ns(e.at),
+                novelty: novelty as f32,
+                mastery: mastery as f32,
+                task_count,
+                behavior: wire::behavior(self.behavior).into(),
+                ..WireEvent::EMPTY
+            };
+            let out = match &e.kind {
+                EventKind::Cue(cue) => {
+                    let face = FaceCue::new(
+                        wire::cue(cue.kind),
+                        cue.target.as_deref().map(fit).unwrap_or_default(),
+                        (cue.duration_s * 1000.0).clamp(0.0, u32::MAX as f64) as u32,
+                        self.clock_ns(cue.at),
+                    );
+                    match self.outputs.cue.send_copy(face, born) {
+                        Ok(_) | Err(PublishError::Notify { .. }) => self.counters.cues += 1,
+                        Err(err) => self.publish_failed("sge/face/cue", &err, now_ns),
+                    }
+                    None
+                }
+                EventKind::TaskCreated { task, label, .. } => {
+                    self.checkpoint_dirty = true;
+                    Some(WireEvent {
+                        kind: LearnerEventKind::TaskCreated.into(),
+                        task_id: task.0,
+                        label: label.as_deref().map(fit).unwrap_or_default(),
+                        ..base
+                    })
+                }
+                EventKind::TaskGeneralized { from, into, .. } => {
+                    self.checkpoint_dirty = true;
+                    Some(WireEvent {
+                        kind: LearnerEventKind::TaskGeneralized.into(),
+                        task_id: into.0,
+                        merged_from: [from[0].0, from[1].0],
+                        ..base
+                    })
+                }
+                EventKind::AttemptResult {
+                    task,
+                    success,
+                    confidence,
+                    ..
+                } => {
+                    self.checkpoint_dirty = true;
+                    Some(WireEvent {
+                        kind: LearnerEventKind::AttemptResult.into(),
+                        task_id: task.0,
+                        success: u8::from(*success),
+                        confidence: *confidence as f32,
+                        ..base
+                    })
+                }
+                EventKind::Drives { novelty, mastery } => Some(WireEvent {
+                    kind: LearnerEventKind::DriveValues.into(),
+                    novelty: *novelty as f32,
+                    mastery: *mastery as f32,
+                    ..base
+                }),
+                EventKind::BehaviorSelected { behavior, .. } => {
+                    self.behavior = Some(*behavior);
+                    Some(WireEvent {
+                        kind: LearnerEventKind::BehaviorSelected.into(),
+                        behavior: wire::behavior(Some(*behavior)).into(),
+                        task_id: wire::task_id(self.learner.executing()),
+                        ..base
+                    })
+                }
+                EventKind::TaskLabelled { task, label } => {
+                    self.checkpoint_dirty = true;
+                    Some(WireEvent {
+                        kind: LearnerEventKind::TaskLabelled.into(),
+                        task_id: task.0,
+                        label: fit(label),
+                        ..base
+                    })
+                }
+                EventKind::ActionCompleted { action, .. } => Some(WireEvent {
+                    kind: LearnerEventKind::ActionCompleted.into(),
+                    action: self
+                        .learner
+                        .actions()
+                        .get(*action)
+                        .map(|a| fit(&a.name))
+                        .unwrap_or_default(),
+                    task_id: self.learner.executing().map_or(NO_TASK, |t| t.0),
+                    ..base
+                }),
+                _ => None,
+            };
+            if let Some(ev) = out {
+                match self.outputs.event.send_copy(ev, born) {
+                    Ok(_) | Err(PublishError::Notify { .. }) => self.counters.events += 1,
+                    Err(err) => self.publish_failed("sge/learner/event", &err, now_ns),
+                }
+            }
+        }
+        self.event_buf = events;
+    }
+
+    pub(super) fn publish_belief_state(&mut self, now_ns: u64) {
+        // The learner interns its state by value (R1.4) and has just been
+        // advanced to now: an unchanged id means an unchanged snapshot, so
+        // the 8 KB snapshot is only built when there is something to send.
+        let state = self.learner.current_state();
+        if self.published_state == Some(state) {
+            return;
+        }
+        let t = self.learner_time(now_ns);
+        let born = self.obs.newest_born_ns().max(1);
+        // Built where it is sent: in the loaned shared memory, no copy.
+        let learner = &self.learner;
+        let mut stats = wire::SnapshotStats::default();
+        let sent = self
+            .outputs
+            .belief
+            .send_with(born, |out: &mut BeliefState| {
+                stats = wire::snapshot(learner, t, out);
+            });
+        self.counters.snapshot_overflow +=
+            u64::from(stats.beliefs_dropped) + u64::from(stats.percepts_dropped);
+        match sent {
+            Ok(_) | Err(PublishError::Notify { .. }) => {
+                self.counters.belief_states += 1;
+                self.published_state = Some(state);
+            }
+            Err(e) => self.publish_failed("sge/belief/state", &e, now_ns),
+        }
+    }
+
+    pub(super) fn beat(&mut self, now_ns: u64) {
+        let beat = Heartbeat::new(now_ns, self.heartbeat_seq);
+        match self.outputs.heartbeat.send_copy(beat, now_ns) {
+            Ok(_) | Err(PublishError::Notify { .. }) => {
+                self.heartbeat_seq += 1;
+                self.counters.heartbeats += 1;
+            }
+            Err(e) => self.publish_failed("sge/core/heartbeat", &e, now_ns),
+        }
+        self.next_heartbeat_ns = now_ns.saturating_add(self.heartbeat_period_ns);
+    }
+}

@@ -1,0 +1,34 @@
+//! Defect 4: stdin reading goes on after a non-UTF-8 byte, and a huge line
+//! is cut (and counted) before it is buffered whole.
+
+use std::io::{BufReader, Cursor};
+
+use sge_speech::{read_bounded_line, stdin_text, STDIN_LINE_MAX};
+
+#[test]
+fn bad_bytes_and_huge_lines_do_not_stop_the_reading() {
+    let mut input = Vec::new();
+    input.extend_from_slice(b"good job\n");
+    input.extend_from_slice(b"\xff\xfe not text\n");
+    input.extend(std::iter::repeat_n(b'a', 5_000_000));
+    input.extend_from_slice(b"\r\n");
+    input.extend_from_slice("caf\u{e9} ".repeat(200).as_bytes()); // cut mid-character
+    input.extend_from_slice(b"\n");
+    input.extend_from_slice(b"yes\r\nlast without newline");
+    // A small buffer: lines span many reads.
+    let mut r = BufReader::with_capacity(64, Cursor::new(input));
+    let mut lines = Vec::new();
+    while let Some(l) = read_bounded_line(&mut r, STDIN_LINE_MAX).unwrap() {
+        assert!(l.bytes.len() <= STDIN_LINE_MAX);
+        lines.push(l);
+    }
+    assert_eq!(lines.len(), 6);
+    assert_eq!(stdin_text(&lines[0]), Ok("good job"));
+    assert!(stdin_text(&lines[1]).is_err(), "not UTF-8: did-not-parse");
+    assert!(lines[2].cut && lines[2].bytes.iter().all(|&b| b == b'a'));
+    assert!(lines[3].cut);
+    let t = stdin_text(&lines[3]).unwrap();
+    assert!(t.starts_with("café") && t.len() <= STDIN_LINE_MAX);
+    assert_eq!(stdin_text(&lines[4]), Ok("yes"));
+    assert_eq!(stdin_text(&lines[5]), Ok("last without newline"));
+}

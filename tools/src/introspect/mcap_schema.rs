@@ -1,0 +1,305 @@
+//! What `sge record` writes into MCAP, besides the bytes: the schema of
+//! every raw channel (the registry entry of its topic, so a reader can check
+//! it decodes what it thinks), and the Foxglove views (`foxglove.RawImage`,
+//! `foxglove.FrameTransforms`, and a JSON mirror of every fixed-size topic)
+//! as JSON with JSON-Schema schemas, which Foxglove reads without a plugin
+//! or a code generator.
+//!
+//! A raw channel is named like its topic (`sge/mocap/frame`); its message
+//! encoding is [`RAW_ENCODING`] and each message is the sample's user
+//! header bytes followed by its payload bytes, exactly as they lay in
+//! shared memory. Its schema (encoding [`RAW_ENCODING`]) is the JSON
+//! [`raw_schema`].
+//!
+//! # Examples
+//!
+//! ```
+//! use sge_tools::introspect::mcap_schema::{raw_schema, check_raw_schema, base64};
+//! use sge_types::services;
+//!
+//! let info = services::topic(services::MOCAP_FRAME).unwrap();
+//! let (name, data) = raw_schema(info);
+//! assert_eq!(name, "sge::SampleHeader+sge::MocapFrame");
+//! assert_eq!(check_raw_schema(&data).unwrap().service, "sge/mocap/frame");
+//! assert!(check_raw_schema(br#"{"service":"sge/mocap/frame"}"#).is_err());
+//! assert_eq!(base64(b"hello"), "aGVsbG8=");
+//! ```
+
+use serde_json::{json, Value};
+use sge_types::services::{self, PayloadKind, TopicInfo};
+use sge_types::{CameraFrameHeader, MocapFrame};
+
+/// Message and schema encoding of the raw channels: `#[repr(C)]` bytes of
+/// the user header, then of the payload (layouts in docs/topics.md).
+pub const RAW_ENCODING: &str = "sge-repr-c";
+
+/// Suffix of the JSON mirror channel of a topic (`sge/belief/state/json`).
+pub const JSON_SUFFIX: &str = "/json";
+/// Suffix of the `foxglove.FrameTransforms` channel of the mocap topic.
+pub const TF_SUFFIX: &str = "/tf";
+/// Suffix of the `foxglove.RawImage` channel of a camera topic.
+pub const IMAGE_SUFFIX: &str = "/image";
+
+/// Why a recorded schema does not fit the registry.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum SchemaError {
+    /// Not JSON, or a field missing.
+    #[error("schema is not an sge raw schema: {0}")]
+    Malformed(String),
+    /// The topic is not in this build's registry.
+    #[error("topic {0:?} of the recording is not in this build's sge-types registry")]
+    UnknownTopic(String),
+    /// Another type, size or alignment.
+    #[error("topic {service}: recorded as {recorded}, this build has {ours} (recorded by another revision?)")]
+    Mismatch {
+        /// The topic.
+        service: String,
+        /// What the file says.
+        recorded: String,
+        /// What the registry says.
+        ours: String,
+    },
+}
+
+fn type_json(t: &services::TypeInfo) -> Value {
+    json!({"type_name": t.type_name, "size": t.size, "align": t.align})
+}
+
+fn registry_json(info: &TopicInfo) -> Value {
+    json!({
+        "service": info.service,
+        "payload_kind": match info.payload_kind { PayloadKind::Fixed => "fixed", PayloadKind::Slice => "slice" },
+        "payload": type_json(&info.payload),
+        "user_header": type_json(&info.user_header),
+    })
+}
+
+/// The schema of a topic's raw channel: its name and its data.
+pub fn raw_schema(info: &TopicInfo) -> (String, Vec<u8>) {
+    let mut v = registry_json(info);
+    v["message"] = json!("user header bytes, then payload bytes (docs/topics.md)");
+    (
+        format!("{}+{}", info.user_header.type_name, info.payload.type_name),
+        v.to_string().into_bytes(),
+    )
+}
+
+/// Checks a raw schema against this build's registry; returns the topic.
+///
+/// # Errors
+/// [`SchemaError`].
+pub fn check_raw_schema(data: &[u8]) -> Result<&'static TopicInfo, SchemaError> {
+    let v: Value =
+        serde_json::from_slice(data).map_err(|e| SchemaError::Malformed(e.to_string()))?;
+    let service = v["service"]
+        .as_str()
+        .ok_or_else(|| SchemaError::Malformed("no service".into()))?;
+    let info = services::topic(service).ok_or_else(|| SchemaError::UnknownTopic(service.into()))?;
+    let ours = registry_json(info);
+    for k in ["payload_kind", "payload", "user_header"] {
+        if v[k] != ours[k] {
+            return Err(SchemaError::Mismatch {
+                service: service.into(),
+                recorded: v[k].to_string(),
+                ours: ours[k].to_string(),
+            });
+        }
+    }
+    Ok(info)
+}
+
+/// A permissive JSON Schema for the JSON mirror of a registry type.
+pub fn json_mirror_schema(info: &TopicInfo) -> Vec<u8> {
+    json!({
+        "title": info.payload.type_name,
+        "description": format!("{} decoded by sge record (see docs/topics.md)", info.service),
+        "type": "object",
+        "properties": {"header": {"type": "object"}, "payload": {"type": "object"}}
+    })
+    .to_string()
+    .into_bytes()
+}
+
+fn time_schema() -> Value {
+    json!({"type": "object", "properties": {"sec": {"type": "integer", "minimum": 0},
+           "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999}}})
+}
+
+fn vec3_schema() -> Value {
+    json!({"type": "object", "properties": {"x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}}})
+}
+
+/// JSON Schema of `foxglove.RawImage` (the fields Foxglove's image panel reads).
+pub fn raw_image_schema() -> Vec<u8> {
+    json!({
+        "title": "foxglove.RawImage",
+        "description": "A raw image",
+        "type": "object",
+        "properties": {
+            "timestamp": time_schema(),
+            "frame_id": {"type": "string"},
+            "width": {"type": "integer", "minimum": 0},
+            "height": {"type": "integer", "minimum": 0},
+            "encoding": {"type": "string"},
+            "step": {"type": "integer", "minimum": 0},
+            "data": {"type": "string", "contentEncoding": "base64"}
+        }
+    })
+    .to_string()
+    .into_bytes()
+}
+
+/// JSON Schema of `foxglove.FrameTransforms`.
+pub fn frame_transforms_schema() -> Vec<u8> {
+    let quat = json!({"type": "object", "properties": {"x": {"type": "number"},
+        "y": {"type": "number"}, "z": {"type": "number"}, "w": {"type": "number"}}});
+    json!({
+        "title": "foxglove.FrameTransforms",
+        "description": "An array of FrameTransform messages",
+        "type": "object",
+        "properties": {"transforms": {"type": "array", "items": {
+            "title": "foxglove.FrameTransform",
+            "type": "object",
+            "properties": {
+                "timestamp": time_schema(),
+                "parent_frame_id": {"type": "string"},
+                "child_frame_id": {"type": "string"},
+                "translation": vec3_schema(),
+                "rotation": quat
+            }
+        }}}
+    })
+    .to_string()
+    .into_bytes()
+}
+
+fn stamp(ns: u64) -> Value {
+    json!({"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000})
+}
+
+/// A mocap frame as `foxglove.FrameTransforms`: every valid body a child of
+/// `world`, millimetres as metres, stamped `at_ns` (wall clock).
+pub fn frame_transforms(frame: &MocapFrame, at_ns: u64) -> Value {
+    let t: Vec<Value> = frame
+        .bodies()
+        .iter()
+        .filter(|b| b.is_valid())
+        .map(|b| {
+            let [x, y, z] = b.translation_mm;
+            let [qx, qy, qz, qw] = b.rotation_quat;
+            json!({"timestamp": stamp(at_ns), "parent_frame_id": "world",
+                   "child_frame_id": b.name.as_str(),
+                   "translation": {"x": x / 1000.0, "y": y / 1000.0, "z": z / 1000.0},
+                   "rotation": {"x": qx, "y": qy, "z": qz, "w": qw}})
+        })
+        .collect();
+    json!({ "transforms": t })
+}
+
+/// A camera frame as `foxglove.RawImage` (`rgb8`), or `None` if the pixel
+/// format is not packed RGB or the payload is shorter than the header says.
+pub fn raw_image(
+    h: &CameraFrameHeader,
+    pixels: &[u8],
+    frame_id: &str,
+    at_ns: u64,
+) -> Option<Value> {
+    if h.pixel_format != sge_types::camera::PIXEL_FORMAT_RGB3 {
+        return None;
+    }
+    let len = usize::try_from(h.frame_len()).ok()?;
+    if pixels.len() < len || (h.stride as u64) < h.width as u64 * 3 {
+        return None;
+    }
+    Some(
+        json!({"timestamp": stamp(at_ns), "frame_id": frame_id, "width": h.width,
+                "height": h.height, "encoding": "rgb8", "step": h.stride,
+                "data": base64(&pixels[..len])}),
+    )
+}
+
+/// Standard base64 with padding (RFC 4648), as JSON `bytes` fields use.
+pub fn base64(data: &[u8]) -> String {
+    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::with_capacity(data.len().div_ceil(3) * 4);
+    for c in data.chunks(3) {
+        let b = [c[0], *c.get(1).unwrap_or(&0), *c.get(2).unwrap_or(&0)];
+        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
+        for i in 0..4 {
+            if i <= c.len() {
+                out.push(A[(n >> (18 - 6 * i) & 63) as usize] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sge_types::{FixedStr, RigidBody};
+
+    #[test]
+    fn base64_matches_rfc4648_vectors() {
+        for (i, o) in [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foob", "Zm9vYg=="),
+            ("fooba", "Zm9vYmE="),
+            ("foobar", "Zm9vYmFy"),
+        ] {
+            assert_eq!(base64(i.as_bytes()), o);
+        }
+    }
+
+    #[test]
+    fn every_topic_schema_checks_and_a_changed_one_is_refused() {
+        for t in services::TOPICS {
+            let (_, data) = raw_schema(t);
+            assert_eq!(check_raw_schema(&data).unwrap().service, t.service);
+        }
+        let info = services::topic(services::BELIEF_STATE).unwrap();
+        let (_, data) = raw_schema(info);
+        let mut v: Value = serde_json::from_slice(&data).unwrap();
+        v["payload"]["size"] = json!(8);
+        let err = check_raw_schema(v.to_string().as_bytes()).unwrap_err();
+        assert!(matches!(err, SchemaError::Mismatch { .. }), "{err}");
+        v["service"] = json!("sge/gone");
+        assert!(matches!(
+            check_raw_schema(v.to_string().as_bytes()),
+            Err(SchemaError::UnknownTopic(_))
+        ));
+    }
+
+    #[test]
+    fn foxglove_views_carry_metres_and_pixels() {
+        let mut f = MocapFrame::new(3);
+        f.try_push(RigidBody::new(
+            FixedStr::new("box").unwrap(),
+            [1000.0, 0.0, 500.0],
+            [0.0, 0.0, 0.0, 1.0],
+            [0.0; 3],
+        ))
+        .unwrap();
+        let tf = frame_transforms(&f, 1_500_000_000);
+        assert_eq!(tf["transforms"][0]["child_frame_id"], "box");
+        assert_eq!(tf["transforms"][0]["translation"]["x"], 1.0);
+        assert_eq!(tf["transforms"][0]["timestamp"]["nsec"], 500_000_000);
+        let h = CameraFrameHeader {
+            width: 2,
+            height: 1,
+            stride: 6,
+            pixel_format: sge_types::camera::PIXEL_FORMAT_RGB3,
+            ..CameraFrameHeader::EMPTY
+        };
+        let img = raw_image(&h, &[1, 2, 3, 4, 5, 6], "camera", 0).unwrap();
+        assert_eq!(img["data"], "AQIDBAUG");
+        assert_eq!(img["encoding"], "rgb8");
+        // A header that claims more pixels than came is not an image.
+        assert!(raw_image(&h, &[1, 2, 3], "camera", 0).is_none());
+    }
+}
