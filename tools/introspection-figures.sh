@@ -5,19 +5,24 @@
 # 640x480 (10 Hz) and the Vicon at 100 Hz. Release build.
 #
 #   bash tools/introspection-figures.sh [SECONDS]   # default 60 s per recording
+#   SGE=target/release/sge bash tools/introspection-figures.sh   # no build
 #
 # Takes about 2 x SECONDS + 40 s. Prints one block of figures; the machine
 # and its load are printed with them.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 S=${1:-60}
-cargo build --release -q -p sge-tools --bin sge
-SGE=target/release/sge
+# SGE=path/to/sge uses that binary instead of building one.
+if [ -z "${SGE:-}" ]; then
+  cargo build --release -q -p sge-tools --bin sge
+  SGE=target/release/sge
+fi
 D=$(mktemp -d)
 P="sge_fig_$$_"
-trap 'kill "$RUN" 2>/dev/null || true; wait 2>/dev/null || true; rm -rf "$D"' EXIT
+RUN=""
+trap '[ -n "$RUN" ] && kill "$RUN" 2>/dev/null || true; wait 2>/dev/null || true; rm -rf "$D"' EXIT
 "$SGE" run --print-graph \
-  | sed 's|"--vicon-addr", "127.0.0.1:{vicon_port}"\]|"--vicon-addr", "127.0.0.1:{vicon_port}", "--width", "640", "--height", "480"]|' \
+  | sed 's|"--vicon-addr", "127.0.0.1:{vicon_port}"|"--vicon-addr", "127.0.0.1:{vicon_port}", "--width", "640", "--height", "480"|' \
   > "$D/graph.toml"
 grep -q -- '"--width", "640"' "$D/graph.toml" || { echo "the world's args changed: edit this script" >&2; exit 1; }
 "$SGE" run --graph "$D/graph.toml" --condition guide --seconds $((2 * S + 30)) --prefix "$P" \

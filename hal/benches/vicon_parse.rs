@@ -53,9 +53,16 @@ fn side_by_side() {
         black_box(rx.receive(black_box(&d), u64::from(i) * 1_000_000)).ok();
     }
     let rx_ns = start.elapsed().as_nanos() as f64 / f64::from(n);
-    println!("\nVicon ingest, {} B datagram, 4 objects, this run:", b.len());
+    println!(
+        "\nVicon ingest, {} B datagram, 4 objects, this run:",
+        b.len()
+    );
     println!("{:>20} {parse_ns:>8.1} ns  1.00×", "parse");
-    println!("{:>20} {rx_ns:>8.1} ns  {:.2}×", "receiver", rx_ns / parse_ns);
+    println!(
+        "{:>20} {rx_ns:>8.1} ns  {:.2}×",
+        "receiver",
+        rx_ns / parse_ns
+    );
 }
 
 fn main() {

@@ -104,6 +104,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let r = Rejection {
                 margin,
                 hidden_speech,
+                ..Rejection::default()
             };
             let rejects = |e: &Option<Evidence>| e.is_none_or(|e| e.rejects(&r));
             let right = rows

@@ -32,6 +32,8 @@
 //!   V4L2 camera with the `v4l` feature.
 //! - [`manipulator`]: the [`manipulator::Manipulator`] trait (execute / poll /
 //!   stop, non-blocking) and a timed reference implementation.
+//! - [`link`]: a robot controller (arm and face) over a documented
+//!   line-based TCP protocol with acknowledgements and deadlines.
 //! - [`face`]: the [`face::Face`] trait for transparency cues and the
 //!   simulated [`face::SimFace`] (counts, logs, holds expressions).
 //!
@@ -52,6 +54,7 @@
 
 pub mod camera;
 pub mod face;
+pub mod link;
 pub mod manipulator;
 pub mod puzzle_box;
 pub mod speech;

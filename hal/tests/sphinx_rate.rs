@@ -280,3 +280,125 @@ fn a_stream_is_cut_into_utterances() {
         .collect();
     assert_eq!(acts, vec!["action_suggestion", "feedback"], "{heard:?}");
 }
+
+/// The acts a stream gives: `samples` fed in `chunk`-sample chunks, then
+/// finished.
+fn stream_acts(
+    rec: &mut SphinxRecognizer,
+    samples: &[i16],
+    chunk: usize,
+) -> (Vec<Hypothesis>, Vec<Parsed>) {
+    let grammar = Grammar::paper();
+    let mut heard = Vec::new();
+    for c in samples.chunks(chunk) {
+        rec.feed(c, &mut |h| heard.push(h)).unwrap();
+    }
+    rec.finish(&mut |h| heard.push(h)).unwrap();
+    let acts = heard
+        .iter()
+        .filter_map(|h| grammar.parse(&h.text).ok())
+        .collect();
+    (heard, acts)
+}
+
+// Issue 14: PocketSphinx's streaming mode aborted (`acmod->n_feat_frame <=
+// acmod->n_feat_alloc`) on speech after ≥ 1.5 s of silence or quiet noise.
+// Now the detector cuts the stream and every utterance is decoded whole.
+#[test]
+fn speech_after_long_leading_silence_or_noise_is_recognized() {
+    let Some(model) = prerequisites("speech_after_long_leading_silence_or_noise_is_recognized")
+    else {
+        return;
+    };
+    let grammar = Grammar::paper();
+    let speech = synth::say("Leo, try to press the button", &Voice::default()).unwrap();
+    let expected = grammar.parse("Leo, try to press the button").unwrap();
+    for lead_s in [0.3, 1.5, 3.0, 10.0, 30.0] {
+        let n = (lead_s * 16_000.0) as usize;
+        let quiet = synth::noise(synth::Noise::White, lead_s + 1.0, 0.003).unwrap();
+        for (what, lead) in [("zeros", vec![0i16; n]), ("quiet noise", quiet[..n].to_vec())] {
+            let mut s = lead;
+            s.extend(&speech);
+            s.extend(vec![0i16; 16_000]);
+            // 2048-sample chunks (a pipe), and the whole recording at once
+            // (a fast pipe or a file), each on a new recognizer: a stream
+            // that starts with the lead, as when the service starts.
+            for chunk in [2048, s.len()] {
+                let mut rec =
+                    SphinxRecognizer::new(&grammar, &model, &SphinxOptions::default()).unwrap();
+                let (heard, acts) = stream_acts(&mut rec, &s, chunk);
+                assert_eq!(
+                    acts,
+                    vec![expected.clone()],
+                    "{lead_s} s of {what}, chunks of {chunk}: {heard:?}"
+                );
+            }
+            let mut rec =
+                SphinxRecognizer::new(&grammar, &model, &SphinxOptions::default()).unwrap();
+            let h = rec.recognize(&s).unwrap();
+            assert_eq!(grammar.parse(&h.text).ok(), Some(expected.clone()), "{h:?}");
+        }
+    }
+}
+
+// Issue 14 (R9.2: a false "no" punishes the learner): silence and steady
+// noise alone, 3–60 s, never become an act — in a stream nothing is passed
+// on at all, and a whole recording is "no speech".
+#[test]
+fn silence_and_steady_noise_are_never_acts() {
+    let Some(model) = prerequisites("silence_and_steady_noise_are_never_acts") else {
+        return;
+    };
+    let grammar = Grammar::paper();
+    let mut cases: Vec<(String, Vec<i16>)> = vec![
+        ("3 s of zeros".into(), vec![0; 48_000]),
+        ("60 s of zeros".into(), vec![0; 960_000]),
+    ];
+    for kind in [synth::Noise::White, synth::Noise::Pink, synth::Noise::Room] {
+        for (seconds, gain) in [(3.0, 0.3), (10.0, 0.003), (60.0, 0.05)] {
+            cases.push((
+                format!("{seconds} s of {} noise at vol {gain}", kind.name()),
+                synth::noise(kind, seconds, gain).unwrap(),
+            ));
+        }
+    }
+    for (what, samples) in &cases {
+        let mut rec = SphinxRecognizer::new(&grammar, &model, &SphinxOptions::default()).unwrap();
+        let (heard, acts) = stream_acts(&mut rec, samples, 4096);
+        assert!(heard.is_empty() && acts.is_empty(), "{what}: {heard:?}");
+        let h = rec.recognize(samples).unwrap();
+        assert!(grammar.parse(&h.text).is_err(), "{what}: {h:?}");
+    }
+}
+
+// Issue 14: the hidden-speech measure read 0.00 for every utterance after
+// the first in a stream. Each utterance is now measured on its own samples:
+// the same evidence as recognizing that utterance alone.
+#[test]
+fn hidden_speech_is_measured_for_every_utterance_of_a_stream() {
+    let Some(model) = prerequisites("hidden_speech_is_measured_for_every_utterance_of_a_stream")
+    else {
+        return;
+    };
+    let grammar = Grammar::paper();
+    let v = Voice::default();
+    let long = synth::say("this is a very long sentence about nothing at all", &v).unwrap();
+    let mut stream = vec![0i16; 8_000];
+    for _ in 0..3 {
+        stream.extend(&long);
+        stream.extend(vec![0i16; 16_000]);
+    }
+    let mut rec = SphinxRecognizer::new(&grammar, &model, &SphinxOptions::default()).unwrap();
+    let (heard, acts) = stream_acts(&mut rec, &stream, 2048);
+    assert!(acts.is_empty(), "{heard:?}");
+    assert_eq!(heard.len(), 3, "{heard:?}");
+    let hidden: Vec<f64> = heard
+        .iter()
+        .map(|h| h.evidence.map_or(0.0, |e| e.hidden_speech()))
+        .collect();
+    // Measured for each (it read 0.00 after the first), and alike for the
+    // same phrase (the segments' edges differ by a few frames).
+    for h in &hidden {
+        assert!(*h > 0.05 && (h - hidden[0]).abs() < 0.15, "{hidden:?}");
+    }
+}

@@ -28,7 +28,12 @@ fn readings(objects: usize) -> Vec<PerceptReading<'static>> {
     let mut out = Vec::new();
     for (i, name) in OBJECTS.iter().cycle().take(objects).enumerate() {
         let loc = Some([i as f64 * 150.0, 0.0, 30.0]);
-        for (percept, value) in [("toy", "box"), ("type", *name), ("state", "off"), ("color", "red")] {
+        for (percept, value) in [
+            ("toy", "box"),
+            ("type", *name),
+            ("state", "off"),
+            ("color", "red"),
+        ] {
             out.push(PerceptReading {
                 source: name,
                 location_mm: loc,
@@ -111,12 +116,14 @@ fn side_by_side() {
         t += 0.01;
         black_box(s16.update(&mut v16, t, &r16));
     });
+    // The snapshot is taken where s16's beliefs are fresh.
+    let t16 = t;
     let u32_ = ns_per(|| {
         t += 0.01;
         black_box(s32.update(&mut v32, t, &r32));
     });
     let snap = ns_per(|| {
-        black_box(s16.snapshot(t));
+        black_box(s16.snapshot(t16));
     });
     let mut l = warm_learner(&r16);
     let perceive = ns_per(|| {

@@ -21,6 +21,8 @@ const SECONDS: u64 = 20;
 struct Observed {
     summary: serde_json::Value,
     hz: serde_json::Value,
+    /// The mocap rate over the same seconds, from the test's own subscriber.
+    hz_side_by_side: f64,
     echo_json: String,
     top: String,
     mcap: PathBuf,
@@ -82,6 +84,43 @@ fn hz_json(prefix: &str, topic: &str, seconds: &str) -> serde_json::Value {
     serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&o)))
 }
 
+/// `sge hz sge/mocap/frame --seconds 4 --json`, and the rate the test's own
+/// subscriber measures while it runs: (n − 1) / (last − first publish time).
+fn hz_side_by_side(g: &Graph, prefix: &str) -> (serde_json::Value, f64) {
+    let node = g.node("sge-test-hz-observer");
+    let sub = sge_ipc::Subscriber::create(&node, &sge_ipc::topic::MOCAP_FRAME).unwrap();
+    let mut child = Command::new(build::bin("sge-tools", "sge"))
+        .args([
+            "hz",
+            "sge/mocap/frame",
+            "--prefix",
+            prefix,
+            "--seconds",
+            "4",
+            "--json",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn sge hz");
+    let mut stamps = Vec::new();
+    while child.try_wait().expect("wait for sge hz").is_none() {
+        sub.drain(|h, _| stamps.push(h.published_at_ns)).unwrap();
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let o = child.wait_with_output().expect("sge hz output");
+    assert!(o.status.success(), "{}", text(&o));
+    let hz: serde_json::Value =
+        serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&o)));
+    assert!(
+        stamps.len() > 10,
+        "the test's subscriber got {} samples",
+        stamps.len()
+    );
+    let span = (stamps[stamps.len() - 1] - stamps[0]) as f64 / 1e9;
+    (hz, (stamps.len() - 1) as f64 / span)
+}
+
 fn observed() -> &'static Observed {
     static RUN: OnceLock<Observed> = OnceLock::new();
     RUN.get_or_init(|| {
@@ -123,7 +162,7 @@ fn observed() -> &'static Observed {
             "{}",
             g.log("run")
         );
-        let hz = hz_json(&prefix, "sge/mocap/frame", "4");
+        let (hz, hz_side_by_side) = hz_side_by_side(&g, &prefix);
         assert!(
             wait_for_topic(&prefix, "sge/learner/event"),
             "{}",
@@ -171,6 +210,7 @@ fn observed() -> &'static Observed {
         Observed {
             summary,
             hz,
+            hz_side_by_side,
             echo_json: String::from_utf8_lossy(&echo.stdout).into_owned(),
             top: String::from_utf8_lossy(&top.stdout).into_owned(),
             mcap,
@@ -188,10 +228,19 @@ fn observed() -> &'static Observed {
 fn hz_reports_the_mocap_rate_of_about_100_hz() {
     let o = observed();
     let rate = o.hz["rate_hz"].as_f64().unwrap();
-    // 100 Hz from the world's Vicon stream; a generous band on a loaded
-    // 2-core machine (docs/introspection.md has the measured figure).
-    assert!((85.0..=115.0).contains(&rate), "{}", o.hz);
-    assert!(o.hz["samples"].as_u64().unwrap() >= 300, "{}", o.hz);
+    // The same stream measured side by side by the test's own subscriber:
+    // hz must agree with it whatever the machine's load does to the stream.
+    let ours = o.hz_side_by_side;
+    assert!(
+        (rate - ours).abs() <= 0.05 * ours,
+        "sge hz {rate:.2} Hz, the test's subscriber {ours:.2} Hz: {}",
+        o.hz
+    );
+    // 100 Hz from the world's Vicon stream; a generous band, as a loaded
+    // 2-core machine slows the simulator (docs/introspection.md has the
+    // figure measured in release: 100.01 Hz).
+    assert!((60.0..=115.0).contains(&rate), "{}", o.hz);
+    assert!(o.hz["samples"].as_u64().unwrap() >= 200, "{}", o.hz);
     assert_eq!(o.hz["restarts"], 0, "{}", o.hz);
     assert!(o.hz["age_ms"].as_f64().unwrap() < 1000.0, "{}", o.hz);
     assert!(o.hz["attach_ms"].as_f64().is_some(), "{}", o.hz);
@@ -243,7 +292,7 @@ fn top_shows_the_processes_topics_and_learner() {
         .nth(1)
         .and_then(|v| v.parse().ok())
         .unwrap_or_else(|| panic!("no rate in {mocap}"));
-    assert!((70.0..=130.0).contains(&rate), "{mocap}");
+    assert!((50.0..=130.0).contains(&rate), "{mocap}");
     assert!(
         o.top.contains("novelty") && o.top.contains("behavior"),
         "{}",

@@ -129,6 +129,10 @@ pub struct EvalArgs {
     /// Skip the silence/noise-alone trials.
     #[arg(long)]
     pub no_noise_trials: bool,
+    /// Also print the rates over a grid of rejection thresholds (the
+    /// trials re-judged from their measures: for tuning).
+    #[arg(long)]
+    pub sweep: bool,
     /// Write the whole report (every trial) as JSON here.
     #[arg(long, value_name = "PATH")]
     pub json: Option<PathBuf>,
@@ -355,12 +359,52 @@ fn eval(args: &EvalArgs) -> Result<()> {
         eprintln!("  ACT FROM NOISE: {} -> {:?}", t.text, t.acts);
     }
     print!("{}", report.tables());
+    if args.sweep {
+        print_sweep(&grammar, &report);
+    }
     if let Some(path) = &args.json {
         std::fs::write(path, serde_json::to_string_pretty(&report)?)
             .with_context(|| format!("cannot write {}", path.display()))?;
         eprintln!("wrote {}", path.display());
     }
     Ok(())
+}
+
+#[cfg(feature = "sphinx")]
+fn print_sweep(grammar: &Grammar, report: &sge_hal::speech::sphinx::eval::EvalReport) {
+    use sge_hal::speech::sphinx::eval::rejudge;
+    use sge_hal::speech::Rejection;
+    println!("\n| margin | hidden | word margin | right acts | near misses rejected | noise without act |");
+    println!("|---|---|---|---|---|---|");
+    let [a, b, c] = rejudge(grammar, report, None);
+    println!(
+        "| off | off | off | {:.1} % | {:.1} % | {:.1} % |",
+        100.0 * a.rate(),
+        100.0 * b.rate(),
+        100.0 * c.rate()
+    );
+    for margin in [7.0, 9.0, 12.0, 1e9] {
+        for hidden in [0.2, 0.3, 1.0] {
+            for word_margin in [20.0, 25.0, 30.0, 35.0, 40.0, 50.0, 1e9] {
+                let r = Rejection {
+                    margin,
+                    hidden_speech: hidden,
+                    word_margin,
+                };
+                let [a, b, c] = rejudge(grammar, report, Some(&r));
+                let f = |x: f64| if x >= 1e9 { "off".to_string() } else { format!("{x}") };
+                println!(
+                    "| {} | {} | {} | {:.1} % | {:.1} % | {:.1} % |",
+                    f(margin),
+                    f(hidden),
+                    f(word_margin),
+                    100.0 * a.rate(),
+                    100.0 * b.rate(),
+                    100.0 * c.rate()
+                );
+            }
+        }
+    }
 }
 
 #[cfg(not(feature = "sphinx"))]

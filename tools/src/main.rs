@@ -44,6 +44,8 @@ enum Command {
     Graph(sge_tools::run::cli::GraphArgs),
     /// Mock sensor publishers with one misbehaviour each (docs/ingest.md; tools/src/mock.rs).
     Mock(sge_tools::mock::MockArgs),
+    /// Fault injection into a running GUIDE graph, and the checks (docs/faults.md; tools/src/chaos.rs).
+    Chaos(sge_tools::chaos::ChaosArgs),
     /// Vicon diagnostics: `sge vicon listen` (tools/src/diag_vicon.rs).
     Vicon(sge_tools::diag_vicon::ViconCli),
     /// Camera diagnostics: `sge camera probe` (tools/src/diag_camera.rs).
@@ -60,6 +62,10 @@ enum Command {
     Record(sge_tools::introspect::record::RecordArgs),
     /// Publish an MCAP recording into a live graph (tools/src/introspect/replay.rs).
     Replay(sge_tools::introspect::replay::ReplayArgs),
+    /// Check what a graph needs before a run: devices, limits, checkpoint folder (docs/deploy.md).
+    Doctor(sge_tools::deploy::doctor::DoctorArgs),
+    /// Write a systemd unit for `sge run --graph robot` (docs/deploy.md).
+    InstallService(sge_tools::deploy::install::InstallArgs),
     /// Latency, memory and CPU benchmarks next to raw iceoryx2 (tools/src/bench/).
     Bench(sge_tools::bench::BenchArgs),
     /// The subscriber process of `sge bench` (internal).
@@ -155,7 +161,18 @@ fn main() -> Result<()> {
                 std::process::exit(1);
             }
         }
+        Command::Doctor(args) => {
+            if !sge_tools::deploy::doctor::command(&args)? {
+                std::process::exit(1);
+            }
+        }
+        Command::InstallService(args) => sge_tools::deploy::install::command(&args)?,
         Command::Mock(args) => sge_tools::mock::command(&args)?,
+        Command::Chaos(args) => {
+            if !sge_tools::chaos::command(&args)? {
+                std::process::exit(1);
+            }
+        }
         Command::Bench(args) => sge_tools::bench::command(&args)?,
         Command::BenchPeer(args) => sge_tools::bench::peer(&args)?,
         Command::Echo(args) => {
@@ -321,4 +338,3 @@ fn teacher_style() -> impl clap::builder::TypedValueParser<Value = TeacherStyle>
     clap::builder::PossibleValuesParser::new(TeacherStyle::names())
         .try_map(|name| name.parse::<TeacherStyle>())
 }
-

@@ -132,7 +132,7 @@ impl Hypothesis {
 
 /// The two searches' results over one utterance, from which the rejection
 /// measures are computed (the `sphinx` module's docs, "Rejection").
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Evidence {
     /// The grammar search's path score.
     pub grammar_score: i32,
@@ -144,6 +144,10 @@ pub struct Evidence {
     pub speech_frames: u32,
     /// Of those, frames the grammar search labels as silence.
     pub hidden_frames: u32,
+    /// The largest per-word margin: over one word's frames, how much better
+    /// the phone loop's acoustic score is than the word's, per frame (words
+    /// of at least 8 frames; 0 without any).
+    pub worst_word_margin: f64,
 }
 
 impl Evidence {
@@ -161,14 +165,17 @@ impl Evidence {
 
     /// Whether `rejection` rejects this utterance.
     pub fn rejects(&self, rejection: &Rejection) -> bool {
-        self.margin() > rejection.margin || self.hidden_speech() > rejection.hidden_speech
+        self.margin() > rejection.margin
+            || self.hidden_speech() > rejection.hidden_speech
+            || self.worst_word_margin > rejection.word_margin
     }
 
     /// The confidence (see [`Hypothesis::confidence`]).
     pub fn confidence(&self, rejection: &Rejection) -> f32 {
         let by_margin = 1.0 - self.margin() / (2.0 * rejection.margin);
         let by_hidden = 1.0 - self.hidden_speech() / (2.0 * rejection.hidden_speech);
-        by_margin.min(by_hidden).clamp(0.0, 1.0) as f32
+        let by_word = 1.0 - self.worst_word_margin / (2.0 * rejection.word_margin);
+        by_margin.min(by_hidden).min(by_word).clamp(0.0, 1.0) as f32
     }
 }
 

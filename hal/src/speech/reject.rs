@@ -23,6 +23,10 @@ pub const DEFAULT_REJECT_MARGIN: f64 = 9.0;
 /// espeak-ng speech, docs/speech.md).
 pub const DEFAULT_REJECT_HIDDEN: f64 = 0.3;
 
+/// The default per-word margin threshold (`--reject-word-margin`; tuned on
+/// espeak-ng speech with `sge speech eval`, docs/speech.md).
+pub const DEFAULT_REJECT_WORD_MARGIN: f64 = 1000.0;
+
 /// The rejection thresholds (see [`Evidence`](super::Evidence) and the
 /// `sphinx` module's docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -33,6 +37,10 @@ pub struct Rejection {
     /// Reject when more than this fraction of the phone loop's speech frames
     /// are silence to the grammar search (0..=1).
     pub hidden_speech: f64,
+    /// Reject when, over the frames of one word of the grammar's path, the
+    /// phone loop's acoustic score beats the word's by more than this per
+    /// frame ([`Evidence::worst_word_margin`](super::Evidence::worst_word_margin)).
+    pub word_margin: f64,
 }
 
 impl Default for Rejection {
@@ -40,6 +48,7 @@ impl Default for Rejection {
         Rejection {
             margin: DEFAULT_REJECT_MARGIN,
             hidden_speech: DEFAULT_REJECT_HIDDEN,
+            word_margin: DEFAULT_REJECT_WORD_MARGIN,
         }
     }
 }
@@ -75,6 +84,12 @@ pub struct RejectArgs {
         arg(long, default_value_t = DEFAULT_REJECT_HIDDEN, value_parser = parse_fraction)
     )]
     pub reject_hidden: f64,
+    /// Sphinx rejection threshold: the per-frame acoustic advantage of the
+    /// free phone search over the grammar on its worst word above which
+    /// speech is "did not parse" (catches one wrong word: "press the lever"
+    /// forced onto "press the button"; docs/speech.md).
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = DEFAULT_REJECT_WORD_MARGIN))]
+    pub reject_word_margin: f64,
     /// Sphinx: no rejection (every sound is forced onto a sentence).
     #[cfg_attr(feature = "clap", arg(long))]
     pub no_reject: bool,
@@ -86,6 +101,7 @@ impl Default for RejectArgs {
         RejectArgs {
             reject_margin: DEFAULT_REJECT_MARGIN,
             reject_hidden: DEFAULT_REJECT_HIDDEN,
+            reject_word_margin: DEFAULT_REJECT_WORD_MARGIN,
             no_reject: false,
         }
     }
@@ -97,6 +113,7 @@ impl RejectArgs {
         (!self.no_reject).then_some(Rejection {
             margin: self.reject_margin,
             hidden_speech: self.reject_hidden,
+            word_margin: self.reject_word_margin,
         })
     }
 }

@@ -86,7 +86,7 @@ impl Default for VadConfig {
             band_db: 9.0,
             min_bands: 2,
             abs_db: -65.0,
-            floor_window: 200,
+            floor_window: 100,
             hangover: 50,
             pre_roll: 20,
             min_active: 15,

@@ -12,13 +12,12 @@
 
 use std::time::Instant;
 
-use criterion::{black_box, criterion_group, BatchSize, Criterion};
+use criterion::{black_box, criterion_group, Criterion};
 use sge_core::{Core, CoreOptions, Inputs};
 use sge_ipc::{topic, Publisher, TestPrefix};
 use sge_types::{CameraDetections, Detection, FixedStr, MocapFrame, RigidBody, SoundLevel};
 
 struct Rig {
-    _prefix: TestPrefix,
     inputs: Inputs,
     core: Core,
     mocap: Publisher<MocapFrame>,
@@ -27,6 +26,8 @@ struct Rig {
     frame: MocapFrame,
     detections: CameraDetections,
     now: u64,
+    // Last: the prefix's files are removed after the ports are gone.
+    _prefix: TestPrefix,
 }
 
 impl Rig {
@@ -36,10 +37,20 @@ impl Rig {
         let inputs = Inputs::create_polling(&node).expect("inputs");
         let core = Core::new(&node, CoreOptions::paper_box().expect("box")).expect("core");
         let mut frame = MocapFrame::new(1);
-        for (name, x, y) in [("button", -200.0, 0.0), ("switch", -70.0, 0.0), ("slider", 30.0, 0.0), ("lid", 0.0, 150.0)] {
+        for (name, x, y) in [
+            ("button", -200.0, 0.0),
+            ("switch", -70.0, 0.0),
+            ("slider", 30.0, 0.0),
+            ("lid", 0.0, 150.0),
+        ] {
             let name = FixedStr::new(name).expect("name");
             frame
-                .try_push(RigidBody::new(name, [x, y, 30.0], [0.0, 0.0, 0.0, 1.0], [0.0; 3]))
+                .try_push(RigidBody::new(
+                    name,
+                    [x, y, 30.0],
+                    [0.0, 0.0, 0.0, 1.0],
+                    [0.0; 3],
+                ))
                 .expect("capacity");
         }
         let mut detections = CameraDetections::new(1);
@@ -75,7 +86,9 @@ impl Rig {
         let now = self.now;
         let _ = self.mocap.send_copy(self.frame, now);
         let _ = self.dets.send_copy(self.detections, now);
-        let _ = self.sound.send_copy(SoundLevel::new(-90.0, false, now), now);
+        let _ = self
+            .sound
+            .send_copy(SoundLevel::new(-90.0, false, now), now);
     }
 
     fn step(&mut self) {
@@ -91,9 +104,21 @@ impl Rig {
 fn bench(c: &mut Criterion) {
     let mut rig = Rig::new();
     c.bench_function("core_step/one_sample_each", |b| {
-        b.iter_batched_ref(|| rig.publish(), |_| black_box(rig.step()), BatchSize::SmallInput)
+        // Only the step is timed; the three publishes before it are not.
+        b.iter_custom(|iters| {
+            let mut total = std::time::Duration::ZERO;
+            for _ in 0..iters {
+                rig.publish();
+                let t = Instant::now();
+                rig.step();
+                total += t.elapsed();
+            }
+            total
+        })
     });
-    c.bench_function("core_step/nothing_waiting", |b| b.iter(|| black_box(rig.tick())));
+    c.bench_function("core_step/nothing_waiting", |b| {
+        b.iter(|| black_box(rig.tick()))
+    });
 }
 
 criterion_group!(benches, bench);
@@ -116,7 +141,11 @@ fn side_by_side() {
     let loaded = loaded as f64 / f64::from(n);
     println!("\nCore::step, this run:");
     println!("{:>28} {empty:>9.1} ns  1.00×", "nothing waiting");
-    println!("{:>28} {loaded:>9.1} ns  {:.2}×", "one sample of each sensor", loaded / empty);
+    println!(
+        "{:>28} {loaded:>9.1} ns  {:.2}×",
+        "one sample of each sensor",
+        loaded / empty
+    );
 }
 
 fn main() {

@@ -206,8 +206,14 @@ fn check(w: &Window) {
     assert_eq!(w.perceptions, 300, "every step perceived: {w:?}");
     // The heartbeat alone is 30 samples in 3 s: both kinds of step occur.
     assert!(w.samples >= 30 && w.quiet_steps >= 200, "{w:?}");
-    assert_eq!(w.quiet_allocs, 0, "allocations in steps that publish nothing: {w:?}");
-    assert_eq!(w.excess_allocs, 0, "allocations beyond iceoryx2's one per sample: {w:?}");
+    assert_eq!(
+        w.quiet_allocs, 0,
+        "allocations in steps that publish nothing: {w:?}"
+    );
+    assert_eq!(
+        w.excess_allocs, 0,
+        "allocations beyond iceoryx2's one per sample: {w:?}"
+    );
 }
 
 #[test]
@@ -215,7 +221,9 @@ fn the_counter_sees_an_allocation() {
     // The allocator counts on this thread: a test that cannot fail is no test.
     let n = allocations_in(|| drop(std::hint::black_box(vec![1u8; 64])));
     assert_eq!(n, 1);
-    let other = std::thread::spawn(|| allocations_in(|| {})).join().expect("thread");
+    let other = std::thread::spawn(|| allocations_in(|| {}))
+        .join()
+        .expect("thread");
     assert_eq!(other, 0);
 }
 

@@ -83,6 +83,7 @@ pub mod clock;
 pub mod frame;
 pub mod prefix;
 pub mod pubsub;
+pub mod realtime;
 pub mod service;
 pub mod topic;
 

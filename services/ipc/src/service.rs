@@ -165,7 +165,8 @@ pub fn open_node(name: &str, prefix_arg: Option<&str>) -> Result<(Prefix, IpcNod
 /// Installs the logging of a service binary: a `tracing` fmt subscriber
 /// with the `RUST_LOG` filter (default `info`) writing to stderr. Call once,
 /// first thing in `main`; a second call (or another subscriber already
-/// installed) leaves the first in place.
+/// installed) leaves the first in place. With `SGE_MLOCKALL=1` it then
+/// locks the process's memory, or exits with the reason (code 78).
 ///
 /// Each event is written with one `write` while holding the stderr lock
 /// (std's `Stderr` is a reentrant mutex): keep per-sample logging at debug
@@ -180,6 +181,16 @@ pub fn init_tracing(service_name: &str) {
         .is_ok();
     if installed {
         tracing::debug!(service = service_name, "logging to stderr");
+    }
+    // The graph's `mlockall = true` (crate::realtime): never a silent no-op.
+    match crate::realtime::apply_mlockall_from_env() {
+        Ok(true) => tracing::info!(service = service_name, "memory locked (mlockall)"),
+        Ok(false) => {}
+        Err(e) => {
+            tracing::error!(service = service_name, "{e}");
+            eprintln!("{service_name}: {e}");
+            std::process::exit(78); // EX_CONFIG
+        }
     }
 }
 

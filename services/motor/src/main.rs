@@ -33,6 +33,11 @@ struct Args {
     /// `source_id` of every published header.
     #[arg(long, default_value_t = 0)]
     source_id: u32,
+    /// The arm and face: `sim` (the world simulator over IPC) or
+    /// `tcp:HOST:PORT`, a robot controller speaking the sge-link protocol
+    /// (sge_hal::link, docs/deploy.md).
+    #[arg(long, default_value = "sim")]
+    driver: String,
 }
 
 fn main() -> anyhow::Result<()> {
@@ -51,6 +56,31 @@ fn main() -> anyhow::Result<()> {
     }
     let node = sge_ipc::node("sge-motor", &cfg)?;
     let inputs = MotorInputs::create(&node)?;
+    let stop = sge_ipc::Stop::new();
+    let (heartbeat, poll) = (
+        Duration::from_millis(args.heartbeat_timeout_ms),
+        Duration::from_millis(args.poll_ms.max(1)),
+    );
+    if let Some(addr) = args.driver.strip_prefix("tcp:") {
+        use sge_hal::link::{resolve, LinkConfig, LinkFace, LinkManipulator};
+        let cfg = LinkConfig::new(
+            resolve(addr)?,
+            spec.actions().iter().map(|a| a.name.clone()),
+        );
+        let (arm, face) = (
+            LinkManipulator::connect(cfg.clone())?,
+            LinkFace::connect(cfg)?,
+        );
+        tracing::info!(controller = arm.controller_name(), %addr, "sge-motor running (sge-link)");
+        let motor = Motor::new(&node, arm, face, heartbeat, args.source_id)?;
+        run(motor, &inputs, &[], poll, &stop)?;
+        return Ok(());
+    }
+    anyhow::ensure!(
+        args.driver == "sim",
+        "--driver {:?}: use sim or tcp:HOST:PORT",
+        args.driver
+    );
     let arm = SimManipulator::new(&node, spec.actions().iter().map(|a| a.name.clone()))?;
     let done = arm.done_subscriber();
     let motor = Motor::new(
@@ -61,7 +91,6 @@ fn main() -> anyhow::Result<()> {
         args.source_id,
     )?;
     tracing::info!(actions = spec.actions().len(), "sge-motor running");
-    let stop = sge_ipc::Stop::new();
     run(
         motor,
         &inputs,

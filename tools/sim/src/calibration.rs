@@ -53,7 +53,13 @@ pub fn variants(base: &ExperimentSpec) -> Vec<Variant> {
         });
     }
     for (name, nudge) in [
-        ("nudges off", Nudge { probability: 0.0, ..Nudge::default() }),
+        (
+            "nudges off",
+            Nudge {
+                probability: 0.0,
+                ..Nudge::default()
+            },
+        ),
         ("nudges 0.006 per action", Nudge::default()),
     ] {
         out.push(Variant {
@@ -89,7 +95,12 @@ pub fn calibration_table(
         let runs = run_sweep(&v.spec, seeds, tick)?;
         let s = summarize_sweep(&v.spec, &runs);
         if header.len() == 2 {
-            header.extend(s.pooled.iter().filter(|r| r.def.scored).map(|r| r.def.name.clone()));
+            header.extend(
+                s.pooled
+                    .iter()
+                    .filter(|r| r.def.scored)
+                    .map(|r| r.def.name.clone()),
+            );
         }
         let mut row = vec![v.name, format!("{}/{}", s.all_pass, seeds.len())];
         row.extend(s.pooled.iter().filter(|r| r.def.scored).map(|r| {

@@ -43,14 +43,26 @@ pub fn mean_sd(v: &[f64]) -> String {
 /// A measure some sessions have no value for shows how many had one.
 pub fn condition_row(name: &str, r: &[SessionResult], _goals: &[String]) -> Vec<String> {
     let col = |i: usize| {
-        let v: Vec<f64> = r.iter().filter_map(|s| s.measures.get(i).copied().flatten()).collect();
+        let v: Vec<f64> = r
+            .iter()
+            .filter_map(|s| s.measures.get(i).copied().flatten())
+            .collect();
         if v.len() == r.len() {
             mean_sd(&v)
         } else {
             format!("{} n={}", mean_sd(&v), v.len())
         }
     };
-    vec![name.into(), col(0), col(1), col(2), col(3), col(6), col(4), col(5)]
+    vec![
+        name.into(),
+        col(0),
+        col(1),
+        col(2),
+        col(3),
+        col(6),
+        col(4),
+        col(5),
+    ]
 }
 
 /// The header matching [`condition_row`], named after the measured goals.

@@ -178,7 +178,8 @@ pub fn cohen_d(a: &[f64], b: &[f64]) -> Option<EffectSize> {
     }
     let (sa, sb) = (summarize(a), summarize(b));
     let (na, nb) = (sa.n as f64, sb.n as f64);
-    let pooled = (((na - 1.0) * sa.sd * sa.sd + (nb - 1.0) * sb.sd * sb.sd) / (na + nb - 2.0)).sqrt();
+    let pooled =
+        (((na - 1.0) * sa.sd * sa.sd + (nb - 1.0) * sb.sd * sb.sd) / (na + nb - 2.0)).sqrt();
     if pooled == 0.0 || !pooled.is_finite() {
         return None;
     }

@@ -150,7 +150,13 @@ pub struct GeneralizationUse {
 /// Counts generalizations and nudges in `r`.
 pub fn generalization_use(r: &[SessionResult]) -> GeneralizationUse {
     let n = r.len().max(1) as f64;
-    let gens = |s: &SessionResult| s.log.tasks.iter().filter(|t| t.kind == "generalized").count();
+    let gens = |s: &SessionResult| {
+        s.log
+            .tasks
+            .iter()
+            .filter(|t| t.kind == "generalized")
+            .count()
+    };
     GeneralizationUse {
         per_session: r.iter().map(gens).sum::<usize>() as f64 / n,
         sessions_with: r.iter().filter(|s| gens(s) > 0).count(),
@@ -238,7 +244,11 @@ pub fn run_sweep(
     Ok(out)
 }
 
-fn teacher_behaviour(goals: &[String], self_: &[&SessionResult], guide: &[&SessionResult]) -> TeacherBehaviour {
+fn teacher_behaviour(
+    goals: &[String],
+    self_: &[&SessionResult],
+    guide: &[&SessionResult],
+) -> TeacherBehaviour {
     let (a, b) = (&goals[0], &goals[1]);
     let first = |s: &SessionResult, g: &str| {
         s.log
@@ -266,7 +276,11 @@ fn teacher_behaviour(goals: &[String], self_: &[&SessionResult], guide: &[&Sessi
             .collect();
         (summarize(&v).mean, v.len())
     };
-    let n = guide.iter().filter(|s| s.teacher_rates.is_some()).count().max(1) as f64;
+    let n = guide
+        .iter()
+        .filter(|s| s.teacher_rates.is_some())
+        .count()
+        .max(1) as f64;
     let mut rates = [0.0; 5];
     let mut counts = [[0u64; 3]; 5];
     let mut rounds: Vec<(String, f64)> = Vec::new();
@@ -332,9 +346,18 @@ pub fn summarize_sweep(base: &ExperimentSpec, runs: &[(u64, ExperimentOutcome)])
         })
         .collect();
     let all = ExperimentOutcome {
-        self_results: runs.iter().flat_map(|(_, o)| o.self_results.clone()).collect(),
-        guide_results: runs.iter().flat_map(|(_, o)| o.guide_results.clone()).collect(),
-        suites: runs.first().map(|(_, o)| o.suites.clone()).unwrap_or_default(),
+        self_results: runs
+            .iter()
+            .flat_map(|(_, o)| o.self_results.clone())
+            .collect(),
+        guide_results: runs
+            .iter()
+            .flat_map(|(_, o)| o.guide_results.clone())
+            .collect(),
+        suites: runs
+            .first()
+            .map(|(_, o)| o.suites.clone())
+            .unwrap_or_default(),
     };
     let pooled = all
         .measures_for(&base.goals)
@@ -347,7 +370,11 @@ pub fn summarize_sweep(base: &ExperimentSpec, runs: &[(u64, ExperimentOutcome)])
                 seeds_passing: seeds.iter().filter(|s| s.checks[i].pass).count(),
                 paper_d,
                 paper_d_ci: paper_d.map(|d| {
-                    EffectSize::with_interval(d, crate::experiment::PAPER_N.0, crate::experiment::PAPER_N.1)
+                    EffectSize::with_interval(
+                        d,
+                        crate::experiment::PAPER_N.0,
+                        crate::experiment::PAPER_N.1,
+                    )
                 }),
                 d_ratio: c.d.zip(paper_d).map(|(e, p)| e.d / p),
                 mean_ratios: m

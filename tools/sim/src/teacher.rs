@@ -658,8 +658,7 @@ impl SessionTeacher for SimulatedTeacher {
                             Some(at) => {
                                 self.due.push_back((at, p.text));
                                 self.said[p.kind as usize] += 1;
-                                self.said_contexts[p.kind as usize][Context::During as usize] +=
-                                    1;
+                                self.said_contexts[p.kind as usize][Context::During as usize] += 1;
                             }
                             None => keep.push(p),
                         }

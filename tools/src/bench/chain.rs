@@ -71,7 +71,11 @@ fn binary(name: &str) -> Result<PathBuf> {
     let dir = exe.parent().context("the sge executable has no folder")?;
     let p = dir.join(name);
     if !p.is_file() {
-        let profile = if dir.ends_with("release") { " --release" } else { "" };
+        let profile = if dir.ends_with("release") {
+            " --release"
+        } else {
+            ""
+        };
         bail!(
             "{} is missing: build the services first (`cargo build{profile} -p sge-vicon -p sge-core -p sge-speech`)",
             p.display()
@@ -184,7 +188,13 @@ fn datagram(frame: u32, slider_left: bool) -> Result<Vec<u8>> {
 
 /// The raw p50 and p99 of a hop, from the hop rows of this run, else
 /// measured now (briefly).
-fn raw_hop(node: &IpcNode, prefix: &str, hops: &[HopRow], t: &str, mode: Mode) -> Result<(f64, f64)> {
+fn raw_hop(
+    node: &IpcNode,
+    prefix: &str,
+    hops: &[HopRow],
+    t: &str,
+    mode: Mode,
+) -> Result<(f64, f64)> {
     if let Some(r) = hops.iter().find(|r| r.topic == t && r.mode == mode) {
         return Ok((r.raw_p50_us, r.raw_p99_us));
     }

@@ -52,17 +52,50 @@ pub const PAYLOAD_BYTES: &[usize] = &[64, 4096, 921_600, 6_220_800];
 macro_rules! with_topic {
     ($name:expr, |$t:ident| $body:expr) => {
         match $name {
-            "sge/mocap/frame" => { let $t = topic::MOCAP_FRAME; $body }
-            "sge/camera/detections" => { let $t = topic::CAMERA_DETECTIONS; $body }
-            "sge/sim/sound" => { let $t = topic::SIM_SOUND; $body }
-            "sge/speech/utterance" => { let $t = topic::SPEECH_UTTERANCE; $body }
-            "sge/speech/text" => { let $t = topic::SPEECH_TEXT; $body }
-            "sge/belief/state" => { let $t = topic::BELIEF_STATE; $body }
-            "sge/motor/command" => { let $t = topic::MOTOR_COMMAND; $body }
-            "sge/motor/status" => { let $t = topic::MOTOR_STATUS; $body }
-            "sge/face/cue" => { let $t = topic::FACE_CUE; $body }
-            "sge/learner/event" => { let $t = topic::LEARNER_EVENT; $body }
-            "sge/core/heartbeat" => { let $t = topic::CORE_HEARTBEAT; $body }
+            "sge/mocap/frame" => {
+                let $t = topic::MOCAP_FRAME;
+                $body
+            }
+            "sge/camera/detections" => {
+                let $t = topic::CAMERA_DETECTIONS;
+                $body
+            }
+            "sge/sim/sound" => {
+                let $t = topic::SIM_SOUND;
+                $body
+            }
+            "sge/speech/utterance" => {
+                let $t = topic::SPEECH_UTTERANCE;
+                $body
+            }
+            "sge/speech/text" => {
+                let $t = topic::SPEECH_TEXT;
+                $body
+            }
+            "sge/belief/state" => {
+                let $t = topic::BELIEF_STATE;
+                $body
+            }
+            "sge/motor/command" => {
+                let $t = topic::MOTOR_COMMAND;
+                $body
+            }
+            "sge/motor/status" => {
+                let $t = topic::MOTOR_STATUS;
+                $body
+            }
+            "sge/face/cue" => {
+                let $t = topic::FACE_CUE;
+                $body
+            }
+            "sge/learner/event" => {
+                let $t = topic::LEARNER_EVENT;
+                $body
+            }
+            "sge/core/heartbeat" => {
+                let $t = topic::CORE_HEARTBEAT;
+                $body
+            }
             other => bail!("no hop benchmark for topic {other:?} (known: {HOP_TOPICS:?})"),
         }
     };
@@ -194,11 +227,7 @@ fn raw_frames(node: &IpcNode, name: &str, q: &Qos) -> Result<RawFrames> {
         .map_err(|e| anyhow::anyhow!("raw frame service {name}: {e:?}"))
 }
 
-fn raw_event(
-    node: &IpcNode,
-    name: &str,
-    q: &Qos,
-) -> Result<event::PortFactory<ipc::Service>> {
+fn raw_event(node: &IpcNode, name: &str, q: &Qos) -> Result<event::PortFactory<ipc::Service>> {
     node.service_builder(&ServiceName::new(name).map_err(|e| anyhow::anyhow!("{e:?}"))?)
         .event()
         .max_notifiers(q.max_publishers)
@@ -262,12 +291,14 @@ fn peer_hop_typed<T: Debug + ZeroCopySend + 'static>(
     let mut report = PeerReport::default();
     let on_raw = |h: &SampleHeader, r: &mut PeerReport| {
         if h.sequence >= warmup {
-            r.raw.push(sge_ipc::now_ns().saturating_sub(h.published_at_ns));
+            r.raw
+                .push(sge_ipc::now_ns().saturating_sub(h.published_at_ns));
         }
     };
     let on_sge = |h: &SampleHeader, r: &mut PeerReport| {
         if h.sequence >= warmup {
-            r.sge.push(sge_ipc::now_ns().saturating_sub(h.published_at_ns));
+            r.sge
+                .push(sge_ipc::now_ns().saturating_sub(h.published_at_ns));
         }
     };
     match mode {
@@ -363,10 +394,20 @@ pub fn peer_frames(node: &IpcNode, mode: Mode, warmup: u64) -> Result<()> {
                 let mut spins = 0u32;
                 loop {
                     while let Ok(Some(s)) = raw_sub.receive() {
-                        take(s.user_header(), s.payload(), &mut report.raw, &mut report.bad);
+                        take(
+                            s.user_header(),
+                            s.payload(),
+                            &mut report.raw,
+                            &mut report.bad,
+                        );
                     }
                     while let Ok(Some(s)) = sub.receive() {
-                        take(s.user_header(), s.payload(), &mut report.sge, &mut report.bad);
+                        take(
+                            s.user_header(),
+                            s.payload(),
+                            &mut report.sge,
+                            &mut report.bad,
+                        );
                     }
                     spins = spins.wrapping_add(1);
                     if spins % 1024 == 0 && done.load(Ordering::Relaxed) {
@@ -399,13 +440,23 @@ pub fn peer_frames(node: &IpcNode, mode: Mode, warmup: u64) -> Result<()> {
                             if id.has_event_from(&g_raw) {
                                 let _ = raw_listener.try_wait(|_| {});
                                 while let Ok(Some(s)) = raw_sub.receive() {
-                                    take(s.user_header(), s.payload(), &mut report.raw, &mut report.bad);
+                                    take(
+                                        s.user_header(),
+                                        s.payload(),
+                                        &mut report.raw,
+                                        &mut report.bad,
+                                    );
                                 }
                             }
                             if id.has_event_from(&g_sge) {
                                 sub.clear_events();
                                 while let Ok(Some(s)) = sub.receive() {
-                                    take(s.user_header(), s.payload(), &mut report.sge, &mut report.bad);
+                                    take(
+                                        s.user_header(),
+                                        s.payload(),
+                                        &mut report.sge,
+                                        &mut report.bad,
+                                    );
                                 }
                             }
                             CallbackProgression::Continue
@@ -548,13 +599,17 @@ fn run_hop_typed<T: Debug + ZeroCopySend + Default + Copy + 'static>(
     let mut next = 0u64;
     let mut send_raw = |timed: bool, raw_send: &mut Series| -> Result<()> {
         let t0 = sge_ipc::now_ns();
-        let mut s = raw_pub.loan_uninit().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        let mut s = raw_pub
+            .loan_uninit()
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
         *s.user_header_mut() = SampleHeader::new(raw_seq, t0, sge_ipc::now_ns(), 0);
         s.write_payload(value)
             .send()
             .map_err(|e| anyhow::anyhow!("{e:?}"))?;
         if mode == Mode::Event {
-            raw_notifier.notify().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            raw_notifier
+                .notify()
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
         }
         if timed {
             raw_send.record(sge_ipc::now_ns() - t0);
@@ -634,7 +689,13 @@ pub fn run_payload(
     let t = bench_frame_topic();
     let peer = Peer::start(
         prefix,
-        &["payload", "--mode", mode.as_str(), "--warmup", &plan.warmup.to_string()],
+        &[
+            "payload",
+            "--mode",
+            mode.as_str(),
+            "--warmup",
+            &plan.warmup.to_string(),
+        ],
     )?;
     let raw_name = raw_name(t.name);
     let raw = raw_frames(node, &raw_name, &t.qos)?;
@@ -680,7 +741,9 @@ pub fn run_payload(
         };
         s.send().map_err(|e| anyhow::anyhow!("{e:?}"))?;
         if mode == Mode::Event {
-            raw_notifier.notify().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            raw_notifier
+                .notify()
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
         }
         raw_seq += 1;
         Ok(())
@@ -692,7 +755,14 @@ pub fn run_payload(
         let k = sge_seq as u8;
         let s = s.write_from_fn(|i| (i as u8) ^ k);
         fill.record(sge_ipc::now_ns() - born);
-        sge_pub.send(s, FrameInfo { frame_number: sge_seq, ..info }, born)?;
+        sge_pub.send(
+            s,
+            FrameInfo {
+                frame_number: sge_seq,
+                ..info
+            },
+            born,
+        )?;
         sge_seq += 1;
         Ok(())
     };

@@ -323,7 +323,8 @@ fn run(args: &BenchArgs, suites: &[Suite], prefix: &str) -> Result<(BenchReport,
                 for mode in [Mode::Poll, Mode::Event] {
                     for t in &topics {
                         let (row, raw, sge) = hop::run_hop(&node, prefix, t, mode, plan)?;
-                        cdfs.hop.push((format!("{t} ({})", mode.as_str()), raw, sge));
+                        cdfs.hop
+                            .push((format!("{t} ({})", mode.as_str()), raw, sge));
                         out.hop.push(row);
                     }
                 }

@@ -90,7 +90,12 @@ fn graph_at(width: u32, height: u32) -> Result<String> {
         let name = p.get("name").and_then(toml::Value::as_str).unwrap_or("");
         if name == "camera" || name == "world" {
             if let Some(args) = p.get_mut("args").and_then(toml::Value::as_array_mut) {
-                for a in ["--width".to_string(), width.to_string(), "--height".into(), height.to_string()] {
+                for a in [
+                    "--width".to_string(),
+                    width.to_string(),
+                    "--height".into(),
+                    height.to_string(),
+                ] {
                     args.push(toml::Value::String(a));
                 }
             }
@@ -139,7 +144,10 @@ impl Graph {
                 bail!("`sge run` ended early ({status}); run it by hand to see why");
             }
             if Instant::now() > deadline {
-                bail!("only {} of {n} graph processes started in {timeout:?}", kids.len());
+                bail!(
+                    "only {} of {n} graph processes started in {timeout:?}",
+                    kids.len()
+                );
             }
             std::thread::sleep(Duration::from_millis(50));
         }
@@ -376,10 +384,24 @@ mod tests {
         let g: toml::Value = toml::from_str(&text).unwrap();
         let procs = g["process"].as_array().unwrap();
         for name in ["camera", "world"] {
-            let p = procs.iter().find(|p| p["name"].as_str() == Some(name)).unwrap();
-            let args: Vec<&str> = p["args"].as_array().unwrap().iter().filter_map(|a| a.as_str()).collect();
-            assert!(args.windows(2).any(|w| w == ["--width", "640"]), "{name}: {args:?}");
-            assert!(args.windows(2).any(|w| w == ["--height", "480"]), "{name}: {args:?}");
+            let p = procs
+                .iter()
+                .find(|p| p["name"].as_str() == Some(name))
+                .unwrap();
+            let args: Vec<&str> = p["args"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .filter_map(|a| a.as_str())
+                .collect();
+            assert!(
+                args.windows(2).any(|w| w == ["--width", "640"]),
+                "{name}: {args:?}"
+            );
+            assert!(
+                args.windows(2).any(|w| w == ["--height", "480"]),
+                "{name}: {args:?}"
+            );
         }
     }
 

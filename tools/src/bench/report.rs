@@ -27,7 +27,11 @@ pub fn table(r: &BenchReport) -> String {
         m.load_end[0],
         m.load_end[1],
         m.load_end[2],
-        if r.quick { "  [--quick: not for quoting]" } else { "" }
+        if r.quick {
+            "  [--quick: not for quoting]"
+        } else {
+            ""
+        }
     );
     let s = &r.suites;
     if !s.hop.is_empty() {
@@ -76,7 +80,11 @@ pub fn table(r: &BenchReport) -> String {
             );
         }
         for (mode, ratio) in &s.payload_ratio_6mb_64b {
-            let _ = writeln!(o, "6,220,800 B / 64 B send→receive p50 ({}): {ratio:.2}×", mode.as_str());
+            let _ = writeln!(
+                o,
+                "6,220,800 B / 64 B send→receive p50 ({}): {ratio:.2}×",
+                mode.as_str()
+            );
         }
     }
     if !s.chain.is_empty() {
@@ -88,7 +96,15 @@ pub fn table(r: &BenchReport) -> String {
             let _ = writeln!(
                 o,
                 "{:<58} {:>5} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>12.1} {:>5.2}",
-                c.name, c.n, c.p50_us, c.p90_us, c.p99_us, c.p999_us, c.max_us, c.raw_sum_p99_us, c.ratio_p99
+                c.name,
+                c.n,
+                c.p50_us,
+                c.p90_us,
+                c.p99_us,
+                c.p999_us,
+                c.max_us,
+                c.raw_sum_p99_us,
+                c.ratio_p99
             );
         }
     }
@@ -149,7 +165,12 @@ fn cdf_svg(title: &str, lines: &[Line<'_>]) -> Result<String> {
             .map(|p| p.0)
             .fold(f64::INFINITY, f64::min)
             .max(0.01);
-        let hi = pts.iter().flatten().map(|p| p.0).fold(0.0, f64::max).max(lo * 10.0);
+        let hi = pts
+            .iter()
+            .flatten()
+            .map(|p| p.0)
+            .fold(0.0, f64::max)
+            .max(lo * 10.0);
         let mut chart = ChartBuilder::on(&root)
             .caption(title, ("sans-serif", 20))
             .margin(12)
@@ -278,13 +299,27 @@ pub fn write(dir: &Path, r: &BenchReport, cdfs: &Cdfs) -> Result<()> {
             .take(4)
             .flat_map(|(l, raw, sge)| {
                 [
-                    Line { label: format!("raw {l}"), series: raw, raw: true },
-                    Line { label: format!("sge {l}"), series: sge, raw: false },
+                    Line {
+                        label: format!("raw {l}"),
+                        series: raw,
+                        raw: true,
+                    },
+                    Line {
+                        label: format!("sge {l}"),
+                        series: sge,
+                        raw: false,
+                    },
                 ]
             })
             .collect();
         if !lines.is_empty() {
-            charts.push((format!("hop_cdf_{}.svg", mode.as_str()), cdf_svg(&format!("hop CDF {tag}: raw (thin) vs sge-ipc (thick)"), &lines)?));
+            charts.push((
+                format!("hop_cdf_{}.svg", mode.as_str()),
+                cdf_svg(
+                    &format!("hop CDF {tag}: raw (thin) vs sge-ipc (thick)"),
+                    &lines,
+                )?,
+            ));
         }
         let lines: Vec<Line<'_>> = cdfs
             .payload
@@ -292,13 +327,27 @@ pub fn write(dir: &Path, r: &BenchReport, cdfs: &Cdfs) -> Result<()> {
             .filter(|(l, _, _)| l.ends_with(&tag))
             .flat_map(|(l, raw, sge)| {
                 [
-                    Line { label: format!("raw {l}"), series: raw, raw: true },
-                    Line { label: format!("sge {l}"), series: sge, raw: false },
+                    Line {
+                        label: format!("raw {l}"),
+                        series: raw,
+                        raw: true,
+                    },
+                    Line {
+                        label: format!("sge {l}"),
+                        series: sge,
+                        raw: false,
+                    },
                 ]
             })
             .collect();
         if !lines.is_empty() {
-            charts.push((format!("payload_cdf_{}.svg", mode.as_str()), cdf_svg(&format!("[u8] frame CDF {tag}: raw (thin) vs sge-ipc (thick)"), &lines)?));
+            charts.push((
+                format!("payload_cdf_{}.svg", mode.as_str()),
+                cdf_svg(
+                    &format!("[u8] frame CDF {tag}: raw (thin) vs sge-ipc (thick)"),
+                    &lines,
+                )?,
+            ));
         }
     }
     if !r.suites.payload.is_empty() {
@@ -308,9 +357,16 @@ pub fn write(dir: &Path, r: &BenchReport, cdfs: &Cdfs) -> Result<()> {
         let lines: Vec<Line<'_>> = cdfs
             .chain
             .iter()
-            .map(|(l, s)| Line { label: l.clone(), series: s, raw: l.starts_with("raw") })
+            .map(|(l, s)| Line {
+                label: l.clone(),
+                series: s,
+                raw: l.starts_with("raw"),
+            })
             .collect();
-        charts.push(("chain_cdf.svg".into(), cdf_svg("chain CDFs (real services)", &lines)?));
+        charts.push((
+            "chain_cdf.svg".into(),
+            cdf_svg("chain CDFs (real services)", &lines)?,
+        ));
     }
     for (name, svg) in &charts {
         std::fs::write(dir.join(name), svg).with_context(|| format!("writing {name}"))?;

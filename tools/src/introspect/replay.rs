@@ -18,8 +18,19 @@
 //!
 //! # Examples
 //!
-//! See `tests` below: a recording of live publishers replayed into another
-//! prefix arrives byte for byte, with the same sequence numbers.
+//! ```
+//! use sge_tools::introspect::replay::{ReplayError, ReplayOptions, Replayer};
+//!
+//! let opts = ReplayOptions {
+//!     file: "/nonexistent/run.mcap".into(),
+//!     prefix: "sge_doc_replay_".into(),
+//!     topics: None, // every recorded topic
+//!     speed: 1.0,
+//! };
+//! // `Replayer::open` checks the file and creates the publishers;
+//! // `run` publishes (see the tests: a recording replayed byte for byte).
+//! assert!(matches!(Replayer::open(&opts), Err(ReplayError::Io { .. })));
+//! ```
 
 use std::collections::HashMap;
 use std::path::PathBuf;
@@ -600,12 +611,15 @@ mod tests {
         let first = rec.received(services::CORE_HEARTBEAT);
         assert!(first >= 1);
         // One at a time: the recorder's buffer on this topic holds 4.
-        for k in 1..=5 {
-            beats.send_copy(Heartbeat::new(i * 10, i), 100 + i).unwrap();
-            i += 1;
+        for k in 1..=5u64 {
+            let seq = i + k - 1;
+            beats
+                .send_copy(Heartbeat::new(seq * 10, seq), 100 + seq)
+                .unwrap();
             rec.wait_received(services::CORE_HEARTBEAT, first + k, t)
                 .unwrap();
         }
+        i += 5;
         while rec.received(services::SPEECH_TEXT) == 0 && Instant::now() < end {
             text.send_copy(line, 1).unwrap();
             std::thread::sleep(Duration::from_millis(1));

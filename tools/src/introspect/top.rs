@@ -319,10 +319,22 @@ pub fn ticks_per_s() -> f64 {
     }
 }
 
+/// One topic `sge top` subscribed to.
+struct Tapped {
+    tap: Box<dyn Tap>,
+    /// Over the current window.
+    stats: RateStats,
+    total: u64,
+    invalid: u64,
+    /// When the tap was opened: older samples (a state topic's history)
+    /// count, but not in the rates and latencies.
+    opened_ns: u64,
+}
+
 /// Collects the state of `sge top` from the graph.
 pub struct Collector {
     obs: Observer,
-    taps: Vec<(Box<dyn Tap>, RateStats, u64, u64)>,
+    taps: Vec<Tapped>,
     missing: Vec<(&'static str, String)>,
     last_open: Instant,
     cpu: HashMap<String, (u32, u64, Instant, u32)>,
@@ -371,7 +383,13 @@ impl Collector {
         let mut still = Vec::new();
         for (service, _) in std::mem::take(&mut self.missing) {
             match self.obs.tap(service) {
-                Ok(t) => self.taps.push((t, RateStats::default(), 0, 0)),
+                Ok(tap) => self.taps.push(Tapped {
+                    tap,
+                    stats: RateStats::default(),
+                    total: 0,
+                    invalid: 0,
+                    opened_ns: sge_ipc::now_ns(),
+                }),
                 Err(e) => still.push((service, e.to_string())),
             }
         }
@@ -387,10 +405,14 @@ impl Collector {
         let now = sge_ipc::now_ns();
         let learner = &mut self.state.learner;
         let mut notes = Vec::new();
-        for (tap, stats, total, invalid) in &mut self.taps {
-            let service = tap.info().service;
-            let r = tap.drain(&mut |s| {
-                stats.push(&s.header, now);
+        for t in &mut self.taps {
+            let service = t.tap.info().service;
+            let (stats, total, invalid, opened) =
+                (&mut t.stats, &mut t.total, &mut t.invalid, t.opened_ns);
+            let r = t.tap.drain(&mut |s| {
+                if s.header.published_at_ns >= opened {
+                    stats.push(&s.header, now);
+                }
                 *total += 1;
                 if service == sge_types::services::LEARNER_EVENT {
                     match LearnerEvent::from_bytes(s.payload) {
@@ -422,10 +444,10 @@ impl Collector {
         let mut topics: Vec<TopicRow> = self
             .taps
             .iter()
-            .map(|(tap, stats, total, _)| {
-                let r = stats.report(now_ns);
+            .map(|t| {
+                let r = t.stats.report(now_ns);
                 TopicRow {
-                    service: tap.info().service.to_string(),
+                    service: t.tap.info().service.to_string(),
                     rate_hz: r.rate_hz,
                     pipeline_ms: if r.samples > 0 {
                         r.pipeline_ms_mean
@@ -435,7 +457,7 @@ impl Collector {
                     transport_us: r.transport_us_mean,
                     age_ms: r.age_ms,
                     gaps: r.gaps,
-                    total: *total,
+                    total: t.total,
                     note: String::new(),
                 }
             })
@@ -468,8 +490,8 @@ impl Collector {
         // Windows of 2 s for the rates.
         if self.window_start.elapsed() >= Duration::from_secs(2) {
             self.window_start = Instant::now();
-            for (_, stats, _, _) in &mut self.taps {
-                *stats = RateStats::default();
+            for t in &mut self.taps {
+                t.stats = RateStats::default();
             }
         }
         self.refresh_processes();
@@ -563,7 +585,7 @@ pub fn command(args: &TopArgs) -> Result<Option<String>, WatchError> {
                 next += Duration::from_millis(500);
                 c.refresh_processes();
             }
-            std::thread::sleep(Duration::from_millis(10));
+            std::thread::sleep(Duration::from_millis(2));
         }
         c.drain();
         // Rates over the whole snapshot: no window reset before this frame.
@@ -609,7 +631,7 @@ fn interactive(c: &mut Collector) -> std::io::Result<()> {
             let state = c.refresh().clone();
             term.draw(|f| render(f, &state))?;
         }
-        if event::poll(Duration::from_millis(20))? {
+        if event::poll(Duration::from_millis(2))? {
             if let Event::Key(k) = event::read()? {
                 let ctrl_c =
                     k.code == KeyCode::Char('c') && k.modifiers.contains(KeyModifiers::CONTROL);

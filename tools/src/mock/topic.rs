@@ -154,7 +154,7 @@ impl Mockable for Utterance {
                 u.act.label_count = u8::MAX;
             }
         }
-        u.spoken_at_ns = if i % 2 == 0 {
+        u.spoken_at_ns = if i.is_multiple_of(2) {
             0
         } else {
             now.saturating_add(1 << 50)
@@ -286,7 +286,7 @@ impl Mockable for Heartbeat {
     fn garbage(i: u64, now: u64) -> Self {
         // Sequences going backwards, timestamps at 0 or far ahead.
         Heartbeat::new(
-            if i % 2 == 0 {
+            if i.is_multiple_of(2) {
                 0
             } else {
                 now.saturating_add(1 << 50)
@@ -313,7 +313,7 @@ impl Mockable for TextLine {
     }
     fn garbage(i: u64, _now: u64) -> Self {
         TextLine::new(
-            if i % 2 == 0 {
+            if i.is_multiple_of(2) {
                 bad_text()
             } else {
                 text("zzz qqq xyzzy")

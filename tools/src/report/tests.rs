@@ -201,8 +201,13 @@ fn main_table_row_has_stats_in_paper_direction() {
     assert!(line.contains("| 3.56 (1.33) n=9 |"), "{line}");
     assert!(line.contains("| 7.53 | 12.6 | <0.001 * |"), "{line}");
     assert!(line.ends_with("| as paper |"), "{line}");
+    // Cohen's d with the pooled sd and its interval; no paper d in this data.
+    assert!(
+        line.contains("| 3.33 [1.94, 4.72] | n/a | as paper |"),
+        "{line}"
+    );
     let cells = line.matches('|').count();
-    assert_eq!(cells, 10);
+    assert_eq!(cells, 12);
 }
 
 #[test]

@@ -105,6 +105,10 @@ pub enum RunCommandError {
     /// The graph's connections do not hold together (`sge run --check`).
     #[error("{0}")]
     Topology(CheckReport),
+    /// A device or real-time setting the graph needs is missing (the
+    /// required checks of `sge doctor`, crate::deploy).
+    #[error("{0}")]
+    Preflight(String),
 }
 
 impl RunArgs {
@@ -114,7 +118,8 @@ impl RunArgs {
     /// [`RunCommandError::Graph`] if the graph file is unusable.
     pub fn options(&self) -> Result<RunOptions, RunCommandError> {
         let graph = match &self.graph {
-            Some(p) => Graph::load(p)?,
+            // `robot` / `default`: the shipped graphs (crate::deploy).
+            Some(p) => crate::deploy::load_graph(p)?,
             None => Graph::default_graph()?,
         };
         Ok(RunOptions {
@@ -165,6 +170,8 @@ pub fn command(args: &RunArgs) -> Result<bool, RunCommandError> {
     // iceoryx2's own log (e.g. "no config file loaded") would break the
     // progress line; IOX2_LOG_LEVEL=info brings it back.
     iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+    // Devices and real-time settings: refuse to start, naming each cause.
+    crate::deploy::preflight_for_run(&opts).map_err(RunCommandError::Preflight)?;
     let stop = StopSignal::install().map_err(RunCommandError::Signals)?;
     if !args.quiet {
         let until = match opts.seconds {
@@ -216,7 +223,7 @@ pub fn graph_command(args: &GraphArgs) -> Result<bool, RunCommandError> {
         return Ok(true);
     }
     let graph = match &args.graph {
-        Some(p) => Graph::load(p)?,
+        Some(p) => crate::deploy::load_graph(p)?,
         None => Graph::default_graph()?,
     };
     let report = check(&graph);

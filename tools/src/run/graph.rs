@@ -20,6 +20,8 @@
 //! binary = "sge-core"        # next to `sge`; a path if it contains a '/'
 //! args = ["--prefix", "{prefix}", "--checkpoint", "{checkpoint}"]
 //! restart = "always"         # overrides the default; so may the other fields
+//! sched_fifo_priority = 50   # optional real-time settings, with cpu_affinity = [1]
+//!                            # and mlockall = true (crate::deploy::rt, docs/deploy.md)
 //!
 //! [[process]]
 //! name = "teacher"
@@ -227,6 +229,13 @@ struct RawProcess {
     publishes: Vec<RawPort>,
     #[serde(default)]
     subscribes: Vec<RawSubscription>,
+    // Real-time settings (crate::deploy::rt).
+    #[serde(default)]
+    cpu_affinity: Option<Vec<usize>>,
+    #[serde(default)]
+    sched_fifo_priority: Option<i32>,
+    #[serde(default)]
+    mlockall: bool,
 }
 
 /// One entry of `publishes` as written in the file.
@@ -299,6 +308,9 @@ pub struct ProcessSpec {
     pub publishes: Vec<Port>,
     /// The topics it subscribes to.
     pub subscribes: Vec<Port>,
+    /// CPU affinity, `SCHED_FIFO`, `mlockall` (`cpu_affinity`,
+    /// `sched_fifo_priority`, `mlockall` in the file; docs/deploy.md).
+    pub realtime: crate::deploy::rt::Realtime,
 }
 
 /// The values substituted into arguments and environment values.
@@ -397,11 +409,15 @@ impl ProcessSpec {
     ///
     /// # Errors
     /// As [`ProcessSpec::expand_args`].
+    /// The real-time settings are appended (`SGE_RT_*`, `SGE_MLOCKALL`).
     pub fn expand_env(&self, vars: &Vars) -> Result<Vec<(String, String)>, SubstituteError> {
-        self.env
+        let mut env: Vec<(String, String)> = self
+            .env
             .iter()
             .map(|(k, v)| Ok((k.clone(), expand(v, |n| vars.get(n))?)))
-            .collect()
+            .collect::<Result<_, SubstituteError>>()?;
+        env.extend(self.realtime.env());
+        Ok(env)
     }
 
     /// Whether the binary is given as a path rather than a name to look up
@@ -447,6 +463,14 @@ pub enum GraphLoadError {
     /// Backoff values make no sense (zero base, or max below base).
     #[error("process {0:?}: backoff_base_ms must be > 0 and backoff_max_ms >= backoff_base_ms")]
     BadBackoff(String),
+    /// A real-time setting is out of range.
+    #[error("process {name:?}: {source}")]
+    BadRealtime {
+        /// The process.
+        name: String,
+        /// What is wrong.
+        source: crate::deploy::rt::RtConfigError,
+    },
     /// An argument or environment value has a bad substitution.
     #[error("process {name:?}: {source}")]
     Substitution {
@@ -495,7 +519,19 @@ impl Graph {
                     source,
                 })?;
             }
+            let realtime = crate::deploy::rt::Realtime {
+                cpu_affinity: p.cpu_affinity,
+                sched_fifo_priority: p.sched_fifo_priority,
+                mlockall: p.mlockall,
+            };
+            realtime
+                .validate()
+                .map_err(|source| GraphLoadError::BadRealtime {
+                    name: p.name.clone(),
+                    source,
+                })?;
             processes.push(ProcessSpec {
+                realtime,
                 package: p.package.unwrap_or_else(|| p.binary.clone()),
                 name: p.name,
                 binary: p.binary,

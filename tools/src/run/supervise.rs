@@ -430,9 +430,18 @@ impl Supervisor {
             }
         }
         let parent = self.parent;
+        // Real-time settings of the graph (crate::deploy::rt), applied in the
+        // child before exec so that every thread inherits them.
+        let rt =
+            crate::deploy::rt::ChildRt::from_env(&launch.env).map_err(|e| SpawnError::Spawn {
+                name: launch.name.clone(),
+                program: launch.program.display().to_string(),
+                source: std::io::Error::other(e),
+            })?;
         #[allow(unsafe_code)] // pre_exec: PR_SET_PDEATHSIG in the child
         // SAFETY: the closure runs in the forked child before exec and calls
-        // only async-signal-safe functions (prctl, getppid, _exit).
+        // only async-signal-safe functions (prctl, getppid, _exit,
+        // sched_setaffinity, sched_setscheduler).
         unsafe {
             cmd.pre_exec(move || {
                 // The supervisor's own iceoryx2 files and sockets (opened
@@ -446,7 +455,7 @@ impl Supervisor {
                 if libc::getppid() as u32 != parent {
                     libc::_exit(0);
                 }
-                Ok(())
+                rt.apply()
             });
         }
         cmd.spawn().map_err(|source| SpawnError::Spawn {

@@ -11,6 +11,7 @@ use std::time::Instant;
 use super::{SphinxModel, SphinxOptions, SphinxRecognizer, SpokenError};
 use crate::speech::grammar::{Grammar, Utterance};
 use crate::speech::recognizer::{Hypothesis, Recognizer};
+use crate::speech::reject::Rejection;
 use crate::speech::synth::{self, Noise, Voice};
 
 /// The shipped near-miss list (`near_misses.txt`: wrong name, unknown
@@ -79,6 +80,8 @@ pub struct Heard {
     pub margin: Option<f64>,
     /// The hidden speech.
     pub hidden_speech: Option<f64>,
+    /// The largest per-word margin.
+    pub word_margin: Option<f64>,
 }
 
 /// One trial's outcome.
@@ -401,6 +404,7 @@ fn judge(
                 rejected: h.rejected,
                 margin: h.evidence.map(|e| e.margin()),
                 hidden_speech: h.evidence.map(|e| e.hidden_speech()),
+                word_margin: h.evidence.map(|e| e.worst_word_margin),
             })
             .collect(),
         acts: parsed.iter().map(|u| format!("{u:?}")).collect(),
@@ -501,6 +505,40 @@ fn report(config: &EvalConfig, trials: Vec<Trial>, audio_s: f64, decode_s: f64) 
         decode_seconds: decode_s,
         trials,
     }
+}
+
+/// The rates the report's trials would have with `rejection` (`None`:
+/// off): in-grammar right acts, near misses rejected, noise trials without
+/// an act. Re-judges each heard utterance from its measures and words, so
+/// one run gives the whole trade-off (`sge speech eval --sweep`).
+pub fn rejudge(grammar: &Grammar, report: &EvalReport, rejection: Option<&Rejection>) -> [Tally; 3] {
+    let mut out = [Tally::default(); 3];
+    for t in &report.trials {
+        let accepted: Vec<Utterance> = t
+            .heard
+            .iter()
+            .filter(|h| {
+                !h.words.is_empty()
+                    && rejection.is_none_or(|r| {
+                        h.margin.is_none_or(|m| m <= r.margin)
+                            && h.hidden_speech.is_none_or(|x| x <= r.hidden_speech)
+                            && h.word_margin.is_none_or(|w| w <= r.word_margin)
+                    })
+            })
+            .filter_map(|h| grammar.parse(&h.words).ok())
+            .collect();
+        let (i, right) = match t.set {
+            TrialSet::InGrammar => {
+                let expected = grammar.parse(&t.text).ok();
+                (0, accepted.len() == 1 && expected.as_ref() == accepted.first())
+            }
+            TrialSet::NearMiss => (1, accepted.is_empty()),
+            TrialSet::Noise => (2, accepted.is_empty()),
+        };
+        out[i].total += 1;
+        out[i].right += usize::from(right);
+    }
+    out
 }
 
 #[cfg(test)]

@@ -21,6 +21,12 @@ mod sys {
         pub fn ps_seg_next(seg: *mut c_void) -> *mut c_void;
         pub fn ps_seg_word(seg: *mut c_void) -> *const c_char;
         pub fn ps_seg_frames(seg: *mut c_void, sf: *mut c_int, ef: *mut c_int);
+        pub fn ps_seg_prob(
+            seg: *mut c_void,
+            ascr: *mut i32,
+            lscr: *mut i32,
+            lback: *mut i32,
+        ) -> i32;
     }
 }
 
@@ -52,7 +58,14 @@ pub(super) fn best_path(d: &PsDecoder) -> Vec<Segment> {
             };
             let (mut start, mut end): (c_int, c_int) = (0, 0);
             sys::ps_seg_frames(seg, &mut start, &mut end);
-            out.push(Segment { word, start, end });
+            let (mut ascr, mut lscr, mut lback) = (0i32, 0i32, 0i32);
+            sys::ps_seg_prob(seg, &mut ascr, &mut lscr, &mut lback);
+            out.push(Segment {
+                word,
+                start,
+                end,
+                ascr,
+            });
             seg = sys::ps_seg_next(seg);
         }
     }

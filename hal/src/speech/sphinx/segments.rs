@@ -16,6 +16,8 @@ pub(super) struct Segment {
     pub(super) start: i32,
     /// Last frame.
     pub(super) end: i32,
+    /// Its acoustic score (`ps_seg_prob`; scaled log, larger is better).
+    pub(super) ascr: i32,
 }
 
 /// Marks `frames` frames: `true` where a segment whose word passes `keep`
@@ -58,5 +60,34 @@ pub(super) fn evidence(
         frames,
         speech_frames: u32::try_from(speech_frames).unwrap_or(u32::MAX),
         hidden_frames: u32::try_from(hidden_frames).unwrap_or(u32::MAX),
+        worst_word_margin: worst_word_margin(grammar.1, garbage.1),
     }
+}
+
+/// Words shorter than this (frames) are not judged alone (their per-frame
+/// margin is noise).
+const MIN_WORD_FRAMES: i32 = 8;
+
+/// The largest per-word margin: for each word of the grammar's path, the
+/// phone loop's acoustic score over the word's frames (each phone's score
+/// shared out by overlap) minus the word's, per frame. A sentence that
+/// differs from what was said by one word ("press the lever" forced onto
+/// "press the button") has a small margin over the whole utterance but a
+/// large one on that word.
+fn worst_word_margin(grammar: &[Segment], garbage: &[Segment]) -> f64 {
+    let mut worst = 0.0f64;
+    for w in grammar.iter().filter(|s| is_speech_word(&s.word)) {
+        let n = w.end - w.start + 1;
+        if n < MIN_WORD_FRAMES {
+            continue;
+        }
+        let mut phones = 0.0;
+        for p in garbage {
+            let overlap = (p.end.min(w.end) - p.start.max(w.start) + 1).max(0);
+            let len = (p.end - p.start + 1).max(1);
+            phones += f64::from(p.ascr) * f64::from(overlap) / f64::from(len);
+        }
+        worst = worst.max((phones - f64::from(w.ascr)) / f64::from(n));
+    }
+    worst
 }

@@ -42,6 +42,7 @@ fn seg(word: &str, start: i32, end: i32) -> Segment {
         word: word.into(),
         start,
         end,
+        ascr: 0,
     }
 }
 
@@ -69,6 +70,7 @@ fn hidden_speech_is_phone_loop_speech_the_grammar_calls_silence() {
     let r = Rejection {
         margin: 12.0,
         hidden_speech: 0.6,
+        word_margin: 1000.0,
     };
     assert!(!e.rejects(&r));
     assert!(e.rejects(&Rejection { margin: 9.0, ..r }));
