@@ -52,8 +52,11 @@ fn kill_a_vicon_node(g: &mut Graph) -> (u32, BTreeSet<PathBuf>) {
             .any(|(name, p)| name == "sge-vicon" && *p == pid)
     });
     assert!(up, "sge-vicon's node never appeared\n{}", g.log("vicon"));
-    // Its services are created right after the node.
-    std::thread::sleep(Duration::from_millis(500));
+    // Its services exist once it logs "vicon ready" (after its ports).
+    let ready = procs::wait_until(Duration::from_secs(30), || {
+        g.log("vicon").contains("vicon ready")
+    });
+    assert!(ready, "sge-vicon never got ready\n{}", g.log("vicon"));
     let files: BTreeSet<PathBuf> = sge_ipc::prefix_shm_files(&prefix).into_iter().collect();
     assert!(
         files.iter().any(|f| f.starts_with("/dev/shm")),

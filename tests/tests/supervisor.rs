@@ -64,12 +64,18 @@ fn ctrl_c_stops_every_process_within_the_grace_period_and_cleans_the_prefix() {
         [[process]]
         name = "stubborn"
         binary = "/bin/sh"
-        args = ["-c", "trap '' TERM INT; while true; do sleep 0.1; done"]
+        args = ["-c", "trap '' TERM INT; touch {run_dir}/trapped; while true; do sleep 0.1; done"]
         "#,
         &["--grace-ms", "700"],
     );
     let kids = live_children(pid, 3);
-    std::thread::sleep(Duration::from_millis(300));
+    // The stubborn one ignores SIGTERM from now on.
+    let trapped = g.path("run").join("trapped");
+    assert!(
+        procs::wait_until(Duration::from_secs(30), || trapped.exists()),
+        "the stubborn process never installed its trap\n{}",
+        g.log("run")
+    );
     g.signal("run", libc::SIGINT);
     let status = g
         .wait("run", Duration::from_secs(10))

@@ -351,7 +351,7 @@ fn eval(args: &EvalArgs) -> Result<()> {
     };
     let started = std::time::Instant::now();
     let report = evaluate(&grammar, &model, &options, &config, &mut |done, total| {
-        if done % 50 == 0 || done == total {
+        if done.is_multiple_of(50) || done == total {
             eprintln!("  {done}/{total} trials ({:.0} s)", started.elapsed().as_secs_f64());
         }
     })?;

@@ -25,7 +25,7 @@ pub const DEFAULT_REJECT_HIDDEN: f64 = 0.3;
 
 /// The default per-word margin threshold (`--reject-word-margin`; tuned on
 /// espeak-ng speech with `sge speech eval`, docs/speech.md).
-pub const DEFAULT_REJECT_WORD_MARGIN: f64 = 1000.0;
+pub const DEFAULT_REJECT_WORD_MARGIN: f64 = 35.0;
 
 /// The rejection thresholds (see [`Evidence`](super::Evidence) and the
 /// `sphinx` module's docs).

@@ -433,13 +433,12 @@ impl Vad {
                 } else {
                     open.quiet += 1;
                 }
-                let frames = open.samples.len() / HOP;
-                if open.quiet >= self.config.hangover {
-                    let open = self.open.take().expect("open");
-                    self.close(open, false, on_segment);
-                } else if frames >= self.config.max_frames {
-                    let open = self.open.take().expect("open");
-                    self.close(open, true, on_segment);
+                let ended = open.quiet >= self.config.hangover;
+                let cut = !ended && open.samples.len() / HOP >= self.config.max_frames;
+                if ended || cut {
+                    if let Some(open) = self.open.take() {
+                        self.close(open, cut, on_segment);
+                    }
                 }
             }
         }

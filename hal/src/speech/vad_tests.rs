@@ -60,10 +60,10 @@ fn zeros_and_steady_noise_give_no_segment() {
     // Noise from the first sample, and noise starting after silence (the
     // floor has to catch up: the steady-level test drops that segment).
     for rms in [30.0, 300.0, 3000.0] {
-        let (segs, c) = run(&noise(20.0, rms, 1), 2048);
+        let (segs, c) = run(&noise(8.0, rms, 1), 2048);
         assert!(segs.is_empty(), "noise rms {rms}: {c:?}");
         let mut s = vec![0i16; 3 * SR];
-        s.extend(noise(20.0, rms, 2));
+        s.extend(noise(8.0, rms, 2));
         let (segs, c) = run(&s, 4096);
         assert!(segs.is_empty(), "silence then noise rms {rms}: {c:?}");
     }

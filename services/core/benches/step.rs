@@ -12,7 +12,7 @@
 
 use std::time::Instant;
 
-use criterion::{black_box, criterion_group, Criterion};
+use criterion::{criterion_group, Criterion};
 use sge_core::{Core, CoreOptions, Inputs};
 use sge_ipc::{topic, Publisher, TestPrefix};
 use sge_types::{CameraDetections, Detection, FixedStr, MocapFrame, RigidBody, SoundLevel};
@@ -116,9 +116,7 @@ fn bench(c: &mut Criterion) {
             total
         })
     });
-    c.bench_function("core_step/nothing_waiting", |b| {
-        b.iter(|| black_box(rig.tick()))
-    });
+    c.bench_function("core_step/nothing_waiting", |b| b.iter(|| rig.tick()));
 }
 
 criterion_group!(benches, bench);

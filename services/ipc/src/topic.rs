@@ -251,7 +251,10 @@ pub const SENSOR_DEADLINES: &[(&str, core::time::Duration)] = &[
     // 100 Hz
     (MOCAP_FRAME.name, core::time::Duration::from_millis(1000)),
     // 10 Hz
-    (CAMERA_DETECTIONS.name, core::time::Duration::from_millis(2000)),
+    (
+        CAMERA_DETECTIONS.name,
+        core::time::Duration::from_millis(2000),
+    ),
     // 10 Hz
     (SIM_SOUND.name, core::time::Duration::from_millis(2000)),
     // 10 Hz; the motor's own watchdog stops the robot after its timeout

@@ -73,13 +73,40 @@ impl FakeCore {
         Ok(())
     }
 
-    /// Heartbeats until the motor surely saw one.
-    fn warm_up(&mut self) -> TestResult {
-        for _ in 0..10 {
-            self.beat()?;
-            thread::sleep(Duration::from_millis(10));
+    /// Heartbeats until the motor has seen one and reads commands: probes
+    /// with an unknown action (sequence numbers from `seqs`) until one is
+    /// answered `UnknownAction` (not `HeartbeatLost`). Returns the
+    /// `(UnknownAction, HeartbeatLost)` answers to the probes.
+    fn warm_up(
+        &mut self,
+        seqs: std::ops::Range<u64>,
+    ) -> Result<(u64, u64), Box<dyn std::error::Error>> {
+        let mut lost = 0;
+        for seq in seqs {
+            self.send(seq, "Probe", 60_000)?;
+            let sent = Instant::now();
+            while sent.elapsed() < Duration::from_secs(1) {
+                self.beat()?;
+                let st = &mut self.statuses;
+                self.status.drain(|_, s| st.push(*s))?;
+                thread::sleep(Duration::from_millis(5));
+                if final_state(&self.statuses, seq) {
+                    break;
+                }
+            }
+            match self.states_of(seq).last() {
+                Some((MotorState::Rejected, RejectReason::UnknownAction)) => {
+                    return Ok((1, lost));
+                }
+                Some((MotorState::Rejected, RejectReason::HeartbeatLost)) => lost += 1,
+                _ => {}
+            }
         }
-        Ok(())
+        Err(format!(
+            "the motor never read a command; statuses {:?}",
+            self.statuses
+        )
+        .into())
     }
 
     fn send(&mut self, seq: u64, action: &str, deadline_in_ms: i64) -> TestResult {
@@ -149,7 +176,7 @@ fn executes_through_the_simulator_and_rejects_each_bad_command() -> TestResult {
     let mut core = FakeCore::new(&node)?;
     let stop = Stop::new();
     let motor = start_motor(t.config(), Duration::from_secs(1), stop.clone());
-    core.warm_up()?;
+    let (probes, _) = core.warm_up(1..10)?;
 
     // A good command: forwarded to the simulator, completed on its answer.
     core.send(10, "Button-Press", 2_000)?;
@@ -237,7 +264,10 @@ fn executes_through_the_simulator_and_rejects_each_bad_command() -> TestResult {
         },
         1,
     )?;
-    thread::sleep(Duration::from_millis(100));
+    // A step reads the cues before the commands: once a later command is
+    // answered, both cues were handled.
+    core.send(40, "Juggle", 2_000)?;
+    core.wait_for(|s| final_state(s, 40))?;
 
     stop.request();
     let c = motor.join().map_err(|_| "motor thread panicked")?;
@@ -246,7 +276,16 @@ fn executes_through_the_simulator_and_rejects_each_bad_command() -> TestResult {
     assert_eq!(c.stopped_deadline, 1);
     assert_eq!(c.rejected_for(RejectReason::Busy), 1);
     assert_eq!(c.rejected_for(RejectReason::StaleSequence), 1);
-    assert_eq!(c.rejected_for(RejectReason::UnknownAction), 1);
+    // The warm-up's probes (seq < 10) answered `UnknownAction`, late ones too.
+    let st = &mut core.statuses;
+    core.status.drain(|_, s| st.push(*s))?;
+    let probes_seen = core
+        .statuses
+        .iter()
+        .filter(|x| x.command_seq < 10 && x.reject_reason() == Ok(RejectReason::UnknownAction))
+        .count() as u64;
+    assert!(probes_seen >= probes);
+    assert_eq!(c.rejected_for(RejectReason::UnknownAction), 2 + probes_seen);
     assert_eq!(c.rejected_for(RejectReason::DeadlinePassed), 1);
     assert_eq!(c.cues, 1);
     assert_eq!(c.bad_cues, 1);
@@ -262,51 +301,78 @@ fn heartbeat_loss_stops_the_robot_and_blocks_new_commands() -> TestResult {
     let stop = Stop::new();
     let motor = start_motor(t.config(), Duration::from_millis(150), stop.clone());
 
-    // No heartbeat yet: nothing starts.
-    thread::sleep(Duration::from_millis(100));
-    core.send(1, "Button-Press", 5_000)?;
+    // No heartbeat yet: nothing starts. (Commands have no history: one sent
+    // before the motor subscribed is lost, so send until one is answered.)
+    let mut seq = 0;
     let start = Instant::now();
-    while !final_state(&core.statuses, 1) && start.elapsed() < Duration::from_secs(5) {
-        let st = &mut core.statuses;
-        core.status.drain(|_, s| st.push(*s))?;
-        thread::sleep(Duration::from_millis(5));
+    while !core
+        .statuses
+        .iter()
+        .any(|x| x.command_seq <= seq && x.command_seq > 0)
+        && start.elapsed() < Duration::from_secs(60)
+    {
+        seq += 1;
+        core.send(seq, "Button-Press", 5_000)?;
+        let sent = Instant::now();
+        while !final_state(&core.statuses, seq) && sent.elapsed() < Duration::from_secs(2) {
+            let st = &mut core.statuses;
+            core.status.drain(|_, s| st.push(*s))?;
+            thread::sleep(Duration::from_millis(5));
+        }
     }
-    assert_eq!(
-        core.states_of(1),
-        vec![(MotorState::Rejected, RejectReason::HeartbeatLost)]
-    );
+    let answered: Vec<u64> = core.statuses.iter().map(|x| x.command_seq).collect();
+    assert!(!answered.is_empty(), "the motor never answered");
+    for s in &answered {
+        assert_eq!(
+            core.states_of(*s),
+            vec![(MotorState::Rejected, RejectReason::HeartbeatLost)]
+        );
+    }
+    let refused = answered.len() as u64;
 
     // Alive: a command executes; then the heartbeat stops.
-    core.warm_up()?;
-    core.send(2, "Button-Press", 5_000)?;
+    let (_, lost_probes) = core.warm_up(seq + 1..100)?;
+    core.send(100, "Button-Press", 5_000)?;
     core.wait_for(|s| {
         s.iter()
-            .any(|x| x.command_seq == 2 && x.state() == Ok(MotorState::Executing))
+            .any(|x| x.command_seq == 100 && x.state() == Ok(MotorState::Executing))
     })?;
     let lost = Instant::now();
     let mut stopped = false;
     while lost.elapsed() < Duration::from_secs(3) {
         let st = &mut core.statuses;
         core.status.drain(|_, s| st.push(*s))?;
-        if final_state(&core.statuses, 2) {
+        if final_state(&core.statuses, 100) {
             stopped = true;
             break;
         }
         thread::sleep(Duration::from_millis(5));
     }
-    assert!(stopped, "not stopped: {:?}", core.states_of(2));
+    assert!(stopped, "not stopped: {:?}", core.states_of(100));
     assert!(
         lost.elapsed() >= Duration::from_millis(100),
         "stopped too early"
     );
     assert_eq!(
-        core.states_of(2).last(),
+        core.states_of(100).last(),
         Some(&(MotorState::Stopped, RejectReason::HeartbeatLost))
     );
 
     stop.request();
     let c = motor.join().map_err(|_| "motor thread panicked")?;
-    assert_eq!(c.rejected_for(RejectReason::HeartbeatLost), 1);
+    // Every refusal for a lost heartbeat reached the test (late ones too).
+    let st = &mut core.statuses;
+    core.status.drain(|_, s| st.push(*s))?;
+    let seen = core
+        .statuses
+        .iter()
+        .filter(|x| {
+            x.state() == Ok(MotorState::Rejected)
+                && x.reject_reason() == Ok(RejectReason::HeartbeatLost)
+        })
+        .count() as u64;
+    assert!(seen >= refused + lost_probes);
+    assert_eq!(c.rejected_for(RejectReason::HeartbeatLost), seen);
     assert_eq!(c.stopped_heartbeat, 1);
     assert!(c.heartbeat_losses >= 1);
     Ok(())

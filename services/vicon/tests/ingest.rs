@@ -37,9 +37,9 @@ fn start(t: &TestPrefix) -> Running {
 }
 
 impl Running {
+    /// Stops the service; call once the test saw the last datagram it sent
+    /// published (so every datagram before it was read).
     fn finish(self) -> ViconServiceStats {
-        // Let the last datagrams be read (the socket timeout is 50 ms).
-        std::thread::sleep(Duration::from_millis(150));
         self.stop.request();
         self.handle.join().unwrap()
     }
@@ -127,8 +127,19 @@ fn a_ten_times_flood_is_handled_and_counts_add_up() {
         std::thread::sleep(Duration::from_micros(500));
     }
     let sent = sender.join().unwrap();
+    // The last datagram sent is the newest sample: once it is published,
+    // every datagram before it was read.
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while last < sent.last_frame && Instant::now() < deadline {
+        mocap
+            .drain(|_, f| {
+                last = last.max(f.frame_number);
+                seen += 1;
+            })
+            .unwrap();
+        std::thread::sleep(Duration::from_micros(500));
+    }
     let stats = vicon.finish();
-    let _ = mocap.drain(|_, _| seen += 1);
     let rx = stats.receiver;
     eprintln!(
         "flood: sent {} at {:.0} Hz; service read {}, accepted {}, published {}, \

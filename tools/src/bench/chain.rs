@@ -277,7 +277,7 @@ pub fn run(
         vicon.check("sge-vicon")?;
         core.check("sge-core")?;
         frame += 1;
-        sock.send_to(&datagram(frame, frame % 2 == 0)?, &target)?;
+        sock.send_to(&datagram(frame, frame.is_multiple_of(2))?, &target)?;
         std::thread::sleep(Duration::from_millis(10));
         let _ = frames.drain(|_, _| {});
         warm = beliefs.drain(|_, _| {}).unwrap_or(0) > 0;
@@ -293,7 +293,7 @@ pub fn run(
     let mut next = sge_ipc::now_ns();
     for i in 0..n as u32 {
         let f = first + i;
-        let bytes = datagram(f, f % 2 == 0)?;
+        let bytes = datagram(f, f.is_multiple_of(2))?;
         let t = sge_ipc::now_ns();
         sock.send_to(&bytes, &target)?;
         sent.insert(f, t);
@@ -309,7 +309,7 @@ pub fn run(
             let _ = beliefs.drain(|h, _| belief_stamps.push((h.born_at_ns, h.published_at_ns)));
             std::hint::spin_loop();
         }
-        if i % 100 == 0 {
+        if i.is_multiple_of(100) {
             vicon.check("sge-vicon")?;
             core.check("sge-core")?;
         }

@@ -21,12 +21,12 @@ use std::time::Duration;
 use anyhow::{bail, Context, Result};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::*;
-use iceoryx2::service::port_factory::{event, publish_subscribe};
 use serde::{Deserialize, Serialize};
-use sge_ipc::topic::{self, FrameTopic, Qos, Topic, SAMPLE_EVENT};
+use sge_ipc::topic::{self, Topic, SAMPLE_EVENT};
 use sge_ipc::{FrameInfo, FramePublisher, FrameSubscriber, IpcNode, Publisher, Subscriber};
 use sge_types::{CameraFrameHeader, SampleHeader};
 
+use super::raw::{bench_frame_topic, raw_event, raw_frames, raw_name, raw_pubsub};
 use super::stats::{ratio, Series, Summary};
 use super::Mode;
 
@@ -188,61 +188,6 @@ pub(super) struct PeerReport {
     pub(super) bad: u64,
 }
 
-// ----- raw iceoryx2, with exactly the QoS of sge-ipc's services -----
-
-type RawService<T> = publish_subscribe::PortFactory<ipc::Service, T, SampleHeader>;
-type RawFrames = publish_subscribe::PortFactory<ipc::Service, [u8], CameraFrameHeader>;
-
-fn raw_pubsub<T: Debug + ZeroCopySend + 'static>(
-    node: &IpcNode,
-    name: &str,
-    q: &Qos,
-) -> Result<RawService<T>> {
-    node.service_builder(&ServiceName::new(name).map_err(|e| anyhow::anyhow!("{e:?}"))?)
-        .publish_subscribe::<T>()
-        .user_header::<SampleHeader>()
-        .history_size(q.history_size)
-        .subscriber_max_buffer_size(q.subscriber_max_buffer_size)
-        .subscriber_max_borrowed_samples(q.subscriber_max_borrowed_samples)
-        .max_publishers(q.max_publishers)
-        .max_subscribers(q.max_subscribers)
-        .max_nodes(q.max_nodes)
-        .enable_safe_overflow(q.safe_overflow)
-        .open_or_create()
-        .map_err(|e| anyhow::anyhow!("raw service {name}: {e:?}"))
-}
-
-fn raw_frames(node: &IpcNode, name: &str, q: &Qos) -> Result<RawFrames> {
-    node.service_builder(&ServiceName::new(name).map_err(|e| anyhow::anyhow!("{e:?}"))?)
-        .publish_subscribe::<[u8]>()
-        .user_header::<CameraFrameHeader>()
-        .history_size(q.history_size)
-        .subscriber_max_buffer_size(q.subscriber_max_buffer_size)
-        .subscriber_max_borrowed_samples(q.subscriber_max_borrowed_samples)
-        .max_publishers(q.max_publishers)
-        .max_subscribers(q.max_subscribers)
-        .max_nodes(q.max_nodes)
-        .enable_safe_overflow(q.safe_overflow)
-        .open_or_create()
-        .map_err(|e| anyhow::anyhow!("raw frame service {name}: {e:?}"))
-}
-
-fn raw_event(node: &IpcNode, name: &str, q: &Qos) -> Result<event::PortFactory<ipc::Service>> {
-    node.service_builder(&ServiceName::new(name).map_err(|e| anyhow::anyhow!("{e:?}"))?)
-        .event()
-        .max_notifiers(q.max_publishers)
-        .max_listeners(q.max_subscribers)
-        .max_nodes(q.max_nodes)
-        .event_id_max_value(topic::EVENT_ID_MAX_VALUE)
-        .notifier_dead_event(topic::NOTIFIER_DEAD_EVENT)
-        .open_or_create()
-        .map_err(|e| anyhow::anyhow!("raw event service {name}: {e:?}"))
-}
-
-fn raw_name(topic: &str) -> String {
-    format!("sge/bench/raw/{topic}")
-}
-
 // ----- the peer (subscriber process) -----
 
 /// Sets the flag when stdin reaches its end (the driver is done).
@@ -314,7 +259,7 @@ fn peer_hop_typed<T: Debug + ZeroCopySend + 'static>(
                         on_sge(s.user_header(), &mut report);
                     }
                     spins = spins.wrapping_add(1);
-                    if spins % 1024 == 0 && done.load(Ordering::Relaxed) {
+                    if spins.is_multiple_of(1024) && done.load(Ordering::Relaxed) {
                         return Ok(report);
                     }
                     std::hint::spin_loop();
@@ -410,7 +355,7 @@ pub fn peer_frames(node: &IpcNode, mode: Mode, warmup: u64) -> Result<()> {
                         );
                     }
                     spins = spins.wrapping_add(1);
-                    if spins % 1024 == 0 && done.load(Ordering::Relaxed) {
+                    if spins.is_multiple_of(1024) && done.load(Ordering::Relaxed) {
                         return Ok(report);
                     }
                     std::hint::spin_loop();
@@ -467,14 +412,6 @@ pub fn peer_frames(node: &IpcNode, mode: Mode, warmup: u64) -> Result<()> {
                 Ok(report)
             })
         }
-    }
-}
-
-/// The frame topic of the payload suite: the camera's QoS, its own name.
-fn bench_frame_topic() -> FrameTopic {
-    FrameTopic {
-        name: "sge/bench/frame",
-        qos: topic::CAMERA_FRAME.qos,
     }
 }
 

@@ -34,6 +34,7 @@
 pub mod chain;
 pub mod hop;
 pub mod procs;
+mod raw;
 pub mod report;
 pub mod stats;
 

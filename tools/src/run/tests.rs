@@ -263,7 +263,7 @@ fn two_runs_at_once_on_one_prefix_one_is_refused() {
     "#,
     )
     .unwrap();
-    let (o, dir) = opts(graph, "twice", Condition::SelfLearning);
+    let (o, dir) = opts(graph, "at_once", Condition::SelfLearning);
     let barrier = std::sync::Arc::new(std::sync::Barrier::new(2));
     let runs: Vec<_> = (0..2)
         .map(|i| {

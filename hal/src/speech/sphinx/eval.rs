@@ -436,8 +436,8 @@ fn substitutions(a: &[String], b: &[String]) -> Vec<(String, String)> {
     for (i, row) in d.iter_mut().enumerate() {
         row[0] = i;
     }
-    for j in 0..=m {
-        d[0][j] = j;
+    for (j, cell) in d[0].iter_mut().enumerate() {
+        *cell = j;
     }
     for i in 1..=n {
         for j in 1..=m {
@@ -563,7 +563,7 @@ mod tests {
             vec![("closed".to_string(), "blue".to_string())]
         );
         let s = substitutions(&w("Leo, let's make it red"), &w("leo is it red"));
-        assert_eq!(s.len(), 3, "{s:?}");
+        assert_eq!(s.len(), 2, "{s:?}"); // let's -> is, make deleted
         assert!(substitutions(&w("good job"), &w("good job")).is_empty());
     }
 

@@ -22,10 +22,15 @@
 //!
 //! # Rejection
 //!
+//! Only speech reaches the decoder: the voice-activity detector
+//! ([`crate::speech::vad`]) drops silence and steady noise, and cuts a
+//! stream into utterances, each decoded whole (`-remove_silence no`: no
+//! PocketSphinx detector, no streaming search).
+//!
 //! A grammar-constrained decoder forces every sound onto some sentence. So
 //! each utterance is decoded twice: by the grammar search, and by a garbage
 //! search, a free JSGF loop over the model's 39 phones (one-phone
-//! pseudo-words `sge_aa`, `sge_b`, … added to the dictionary). Two measures
+//! pseudo-words `sge_aa`, `sge_b`, … added to the dictionary). Three measures
 //! of the pair ([`Evidence`](super::Evidence)) decide:
 //!
 //! - the **margin**: how much better the phone loop scored than the grammar,
@@ -35,12 +40,17 @@
 //!   as speech that the grammar search explains as silence. Forced onto a
 //!   short sentence, a longer out-of-grammar phrase leaves whole words to
 //!   the grammar's optional silences.
+//! - the **worst word margin**: the margin over the frames of each word of
+//!   the grammar's path (acoustic scores from `ps_seg_prob`), the largest
+//!   one. A phrase one word away from a sentence ("press the lever") is
+//!   close to it over the whole utterance but far on that word.
 //!
 //! The hypothesis is [`Hypothesis::rejected`](super::Hypothesis::rejected) (published as `DidNotParse`)
-//! when the grammar search reaches no final state, or either measure passes
+//! when the grammar search reaches no final state, or any measure passes
 //! its [`Rejection`](super::Rejection) threshold. The thresholds were tuned on espeak-ng
-//! speech (`hal/examples/reject_tune.rs`, docs/speech.md has the measured
-//! trade-off); tune them again for a real microphone and teacher.
+//! speech (`sge speech eval --sweep`, docs/speech.md has the measured
+//! trade-off on tuning and held-out voices); tune them again for a real
+//! microphone and teacher.
 //!
 //! Tried and dropped (docs/speech.md): one search with a weighted
 //! `/1/ <utterance> | /w/ <garbage>` alternative (JSGF weights have no

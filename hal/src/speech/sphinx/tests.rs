@@ -101,3 +101,40 @@ fn a_missing_model_says_what_to_install() {
         "{e}"
     );
 }
+
+#[test]
+fn the_worst_word_margin_is_the_phone_loops_advantage_on_one_word() {
+    let s = |word: &str, start, end, ascr| Segment {
+        word: word.into(),
+        start,
+        end,
+        ascr,
+    };
+    // "leo" (frames 10..=29) fits as well as the phones; "button"
+    // (30..=59) is 40 per frame worse than the phones over its frames; the
+    // 5-frame "the" is too short to be judged alone.
+    let grammar = [
+        s("<sil>", 0, 9, -100),
+        s("leo", 10, 29, -2000),
+        s("the", 30, 34, -5000),
+        s("button", 35, 64, -4200),
+    ];
+    // Phones: 10..=29 in two phones (−1000 each); 30..=64 in one phone of
+    // −3500, which "the" and "button" share by overlap (5 and 30 frames).
+    let garbage = [
+        s("<sil>", 0, 9, -100),
+        s("sge_l", 10, 19, -1000),
+        s("sge_iy", 20, 29, -1000),
+        s("sge_b", 30, 64, -3500),
+    ];
+    let e = evidence((-9000, &grammar), (-8000, &garbage), 65);
+    // button: phones −3500 × 30/35 = −3000; (−3000 − −4200) / 30 = 40.
+    assert!((e.worst_word_margin - 40.0).abs() < 1e-9, "{e:?}");
+    let r = Rejection::default();
+    assert!(e.rejects(&Rejection { word_margin: 39.0, ..r }));
+    assert!(!e.rejects(&Rejection {
+        word_margin: 41.0,
+        margin: 1e9,
+        hidden_speech: 1.0,
+    }));
+}

@@ -1,0 +1,78 @@
+//! Raw iceoryx2 services with exactly the QoS of `sge-ipc`'s (the same
+//! builder calls as `sge_ipc::pubsub::open_pubsub`, `open_event` and
+//! `frame::open_frames`), under their own names, for the raw side of the
+//! hop and payload suites.
+
+use std::fmt::Debug;
+
+use anyhow::Result;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::{event, publish_subscribe};
+use sge_ipc::topic::{self, FrameTopic, Qos};
+use sge_ipc::IpcNode;
+use sge_types::{CameraFrameHeader, SampleHeader};
+
+pub(super) type RawService<T> = publish_subscribe::PortFactory<ipc::Service, T, SampleHeader>;
+pub(super) type RawFrames = publish_subscribe::PortFactory<ipc::Service, [u8], CameraFrameHeader>;
+
+pub(super) fn raw_pubsub<T: Debug + ZeroCopySend + 'static>(
+    node: &IpcNode,
+    name: &str,
+    q: &Qos,
+) -> Result<RawService<T>> {
+    node.service_builder(&ServiceName::new(name).map_err(|e| anyhow::anyhow!("{e:?}"))?)
+        .publish_subscribe::<T>()
+        .user_header::<SampleHeader>()
+        .history_size(q.history_size)
+        .subscriber_max_buffer_size(q.subscriber_max_buffer_size)
+        .subscriber_max_borrowed_samples(q.subscriber_max_borrowed_samples)
+        .max_publishers(q.max_publishers)
+        .max_subscribers(q.max_subscribers)
+        .max_nodes(q.max_nodes)
+        .enable_safe_overflow(q.safe_overflow)
+        .open_or_create()
+        .map_err(|e| anyhow::anyhow!("raw service {name}: {e:?}"))
+}
+
+pub(super) fn raw_frames(node: &IpcNode, name: &str, q: &Qos) -> Result<RawFrames> {
+    node.service_builder(&ServiceName::new(name).map_err(|e| anyhow::anyhow!("{e:?}"))?)
+        .publish_subscribe::<[u8]>()
+        .user_header::<CameraFrameHeader>()
+        .history_size(q.history_size)
+        .subscriber_max_buffer_size(q.subscriber_max_buffer_size)
+        .subscriber_max_borrowed_samples(q.subscriber_max_borrowed_samples)
+        .max_publishers(q.max_publishers)
+        .max_subscribers(q.max_subscribers)
+        .max_nodes(q.max_nodes)
+        .enable_safe_overflow(q.safe_overflow)
+        .open_or_create()
+        .map_err(|e| anyhow::anyhow!("raw frame service {name}: {e:?}"))
+}
+
+pub(super) fn raw_event(
+    node: &IpcNode,
+    name: &str,
+    q: &Qos,
+) -> Result<event::PortFactory<ipc::Service>> {
+    node.service_builder(&ServiceName::new(name).map_err(|e| anyhow::anyhow!("{e:?}"))?)
+        .event()
+        .max_notifiers(q.max_publishers)
+        .max_listeners(q.max_subscribers)
+        .max_nodes(q.max_nodes)
+        .event_id_max_value(topic::EVENT_ID_MAX_VALUE)
+        .notifier_dead_event(topic::NOTIFIER_DEAD_EVENT)
+        .open_or_create()
+        .map_err(|e| anyhow::anyhow!("raw event service {name}: {e:?}"))
+}
+
+pub(super) fn raw_name(topic: &str) -> String {
+    format!("sge/bench/raw/{topic}")
+}
+
+/// The frame topic of the payload suite: the camera's QoS, its own name.
+pub(super) fn bench_frame_topic() -> FrameTopic {
+    FrameTopic {
+        name: "sge/bench/frame",
+        qos: topic::CAMERA_FRAME.qos,
+    }
+}
