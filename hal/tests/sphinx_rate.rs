@@ -3,7 +3,10 @@
 //! recognized to the right scaffolding act at least 95 % of the time, and
 //! out-of-grammar speech is rejected (`DidNotParse`), not forced onto a
 //! sentence. The rate per voice/speed goes to stderr and to
-//! `target/sphinx-rate.txt`.
+//! `target/sphinx-rate.txt`. And the stream (issue 14): speech after 0.3–30 s
+//! of silence or quiet noise is recognized (it used to abort PocketSphinx),
+//! silence and steady noise of 3–60 s are never an act, and every utterance
+//! of a stream gets its own hidden-speech measure.
 //!
 //! Needs `--features sphinx`, the model (apt-get install pocketsphinx-en-us)
 //! and espeak-ng + sox. Without them each test prints why and skips; with
@@ -316,7 +319,10 @@ fn speech_after_long_leading_silence_or_noise_is_recognized() {
     for lead_s in [0.3, 1.5, 3.0, 10.0, 30.0] {
         let n = (lead_s * 16_000.0) as usize;
         let quiet = synth::noise(synth::Noise::White, lead_s + 1.0, 0.003).unwrap();
-        for (what, lead) in [("zeros", vec![0i16; n]), ("quiet noise", quiet[..n].to_vec())] {
+        for (what, lead) in [
+            ("zeros", vec![0i16; n]),
+            ("quiet noise", quiet[..n].to_vec()),
+        ] {
             let mut s = lead;
             s.extend(&speech);
             s.extend(vec![0i16; 16_000]);

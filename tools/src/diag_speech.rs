@@ -352,10 +352,17 @@ fn eval(args: &EvalArgs) -> Result<()> {
     let started = std::time::Instant::now();
     let report = evaluate(&grammar, &model, &options, &config, &mut |done, total| {
         if done.is_multiple_of(50) || done == total {
-            eprintln!("  {done}/{total} trials ({:.0} s)", started.elapsed().as_secs_f64());
+            eprintln!(
+                "  {done}/{total} trials ({:.0} s)",
+                started.elapsed().as_secs_f64()
+            );
         }
     })?;
-    for t in report.trials.iter().filter(|t| !t.right && t.set == TrialSet::Noise) {
+    for t in report
+        .trials
+        .iter()
+        .filter(|t| !t.right && t.set == TrialSet::Noise)
+    {
         eprintln!("  ACT FROM NOISE: {} -> {:?}", t.text, t.acts);
     }
     print!("{}", report.tables());
@@ -392,7 +399,13 @@ fn print_sweep(grammar: &Grammar, report: &sge_hal::speech::sphinx::eval::EvalRe
                     word_margin,
                 };
                 let [a, b, c] = rejudge(grammar, report, Some(&r));
-                let f = |x: f64| if x >= 1e9 { "off".to_string() } else { format!("{x}") };
+                let f = |x: f64| {
+                    if x >= 1e9 {
+                        "off".to_string()
+                    } else {
+                        format!("{x}")
+                    }
+                };
                 println!(
                     "| {} | {} | {} | {:.1} % | {:.1} % | {:.1} % |",
                     f(margin),

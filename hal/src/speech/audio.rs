@@ -359,10 +359,9 @@ impl ChannelReader {
             }
             Ok(Err(e)) => Err(e.to_string()),
             Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => Ok(false),
-            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => Err(format!(
-                "no audio within {} s",
-                timeout.as_secs_f64()
-            )),
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                Err(format!("no audio within {} s", timeout.as_secs_f64()))
+            }
         }
     }
 }
@@ -547,7 +546,10 @@ mod tests {
         assert!(e.to_string().contains("no samples"), "{e}");
         write_wav(&p, &[0; 800], 8000).unwrap();
         let e = read_wav(&p).unwrap_err();
-        assert!(e.to_string().contains("8000 Hz") && e.to_string().contains("4000 Hz"), "{e}");
+        assert!(
+            e.to_string().contains("8000 Hz") && e.to_string().contains("4000 Hz"),
+            "{e}"
+        );
         std::fs::remove_file(&p).unwrap();
     }
 
@@ -558,8 +560,13 @@ mod tests {
         let e = start_recorder("sh", &["-c", "echo 'no default audio device' >&2; exit 2"])
             .map(|_| ())
             .unwrap_err();
-        assert!(e.contains("no default audio device") && e.contains("exit"), "{e}");
-        let e = start_recorder("/nonexistent/recorder", &[]).map(|_| ()).unwrap_err();
+        assert!(
+            e.contains("no default audio device") && e.contains("exit"),
+            "{e}"
+        );
+        let e = start_recorder("/nonexistent/recorder", &[])
+            .map(|_| ())
+            .unwrap_err();
         assert!(e.contains("could not be started"), "{e}");
         let (mut child, mut reader) = start_recorder("sh", &["-c", "printf 'ab'"]).unwrap();
         let mut got = Vec::new();

@@ -140,9 +140,19 @@ impl std::str::FromStr for Noise {
 /// # Errors
 /// [`SynthError::Convert`] when sox is missing or fails.
 pub fn noise(kind: Noise, seconds: f64, gain: f64) -> Result<Vec<i16>, SynthError> {
-    let mut args: Vec<String> = ["-n", "-r", "16000", "-c", "1", "-b", "16", "-e", "signed-integer"]
-        .map(String::from)
-        .to_vec();
+    let mut args: Vec<String> = [
+        "-n",
+        "-r",
+        "16000",
+        "-c",
+        "1",
+        "-b",
+        "16",
+        "-e",
+        "signed-integer",
+    ]
+    .map(String::from)
+    .to_vec();
     args.extend(["-t", "raw", "-", "synth", &format!("{seconds:.3}")].map(String::from));
     match kind {
         Noise::White => args.push("whitenoise".into()),

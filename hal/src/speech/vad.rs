@@ -45,7 +45,9 @@ const WINDOW: usize = 400;
 /// FFT length.
 const NFFT: usize = 512;
 /// Band edges in Hz: [`BANDS`] bands between consecutive edges.
-const EDGES: [f64; 9] = [250.0, 500.0, 750.0, 1000.0, 1500.0, 2000.0, 3000.0, 4000.0, 6000.0];
+const EDGES: [f64; 9] = [
+    250.0, 500.0, 750.0, 1000.0, 1500.0, 2000.0, 3000.0, 4000.0, 6000.0,
+];
 /// Bands compared with their floor.
 pub const BANDS: usize = EDGES.len() - 1;
 /// The speech band (its first and last band index) whose modulation is
@@ -247,7 +249,10 @@ impl Analyzer {
             reference: 0.0,
         };
         let sine: Vec<i16> = (0..WINDOW)
-            .map(|i| (32_767.0 * (2.0 * std::f64::consts::PI * 1000.0 * i as f64 / 16_000.0).sin()) as i16)
+            .map(|i| {
+                (32_767.0 * (2.0 * std::f64::consts::PI * 1000.0 * i as f64 / 16_000.0).sin())
+                    as i16
+            })
             .collect();
         let (_, total) = a.bands(&sine);
         a.reference = total;
@@ -452,7 +457,8 @@ impl Vad {
     fn close(&mut self, mut open: Open, cut: bool, on_segment: &mut dyn FnMut(Segment)) {
         // Keep at most 300 ms of the trailing quiet frames.
         let drop_tail = open.quiet.saturating_sub(30) * HOP;
-        open.samples.truncate(open.samples.len().saturating_sub(drop_tail));
+        open.samples
+            .truncate(open.samples.len().saturating_sub(drop_tail));
         let modulation_db = if open.levels.len() >= 2 {
             let mut l = open.levels.clone();
             percentile(&mut l, 0.9) - percentile(&mut l, 0.1)
@@ -466,7 +472,11 @@ impl Vad {
         }
         if modulation_db < self.config.min_modulation_db {
             self.counters.dropped_steady += 1;
-            tracing::debug!(modulation_db, active = open.active, "vad: steady sound, dropped");
+            tracing::debug!(
+                modulation_db,
+                active = open.active,
+                "vad: steady sound, dropped"
+            );
             return;
         }
         self.counters.segments += 1;
@@ -485,7 +495,10 @@ impl Vad {
 
 /// The speech band's energy (dB) of a frame's bands.
 fn speech_level(bands: &[f64; BANDS]) -> f64 {
-    let e: f64 = bands[SPEECH_BANDS].iter().map(|d| 10f64.powf(d / 10.0)).sum();
+    let e: f64 = bands[SPEECH_BANDS]
+        .iter()
+        .map(|d| 10f64.powf(d / 10.0))
+        .sum();
     10.0 * e.max(1e-30).log10()
 }
 

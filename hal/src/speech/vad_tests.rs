@@ -81,8 +81,15 @@ fn speech_after_any_leading_silence_is_one_segment() {
         let seg = &segs[0];
         // Starts within the pre-roll before the speech, ends after it.
         let start = seg.start as usize;
-        assert!(start <= speech_at && speech_at - start <= 21 * HOP, "{start} vs {speech_at}");
-        assert!(seg.samples.len() >= 2 * SR - 2 * HOP, "{}", seg.samples.len());
+        assert!(
+            start <= speech_at && speech_at - start <= 21 * HOP,
+            "{start} vs {speech_at}"
+        );
+        assert!(
+            seg.samples.len() >= 2 * SR - 2 * HOP,
+            "{}",
+            seg.samples.len()
+        );
         assert!(seg.modulation_db > 10.0, "{}", seg.modulation_db);
     }
 }
@@ -97,7 +104,10 @@ fn speech_in_steady_noise_is_found_and_the_noise_is_not() {
     let (segs, c) = run(&s, 1000);
     assert_eq!(segs.len(), 1, "{c:?}");
     let start = segs[0].start as usize;
-    assert!((2 * SR - 21 * HOP..=2 * SR + 5 * HOP).contains(&start), "{start}");
+    assert!(
+        (2 * SR - 21 * HOP..=2 * SR + 5 * HOP).contains(&start),
+        "{start}"
+    );
 }
 
 #[test]
@@ -144,11 +154,15 @@ fn a_primed_detector_finds_speech_at_the_first_sample() {
 fn the_fft_finds_a_sine_in_its_band() {
     let a = Analyzer::new();
     let sine: Vec<i16> = (0..WINDOW)
-        .map(|i| (8000.0 * (2.0 * std::f64::consts::PI * 1200.0 * i as f64 / 16_000.0).sin()) as i16)
+        .map(|i| {
+            (8000.0 * (2.0 * std::f64::consts::PI * 1200.0 * i as f64 / 16_000.0).sin()) as i16
+        })
         .collect();
     let (bands, total) = a.bands(&sine);
     // 1200 Hz is in band 3 (1000–1500 Hz), 12 dB below full scale.
-    let loudest = (0..BANDS).max_by(|&x, &y| bands[x].total_cmp(&bands[y])).unwrap();
+    let loudest = (0..BANDS)
+        .max_by(|&x, &y| bands[x].total_cmp(&bands[y]))
+        .unwrap();
     assert_eq!(loudest, 3);
     assert!((total + 12.2).abs() < 1.0, "{total}");
 }

@@ -514,26 +514,43 @@ mod packet_files {
         )
         .unwrap();
         let to = rx.local_addr().unwrap();
+        use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+        use std::sync::Arc;
         let (file, expect) = sample_file(20);
+        // Conditions, not sleeps: the sender starts once the recorder is in
+        // its loop; the recorder stops once the sender is done and every
+        // datagram queued has been read (each stop check precedes one
+        // receive: a datagram or a 20 ms timeout; at most 20 are queued).
+        let recording = Arc::new(AtomicBool::new(false));
+        let sent_all = Arc::new(AtomicBool::new(false));
+        let (r, s) = (recording.clone(), sent_all.clone());
         let sender = std::thread::spawn(move || {
             let sock = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
-            // Give the recorder a moment, then replay at 10× (20 packets, ~20 ms).
-            std::thread::sleep(std::time::Duration::from_millis(50));
-            replay(
+            let t = std::time::Instant::now();
+            while !r.load(Ordering::Acquire) {
+                assert!(t.elapsed().as_secs() < 30, "the recorder never started");
+                std::thread::yield_now();
+            }
+            // Replay at 10× (20 packets, ~20 ms).
+            let stats = replay(
                 PacketReader::new(&file[..]).unwrap(),
                 &sock,
                 to,
                 10.0,
                 &|| false,
             )
-            .unwrap()
+            .unwrap();
+            s.store(true, Ordering::Release);
+            stats
         });
+        let checks_after = AtomicU64::new(0);
+        let stop = || {
+            recording.store(true, Ordering::Release);
+            sent_all.load(Ordering::Acquire) && checks_after.fetch_add(1, Ordering::Relaxed) > 21
+        };
         let mut out = Vec::new();
         let mut w = PacketWriter::new(&mut out).unwrap();
-        let stats = record(&rx, &mut w, std::time::Duration::from_millis(600), &|| {
-            false
-        })
-        .unwrap();
+        let stats = record(&rx, &mut w, std::time::Duration::from_secs(60), &stop).unwrap();
         w.finish().unwrap();
         let sent = sender.join().unwrap();
         assert_eq!(sent.packets, 20);

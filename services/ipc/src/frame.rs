@@ -122,9 +122,24 @@ pub fn open_frames(node: &IpcNode, topic: &FrameTopic) -> Result<FrameService, S
         .max_nodes(q.max_nodes)
         .enable_safe_overflow(q.safe_overflow)
         .open_or_create()
-        .map_err(|source| ServiceOpenError::PubSub {
-            name: topic.name,
-            source,
+        .map_err(|source| {
+            // The existing service, opened without requirements: which
+            // limit differs.
+            let existing = crate::pubsub::service_name(topic.name).ok().and_then(|n| {
+                node.service_builder(&n)
+                    .publish_subscribe::<[u8]>()
+                    .user_header::<CameraFrameHeader>()
+                    .open()
+                    .ok()
+            });
+            ServiceOpenError::PubSub {
+                name: topic.name,
+                source,
+                detail: crate::pubsub::existing_limits(
+                    existing.as_ref().map(|s| s.static_config()),
+                    &q,
+                ),
+            }
         })
 }
 

@@ -87,16 +87,16 @@ pub enum ServiceOpenError {
     #[error("invalid service name {0:?}")]
     InvalidName(&'static str),
     /// The publish-subscribe service could not be opened or created.
-    #[error(
-        "cannot open or create the publish-subscribe service {name:?}: {source:?}; a peer with \
-         another type or smaller limits created it (rebuild all services from one revision), or \
-         stale files of a crashed run remain (run `sge_ipc::remove_stale_nodes`)"
-    )]
+    #[error("cannot open or create the publish-subscribe service {name:?}: {source:?}; {detail}")]
     PubSub {
         /// The service name.
         name: &'static str,
         /// The iceoryx2 error.
         source: PublishSubscribeOpenOrCreateError,
+        /// What the existing service is like: the limits that differ from
+        /// the topic's [`Qos`] (another client created it), or the likely
+        /// causes when it cannot be inspected.
+        detail: String,
     },
     /// The event service could not be opened or created.
     #[error("cannot open or create the event service {name:?}: {source:?}")]
@@ -197,10 +197,70 @@ pub fn open_pubsub<T: Debug + ZeroCopySend + 'static>(
         .max_nodes(q.max_nodes)
         .enable_safe_overflow(q.safe_overflow)
         .open_or_create()
-        .map_err(|source| ServiceOpenError::PubSub {
-            name: topic.name,
-            source,
+        .map_err(|source| {
+            // Inspect the existing service (opened without requirements)
+            // to say which limit differs.
+            let existing = service_name(topic.name).ok().and_then(|n| {
+                node.service_builder(&n)
+                    .publish_subscribe::<T>()
+                    .user_header::<SampleHeader>()
+                    .open()
+                    .ok()
+            });
+            ServiceOpenError::PubSub {
+                name: topic.name,
+                source,
+                detail: existing_limits(existing.as_ref().map(|s| s.static_config()), &q),
+            }
         })
+}
+
+/// Why an existing pub-sub service cannot be opened with `q`: the limits in
+/// which `existing` (its static config; `None`: it could not be opened
+/// without requirements either) falls short of `q` (iceoryx2 needs at least
+/// the requested limits, and the same overflow mode).
+pub(crate) fn existing_limits(
+    existing: Option<&iceoryx2::service::static_config::publish_subscribe::StaticConfig>,
+    q: &Qos,
+) -> String {
+    let generic = "a peer with another payload type or header created it (rebuild all services \
+                   from one revision), or stale files of a crashed run remain (run \
+                   `sge_ipc::remove_stale_nodes`)";
+    let Some(c) = existing else {
+        return generic.to_string();
+    };
+    let mut short = Vec::new();
+    for (what, theirs, ours) in [
+        ("history_size", c.history_size(), q.history_size),
+        ("subscriber_max_buffer_size", c.subscriber_max_buffer_size(), q.subscriber_max_buffer_size),
+        (
+            "subscriber_max_borrowed_samples",
+            c.subscriber_max_borrowed_samples(),
+            q.subscriber_max_borrowed_samples,
+        ),
+        ("max_publishers", c.max_publishers(), q.max_publishers),
+        ("max_subscribers", c.max_subscribers(), q.max_subscribers),
+        ("max_nodes", c.max_nodes(), q.max_nodes),
+    ] {
+        if theirs < ours {
+            short.push(format!("{what} {theirs} (sge needs {ours})"));
+        }
+    }
+    if c.has_safe_overflow() != q.safe_overflow {
+        short.push(format!(
+            "safe_overflow {} (sge needs {})",
+            c.has_safe_overflow(),
+            q.safe_overflow
+        ));
+    }
+    if short.is_empty() {
+        return generic.to_string();
+    }
+    format!(
+        "another client created the topic with other limits: {}; stop it, or let it open the \
+         topic with sge's limits (sge_ipc::topic)",
+        short.join(", ")
+    )
 }
 
 /// Opens (or creates) the event service named `name` with the limits
@@ -672,5 +732,33 @@ mod tests {
         assert_eq!(levels, vec![true, false]);
         let n = s_cmd.drain(|_, _| {}).unwrap();
         assert_eq!(n, 1);
+    }
+
+    #[test]
+    fn a_topic_created_by_a_foreign_client_with_default_limits_is_named_with_the_limit() {
+        // Defect 6: a client with iceoryx2's default limits created the
+        // topic first; the error must name the topic, the limit that differs
+        // (ours and theirs) and that another client created it.
+        let t = TestPrefix::new();
+        let node = crate::node("sge-ipc-foreign-test", t.config()).unwrap();
+        let foreign = node
+            .service_builder(&service_name(topic::MOCAP_FRAME.name).unwrap())
+            .publish_subscribe::<sge_types::MocapFrame>()
+            .user_header::<SampleHeader>()
+            .open_or_create()
+            .unwrap();
+        let e = open_pubsub(&node, &topic::MOCAP_FRAME).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains("sge/mocap/frame"), "{msg}");
+        assert!(msg.contains("another client created"), "{msg}");
+        let theirs = foreign.static_config().subscriber_max_buffer_size();
+        let ours = topic::MOCAP_FRAME.qos.subscriber_max_buffer_size;
+        assert_ne!(theirs, ours, "the test needs a limit that differs");
+        assert!(
+            msg.contains(&format!("subscriber_max_buffer_size {theirs} (sge needs {ours})")),
+            "{msg}"
+        );
+        drop(foreign);
+        assert!(open_pubsub(&node, &topic::MOCAP_FRAME).is_ok());
     }
 }

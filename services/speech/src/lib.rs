@@ -55,6 +55,10 @@ use sge_hal::speech::{act_from, fixed_text, RejectArgs};
 use sge_ipc::{topic, Publisher, SetupError, Stop, Subscriber, WaitLoop};
 use sge_types::{FixedStr, ScaffoldAct, ScaffoldKind, TextLine, Utterance};
 
+mod reject_log;
+pub use reject_log::LOG_TEXT_MAX;
+use reject_log::{clip, RateLimit};
+
 /// When to read standard input.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum StdinMode {
@@ -188,6 +192,8 @@ pub struct SpeechService {
     spec: BoxSpec,
     publisher: Publisher<Utterance>,
     counters: SpeechCounters,
+    /// The log of rejected lines (one line per second at most).
+    reject_log: RateLimit,
 }
 
 /// Where a line came from.
@@ -219,6 +225,7 @@ impl SpeechService {
             spec,
             publisher,
             counters: SpeechCounters::default(),
+            reject_log: RateLimit::default(),
         })
     }
 
@@ -306,14 +313,25 @@ impl SpeechService {
                 Some(a) => a,
                 None => {
                     self.counters.unrepresentable += 1;
-                    tracing::warn!(text, act = ?p, "parsed act does not fit the wire type; sent as did-not-parse");
+                    if let Some(suppressed) = self.reject_log.allow(now) {
+                        let (text, act) = (clip(text), format!("{p:?}"));
+                        tracing::warn!(%text, act = %clip(&act), suppressed, "parsed act does not fit the wire type; sent as did-not-parse");
+                    }
                     ScaffoldAct::EMPTY
                 }
             },
             Err(e) => {
-                match e {
-                    Some(e) => tracing::info!(text, error = %e, "did not parse"),
-                    None => tracing::warn!(text, "text is not UTF-8; sent as did-not-parse"),
+                // Rate-limited and truncated: a flood of garbage must not
+                // flood the log.
+                if let Some(suppressed) = self.reject_log.allow(now) {
+                    let text = clip(text);
+                    match e {
+                        Some(e) => {
+                            let e = e.to_string();
+                            tracing::info!(%text, error = %clip(&e), suppressed, "did not parse")
+                        }
+                        None => tracing::warn!(%text, suppressed, "text is not UTF-8; sent as did-not-parse"),
+                    }
                 }
                 ScaffoldAct::EMPTY
             }
@@ -336,7 +354,7 @@ impl SpeechService {
             }
             Err(e) => {
                 self.counters.publish_errors += 1;
-                tracing::warn!(error = %e, text, "cannot publish an utterance");
+                tracing::warn!(error = %e, text = %clip(text), "cannot publish an utterance");
             }
         }
         kind
@@ -555,7 +573,9 @@ pub type RecognizerEvent = Result<Recognized, String>;
 /// model, a grammar word missing from the dictionary, or an audio source
 /// that cannot be opened.
 #[cfg(not(feature = "sphinx"))]
-pub fn start_recognizer(_args: &SpeechArgs) -> Result<mpsc::Receiver<RecognizerEvent>, SpeechError> {
+pub fn start_recognizer(
+    _args: &SpeechArgs,
+) -> Result<mpsc::Receiver<RecognizerEvent>, SpeechError> {
     Err(SpeechError::SphinxNotBuilt)
 }
 
@@ -637,7 +657,9 @@ pub fn start_recognizer(args: &SpeechArgs) -> Result<mpsc::Receiver<RecognizerEv
                 }
             };
             if let Err(e) = recognizer.finish(&mut send) {
-                let _ = tx.send(Err(format!("sphinx decode failed at the end of the audio: {e}")));
+                let _ = tx.send(Err(format!(
+                    "sphinx decode failed at the end of the audio: {e}"
+                )));
                 return;
             }
             let vad = recognizer.vad_counters();

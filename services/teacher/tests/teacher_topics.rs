@@ -32,6 +32,26 @@ fn status(seq: u64, state: MotorState) -> MotorStatus {
     }
 }
 
+/// (publishers, subscribers) of `topic` now.
+fn ports<T: std::fmt::Debug + sge_ipc::iceoryx2::prelude::ZeroCopySend + 'static>(
+    node: &sge_ipc::IpcNode,
+    topic: &sge_ipc::topic::Topic<T>,
+) -> (usize, usize) {
+    use sge_ipc::iceoryx2::prelude::CallbackProgression;
+    use sge_ipc::iceoryx2::service::port_factory::PortFactory as _;
+    let svc = sge_ipc::pubsub::open_pubsub(node, topic).unwrap();
+    let (mut p, mut s) = (0, 0);
+    svc.dynamic_config().list_publishers(|_| {
+        p += 1;
+        CallbackProgression::Continue
+    });
+    svc.dynamic_config().list_subscribers(|_| {
+        s += 1;
+        CallbackProgression::Continue
+    });
+    (p, s)
+}
+
 #[test]
 fn the_teacher_process_speaks_sentences_of_the_grammar() {
     let t = TestPrefix::new();
@@ -47,7 +67,21 @@ fn the_teacher_process_speaks_sentences_of_the_grammar() {
         let args = TeacherArgs::parse_from(["sge-teacher", "--prefix", &prefix, "--seed", "3"]);
         sge_teacher::run(&args, &s).unwrap()
     });
-    std::thread::sleep(Duration::from_millis(300)); // the teacher's ports connect
+    // Wait until the teacher's ports are connected: a subscriber on each
+    // topic it reads (this test holds only publishers there) and a
+    // publisher on the one it writes.
+    let start = Instant::now();
+    while !(ports(&node, &topic::BELIEF_STATE).1 >= 1
+        && ports(&node, &topic::MOTOR_STATUS).1 >= 1
+        && ports(&node, &topic::FACE_CUE).1 >= 1
+        && ports(&node, &topic::SPEECH_TEXT).0 >= 1)
+    {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "the teacher's ports did not connect in 60 s"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
 
     let spec = BoxSpec::paper();
     let mut state = spec.initial_state();
@@ -76,13 +110,16 @@ fn the_teacher_process_speaks_sentences_of_the_grammar() {
         std::thread::sleep(Duration::from_millis(100));
         collect(&mut said);
     }
+    // At least one sentence (the condition), then stop; what the teacher
+    // said until it stopped is still in this subscriber's buffer.
     let start = Instant::now();
-    while start.elapsed() < Duration::from_secs(3) {
+    while said.is_empty() && start.elapsed() < Duration::from_secs(60) {
         collect(&mut said);
-        std::thread::sleep(Duration::from_millis(20));
+        std::thread::sleep(Duration::from_millis(5));
     }
     stop.request();
     let n = teacher.join().unwrap();
+    collect(&mut said);
     assert!(!said.is_empty(), "no sentence in 12 actions");
     assert_eq!(n as usize, said.len());
     let grammar = Grammar::paper();

@@ -67,7 +67,7 @@ pub struct ChainRow {
 
 /// A service binary next to this `sge`.
 fn binary(name: &str) -> Result<PathBuf> {
-    let exe = std::env::current_exe().context("locating the sge executable")?;
+    let exe = crate::run::locate::sge_exe().context("locating the sge executable")?;
     let dir = exe.parent().context("the sge executable has no folder")?;
     let p = dir.join(name);
     if !p.is_file() {

@@ -426,7 +426,7 @@ pub(super) struct Peer {
 
 impl Peer {
     pub(super) fn start(prefix: &str, args: &[&str]) -> Result<Self> {
-        let exe = std::env::current_exe().context("locating the sge executable")?;
+        let exe = crate::run::locate::sge_exe().context("locating the sge executable")?;
         let mut child = Command::new(exe)
             .arg("bench-peer")
             .args(["--prefix", prefix])

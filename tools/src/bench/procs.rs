@@ -116,7 +116,7 @@ impl Graph {
         std::fs::create_dir_all(&dir)?;
         let file = dir.join("graph.toml");
         std::fs::write(&file, graph_text)?;
-        let exe = std::env::current_exe().context("locating the sge executable")?;
+        let exe = crate::run::locate::sge_exe().context("locating the sge executable")?;
         let child = Command::new(exe)
             .args(["run", "--condition", "self", "--prefix", prefix])
             .arg("--graph")

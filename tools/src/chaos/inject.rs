@@ -346,7 +346,7 @@ pub(super) fn run(args: &ChaosArgs, kinds: &[FaultKind], count: usize) -> Result
     let ckpt = ckpt_dir.join("core.ckpt");
     let run_dir = dir.join("run");
     let json = dir.join("run.json");
-    let sge = std::env::current_exe().context("locating sge")?;
+    let sge = crate::run::locate::sge_exe().context("locating sge")?;
     let path = |p: &Path| p.display().to_string();
     let mut run_args: Vec<String> = [
         "run",

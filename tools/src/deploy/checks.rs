@@ -454,6 +454,11 @@ pub fn camera(plan: &CameraPlan) -> Check {
         png: None,
     };
     match probe(&opts) {
+        Err(e) if cfg!(not(feature = "v4l")) => Check::fail(
+            name,
+            format!("{dev} exists, but this sge cannot open it: {e:#}"),
+            "build sge with the camera: cargo build --release -p sge-tools --features v4l",
+        ),
         Err(e) => Check::fail(
             name,
             format!(

@@ -107,12 +107,31 @@ fn invoked_from(root: &Path) -> bool {
     cwd.canonicalize().is_ok_and(|c| c.starts_with(root))
 }
 
+/// The running `sge` executable, for starting itself again (bench peers,
+/// chaos mocks). When the file was replaced while `sge` runs (a rebuild),
+/// Linux names the old one `PATH (deleted)`; the new file at `PATH` is
+/// then the one to start.
+///
+/// # Errors
+/// The OS error of [`std::env::current_exe`].
+pub fn sge_exe() -> std::io::Result<PathBuf> {
+    let exe = std::env::current_exe()?;
+    if exe.exists() {
+        return Ok(exe);
+    }
+    let text = exe.to_string_lossy();
+    match text.strip_suffix(" (deleted)") {
+        Some(original) if Path::new(original).exists() => Ok(PathBuf::from(original)),
+        _ => Ok(exe),
+    }
+}
+
 /// The folder of the running executable.
 ///
 /// # Errors
 /// [`LocateError::CurrentExe`].
 pub fn exe_dir() -> Result<PathBuf, LocateError> {
-    let exe = std::env::current_exe().map_err(LocateError::CurrentExe)?;
+    let exe = sge_exe().map_err(LocateError::CurrentExe)?;
     exe.parent().map(Path::to_path_buf).ok_or_else(|| {
         LocateError::CurrentExe(std::io::Error::other("the executable has no parent folder"))
     })

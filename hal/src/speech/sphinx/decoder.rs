@@ -385,7 +385,9 @@ impl Recognizer for SphinxRecognizer {
         let (Some(first), Some(last)) = (segments.first(), segments.last()) else {
             return Ok(no_speech(samples.len()));
         };
-        let start = usize::try_from(first.start).unwrap_or(usize::MAX).min(samples.len());
+        let start = usize::try_from(first.start)
+            .unwrap_or(usize::MAX)
+            .min(samples.len());
         let end = usize::try_from(last.start)
             .unwrap_or(usize::MAX)
             .saturating_add(last.samples.len())

@@ -99,6 +99,10 @@ pub struct Trial {
     pub acts: Vec<String>,
     /// In grammar: exactly the expected act; otherwise: no act.
     pub right: bool,
+    /// Seconds of audio fed (the utterance with its lead and tail).
+    pub audio_seconds: f64,
+    /// Seconds the recognizer spent on it.
+    pub decode_seconds: f64,
 }
 
 /// Right / total of a group.
@@ -152,6 +156,19 @@ impl EvalReport {
         self.decode_seconds / self.audio_seconds.max(1e-9)
     }
 
+    /// The real-time factor over the spoken trials only (no noise-alone
+    /// trials, which the detector drops before the decoder).
+    pub fn speech_rtf(&self) -> f64 {
+        let (a, d) = self
+            .trials
+            .iter()
+            .filter(|t| t.set != TrialSet::Noise)
+            .fold((0.0, 0.0), |(a, d), t| {
+                (a + t.audio_seconds, d + t.decode_seconds)
+            });
+        d / f64::max(a, 1e-9)
+    }
+
     /// The sum of a table.
     pub fn total(table: &BTreeMap<String, Tally>) -> Tally {
         table.values().fold(Tally::default(), |a, t| Tally {
@@ -163,9 +180,9 @@ impl EvalReport {
     /// The tables as text.
     pub fn tables(&self) -> String {
         let mut s = String::new();
-        let cond = self
-            .snr_db
-            .map_or("clean".to_string(), |d| format!("{} noise at {d} dB SNR", self.noise));
+        let cond = self.snr_db.map_or("clean".to_string(), |d| {
+            format!("{} noise at {d} dB SNR", self.noise)
+        });
         s += &format!("condition: {cond}\n\n| speaker | right acts (in grammar) | near misses rejected |\n|---|---|---|\n");
         for (k, t) in &self.in_grammar {
             let n = self.near_miss.get(k).copied().unwrap_or_default();
@@ -183,7 +200,11 @@ impl EvalReport {
             );
         }
         s += &format!(
-            "real-time factor (decode, one thread): {:.3} ({:.1} s for {:.1} s of audio)\n",
+            "real-time factor (decode, one thread): {:.3} over the spoken trials \
+             ({:.1} s of silence or noise around each utterance included), {:.3} over all \
+             ({:.1} s for {:.1} s of audio)\n",
+            self.speech_rtf(),
+            LEAD_S + TAIL_S,
             self.rtf(),
             self.decode_seconds,
             self.audio_seconds
@@ -269,7 +290,12 @@ pub fn evaluate(
     let mut jobs: Vec<(TrialSet, String, Option<Utterance>, Voice)> = Vec::new();
     for v in &config.voices {
         for s in &sentences {
-            jobs.push((TrialSet::InGrammar, s.text.clone(), Some(s.utterance.clone()), v.clone()));
+            jobs.push((
+                TrialSet::InGrammar,
+                s.text.clone(),
+                Some(s.utterance.clone()),
+                v.clone(),
+            ));
         }
         for m in &misses {
             jobs.push((TrialSet::NearMiss, m.to_string(), None, v.clone()));
@@ -286,7 +312,11 @@ pub fn evaluate(
     let mut rec = SphinxRecognizer::new(grammar, model, options)?;
     let (mut audio_s, mut decode_s) = (0.0, 0.0);
     let mut trials = Vec::new();
-    let noise_jobs = if config.noise_trials { noise_trials() } else { Vec::new() };
+    let noise_jobs = if config.noise_trials {
+        noise_trials()
+    } else {
+        Vec::new()
+    };
     let total = jobs.len() + noise_jobs.len();
     // Synthesis on a second thread, decoding on this one.
     let (tx, rx) = std::sync::mpsc::sync_channel::<Result<Vec<i16>, synth::SynthError>>(8);
@@ -316,11 +346,23 @@ pub fn evaluate(
                     *m += n;
                 }
             }
-            let samples: Vec<i16> = mixed.iter().map(|&x| x.clamp(-32768.0, 32767.0) as i16).collect();
+            let samples: Vec<i16> = mixed
+                .iter()
+                .map(|&x| x.clamp(-32768.0, 32767.0) as i16)
+                .collect();
             let (heard, a, d) = stream_through(&mut rec, &samples, false)?;
             audio_s += a;
             decode_s += d;
-            trials.push(judge(grammar, *set, text, &speaker(voice), expected.as_ref(), heard));
+            let mut t = judge(
+                grammar,
+                *set,
+                text,
+                &speaker(voice),
+                expected.as_ref(),
+                heard,
+            );
+            (t.audio_seconds, t.decode_seconds) = (a, d);
+            trials.push(t);
             progress(i + 1, total);
         }
         Ok(())
@@ -333,7 +375,9 @@ pub fn evaluate(
         let (heard, a, d) = stream_through(&mut fresh, &samples, true)?;
         audio_s += a;
         decode_s += d;
-        trials.push(judge(grammar, TrialSet::Noise, &name, "-", None, heard));
+        let mut t = judge(grammar, TrialSet::Noise, &name, "-", None, heard);
+        (t.audio_seconds, t.decode_seconds) = (a, d);
+        trials.push(t);
         progress(jobs.len() + k + 1, total);
     }
     Ok(report(config, trials, audio_s, decode_s))
@@ -344,7 +388,10 @@ pub fn evaluate(
 fn noise_trials() -> Vec<(String, Result<Vec<i16>, synth::SynthError>)> {
     let mut out = Vec::new();
     for s in [3.0, 30.0, 60.0] {
-        out.push((format!("zeros {s} s"), Ok(vec![0i16; (s * 16_000.0) as usize])));
+        out.push((
+            format!("zeros {s} s"),
+            Ok(vec![0i16; (s * 16_000.0) as usize]),
+        ));
     }
     for kind in [Noise::White, Noise::Pink, Noise::Room] {
         for (s, gain) in [(3.0, 0.3), (10.0, 0.01), (60.0, 0.05)] {
@@ -376,7 +423,11 @@ fn stream_through(
     if end {
         rec.finish(&mut |h| heard.push(h))?;
     }
-    Ok((heard, samples.len() as f64 / 16_000.0, t.elapsed().as_secs_f64()))
+    Ok((
+        heard,
+        samples.len() as f64 / 16_000.0,
+        t.elapsed().as_secs_f64(),
+    ))
 }
 
 fn judge(
@@ -387,7 +438,10 @@ fn judge(
     expected: Option<&Utterance>,
     heard: Vec<Hypothesis>,
 ) -> Trial {
-    let parsed: Vec<Utterance> = heard.iter().filter_map(|h| grammar.parse(&h.text).ok()).collect();
+    let parsed: Vec<Utterance> = heard
+        .iter()
+        .filter_map(|h| grammar.parse(&h.text).ok())
+        .collect();
     let right = match expected {
         Some(e) => parsed.len() == 1 && &parsed[0] == e,
         None => parsed.is_empty(),
@@ -409,6 +463,8 @@ fn judge(
             .collect(),
         acts: parsed.iter().map(|u| format!("{u:?}")).collect(),
         right,
+        audio_seconds: 0.0,
+        decode_seconds: 0.0,
     }
 }
 
@@ -416,15 +472,27 @@ fn judge(
 fn heard_as(t: &Trial) -> String {
     match t.heard.as_slice() {
         [] => "(nothing)".to_string(),
-        [h] if h.rejected => format!("rejected ({})", if h.words.is_empty() { "-" } else { &h.words }),
+        [h] if h.rejected => format!(
+            "rejected ({})",
+            if h.words.is_empty() { "-" } else { &h.words }
+        ),
         [h] => h.words.clone(),
-        many => many.iter().map(|h| h.words.as_str()).collect::<Vec<_>>().join(" | "),
+        many => many
+            .iter()
+            .map(|h| h.words.as_str())
+            .collect::<Vec<_>>()
+            .join(" | "),
     }
 }
 
 fn normalize(s: &str) -> Vec<String> {
     s.split_whitespace()
-        .map(|w| w.trim_matches(|c: char| !c.is_alphanumeric() && c != '\'').to_lowercase())
+        .map(|w| {
+            w.trim_matches(|c: char| !c.is_alphanumeric() && c != '\'')
+                .to_lowercase()
+        })
+        // The grammar takes both spellings for the same word.
+        .map(|w| if w == "its" { "it's".to_string() } else { w })
         .filter(|w| !w.is_empty())
         .collect()
 }
@@ -489,7 +557,8 @@ fn report(config: &EvalConfig, trials: Vec<Trial>, audio_s: f64, decode_s: f64) 
         }
     }
     let sorted = |m: BTreeMap<(String, String), usize>| {
-        let mut v: Vec<(String, String, usize)> = m.into_iter().map(|((a, b), n)| (a, b, n)).collect();
+        let mut v: Vec<(String, String, usize)> =
+            m.into_iter().map(|((a, b), n)| (a, b, n)).collect();
         v.sort_by(|x, y| y.2.cmp(&x.2).then_with(|| x.0.cmp(&y.0)));
         v
     };
@@ -511,7 +580,11 @@ fn report(config: &EvalConfig, trials: Vec<Trial>, audio_s: f64, decode_s: f64) 
 /// off): in-grammar right acts, near misses rejected, noise trials without
 /// an act. Re-judges each heard utterance from its measures and words, so
 /// one run gives the whole trade-off (`sge speech eval --sweep`).
-pub fn rejudge(grammar: &Grammar, report: &EvalReport, rejection: Option<&Rejection>) -> [Tally; 3] {
+pub fn rejudge(
+    grammar: &Grammar,
+    report: &EvalReport,
+    rejection: Option<&Rejection>,
+) -> [Tally; 3] {
     let mut out = [Tally::default(); 3];
     for t in &report.trials {
         let accepted: Vec<Utterance> = t
@@ -530,7 +603,10 @@ pub fn rejudge(grammar: &Grammar, report: &EvalReport, rejection: Option<&Reject
         let (i, right) = match t.set {
             TrialSet::InGrammar => {
                 let expected = grammar.parse(&t.text).ok();
-                (0, accepted.len() == 1 && expected.as_ref() == accepted.first())
+                (
+                    0,
+                    accepted.len() == 1 && expected.as_ref() == accepted.first(),
+                )
             }
             TrialSet::NearMiss => (1, accepted.is_empty()),
             TrialSet::Noise => (2, accepted.is_empty()),

@@ -131,7 +131,10 @@ fn the_worst_word_margin_is_the_phone_loops_advantage_on_one_word() {
     // button: phones −3500 × 30/35 = −3000; (−3000 − −4200) / 30 = 40.
     assert!((e.worst_word_margin - 40.0).abs() < 1e-9, "{e:?}");
     let r = Rejection::default();
-    assert!(e.rejects(&Rejection { word_margin: 39.0, ..r }));
+    assert!(e.rejects(&Rejection {
+        word_margin: 39.0,
+        ..r
+    }));
     assert!(!e.rejects(&Rejection {
         word_margin: 41.0,
         margin: 1e9,

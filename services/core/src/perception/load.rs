@@ -23,6 +23,13 @@ impl Perception {
                 file.format
             )));
         }
+        if file.hold_ms == 0 {
+            return Err(PerceptionLoadError::Invalid(
+                "hold_ms = 0: every observation would be stale at once and no belief \
+                 ever fresh; use at least 1 (the shipped file uses 500)"
+                    .to_string(),
+            ));
+        }
         let mut objects = Vec::with_capacity(file.objects.len());
         for o in file.objects {
             check_name("object name", &o.name, 24)?;

@@ -76,7 +76,7 @@ mod readings;
 mod rules;
 
 pub use observations::Observations;
-pub use readings::{recycle, PerceptionStats};
+pub use readings::{recycle, PerceptionStats, BODY_MISSING_FRAMES};
 use rules::ObjectRule;
 pub use rules::{Axis, Classifier};
 

@@ -21,7 +21,34 @@ pub struct PerceptionStats {
     pub invalid_detections: u64,
     /// Sound levels that are NaN or infinite.
     pub invalid_sound: u64,
+    /// Objects whose mocap body was in none of the first
+    /// [`BODY_MISSING_FRAMES`] readings with a fresh mocap frame (each
+    /// counted, and warned, once: a misnamed or untracked body).
+    pub bodies_never_seen: u64,
+    /// Readings made with a fresh mocap frame (up to
+    /// [`BODY_MISSING_FRAMES`]).
+    mocap_readings: u64,
+    /// Bit `i`: object `i`'s body was seen (objects are at most
+    /// `MAX_BELIEFS` = 16).
+    bodies_seen: u64,
 }
+
+impl PerceptionStats {
+    /// Everything skipped or refused: the sum of the counters (not the
+    /// tracking state).
+    pub fn skipped(&self) -> u64 {
+        self.invalid_bodies
+            + self.bad_body_names
+            + self.invalid_detections
+            + self.invalid_sound
+            + self.bodies_never_seen
+    }
+}
+
+/// Readings with a fresh mocap frame after which an object whose body was in
+/// none of them is counted in [`PerceptionStats::bodies_never_seen`] and
+/// warned about once.
+pub const BODY_MISSING_FRAMES: u64 = 100;
 
 impl Perception {
     /// Appends to `out` the readings of every seen object at `now_ns`
@@ -36,6 +63,7 @@ impl Perception {
         let mocap = fresh(&obs.mocap, now_ns, self.hold_ns);
         let detections = fresh(&obs.detections, now_ns, self.hold_ns);
         let sound = fresh(&obs.sound, now_ns, self.hold_ns);
+        let counting = mocap.is_some() && stats.mocap_readings < BODY_MISSING_FRAMES;
         if let Some(frame) = mocap {
             stats.bad_body_names += frame
                 .bodies()
@@ -43,7 +71,7 @@ impl Perception {
                 .filter(|b| b.name.try_as_str().is_err())
                 .count() as u64;
         }
-        for o in &self.objects {
+        for (i, o) in self.objects.iter().enumerate() {
             let body = match (o.body.as_ref(), mocap) {
                 (Some(name), Some(frame)) => frame
                     .bodies()
@@ -59,6 +87,9 @@ impl Perception {
                 }
                 None => None,
             };
+            if let (true, Some(name)) = (counting, o.body.as_ref()) {
+                note_body(stats, i, &o.name, name.as_str(), body.is_some());
+            }
             let detection = match (o.detection.as_ref(), detections) {
                 (Some(rule), Some(d)) => best_detection(rule, d, stats),
                 _ => None,
@@ -101,6 +132,28 @@ impl Perception {
                 out.push(reading(&rule.percept, value, m));
             }
         }
+        if counting {
+            stats.mocap_readings += 1;
+        }
+    }
+}
+
+/// Tracks whether object `i`'s body has been seen; on the last of the first
+/// [`BODY_MISSING_FRAMES`] readings with a fresh frame, an object whose body
+/// was in none of them is counted and warned about, once.
+fn note_body(stats: &mut PerceptionStats, i: usize, object: &str, body: &str, seen: bool) {
+    let bit = 1u64 << (i % 64);
+    if seen {
+        stats.bodies_seen |= bit;
+    }
+    if stats.mocap_readings + 1 == BODY_MISSING_FRAMES && stats.bodies_seen & bit == 0 {
+        stats.bodies_never_seen += 1;
+        tracing::warn!(
+            object,
+            body,
+            frames = BODY_MISSING_FRAMES,
+            "the object's mocap body is in none of the first frames (misnamed or not tracked?)"
+        );
     }
 }
 

@@ -104,7 +104,7 @@ fn paper_box_observations_become_the_box_percepts() {
     let mut r = Vec::new();
     let mut stats = PerceptionStats::default();
     p.readings(&obs, 200, &mut r, &mut stats);
-    assert_eq!(stats, PerceptionStats::default());
+    assert_eq!(stats.skipped(), 0, "{stats:?}");
     assert_eq!(value_of(&r, "switch", "position"), Some(("left", 1.0)));
     assert_eq!(value_of(&r, "slider", "position"), Some(("right", 1.0)));
     assert_eq!(value_of(&r, "lid", "state"), Some(("open", 1.0)));
@@ -239,4 +239,53 @@ fn recycled_buffers_keep_their_capacity() {
         buf = recycle(b);
         assert_eq!(buf.capacity(), cap);
     }
+}
+
+#[test]
+fn hold_ms_zero_is_refused_at_load() {
+    // Defect 8: `hold_ms = 0` made every observation stale at once (no
+    // belief ever fresh) and was accepted silently.
+    let e = Perception::from_toml_str("format = 1\nhold_ms = 0\n").unwrap_err();
+    let msg = e.to_string();
+    assert!(matches!(e, PerceptionLoadError::Invalid(_)), "{msg}");
+    assert!(msg.contains("hold_ms"), "{msg}");
+    assert!(Perception::from_toml_str("format = 1\nhold_ms = 1\n").is_ok());
+}
+
+#[test]
+fn an_object_whose_body_never_arrives_is_counted_once() {
+    // Defect 8: a configured object whose mocap body is never seen was
+    // silent; after BODY_MISSING_FRAMES readings with a fresh frame
+    // without it, it is counted (and warned) once.
+    let p = Perception::from_toml_str(
+        r#"format = 1
+        [[objects]]
+        name = "button"
+        body = "button"
+        [[objects]]
+        name = "ghost"
+        body = "ghost"
+        "#,
+    )
+    .unwrap();
+    let mut obs = Observations::default();
+    obs.set_mocap(&frame(&[body("button", [0.0; 3], [0.0; 3])]), 1, 1);
+    let mut stats = PerceptionStats::default();
+    let mut r = Vec::new();
+    for _ in 0..BODY_MISSING_FRAMES - 1 {
+        r.clear();
+        p.readings(&obs, 2, &mut r, &mut stats);
+    }
+    assert_eq!(stats.bodies_never_seen, 0, "not yet: only the first frames");
+    for _ in 0..3 * BODY_MISSING_FRAMES {
+        r.clear();
+        p.readings(&obs, 2, &mut r, &mut stats);
+    }
+    assert_eq!(stats.bodies_never_seen, 1, "the ghost, once; not the button");
+    // No mocap at all is the supervisor's liveness, not a missing body.
+    let mut stats = PerceptionStats::default();
+    for _ in 0..3 * BODY_MISSING_FRAMES {
+        p.readings(&Observations::default(), 2, &mut Vec::new(), &mut stats);
+    }
+    assert_eq!(stats.bodies_never_seen, 0);
 }
