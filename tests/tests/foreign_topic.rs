@@ -77,17 +77,19 @@ fn a_topic_created_first_by_a_foreign_client_is_named_and_fails_the_run() {
         !status.success(),
         "sge run exited 0 though vicon stayed down:\n{console}"
     );
-    assert!(console.contains("sge/mocap/frame"), "no topic named:\n{console}");
+    assert!(
+        console.contains("sge/mocap/frame"),
+        "no topic named:\n{console}"
+    );
     assert!(
         console.contains("another client created the topic with other limits"),
         "the console does not say another client created the topic:\n{console}"
     );
     assert!(
-        console.contains(&format!("subscriber_max_buffer_size {theirs} (sge needs {ours})")),
+        console.contains(&format!(
+            "subscriber_max_buffer_size {theirs} (sge needs {ours})"
+        )),
         "the console does not name the limit:\n{console}"
     );
-    if std::env::var_os("SGE_TEST_SHOW").is_some() {
-        eprintln!("{console}");
-    }
     drop(foreign);
 }

@@ -336,13 +336,18 @@ impl Vad {
     }
 
     /// Sets every band's floor from a whole recording before it is pushed:
-    /// the 10th percentile of its frames' band energies. For a file, whose
-    /// first frames may already be speech (a stream learns its floor from
-    /// the noise before the first word).
+    /// the 10th percentile of the band energies of its frames above
+    /// [`VadConfig::abs_db`] (digital silence left out, so that zeros after
+    /// a recording do not hide its noise). For a file, whose first frames
+    /// may already be speech (a stream learns its floor from the noise
+    /// before the first word).
     pub fn prime(&mut self, samples: &[i16]) {
         let mut per_band: Vec<Vec<f64>> = vec![Vec::new(); BANDS];
         for w in frame_windows(samples) {
-            let (bands, _) = self.analyzer.bands(w);
+            let (bands, total) = self.analyzer.bands(w);
+            if total <= self.config.abs_db {
+                continue;
+            }
             for (v, b) in per_band.iter_mut().zip(bands) {
                 v.push(b);
             }

@@ -232,7 +232,11 @@ pub(crate) fn existing_limits(
     let mut short = Vec::new();
     for (what, theirs, ours) in [
         ("history_size", c.history_size(), q.history_size),
-        ("subscriber_max_buffer_size", c.subscriber_max_buffer_size(), q.subscriber_max_buffer_size),
+        (
+            "subscriber_max_buffer_size",
+            c.subscriber_max_buffer_size(),
+            q.subscriber_max_buffer_size,
+        ),
         (
             "subscriber_max_borrowed_samples",
             c.subscriber_max_borrowed_samples(),
@@ -755,7 +759,9 @@ mod tests {
         let ours = topic::MOCAP_FRAME.qos.subscriber_max_buffer_size;
         assert_ne!(theirs, ours, "the test needs a limit that differs");
         assert!(
-            msg.contains(&format!("subscriber_max_buffer_size {theirs} (sge needs {ours})")),
+            msg.contains(&format!(
+                "subscriber_max_buffer_size {theirs} (sge needs {ours})"
+            )),
             "{msg}"
         );
         drop(foreign);

@@ -330,7 +330,9 @@ impl SpeechService {
                             let e = e.to_string();
                             tracing::info!(%text, error = %clip(&e), suppressed, "did not parse")
                         }
-                        None => tracing::warn!(%text, suppressed, "text is not UTF-8; sent as did-not-parse"),
+                        None => {
+                            tracing::warn!(%text, suppressed, "text is not UTF-8; sent as did-not-parse")
+                        }
                     }
                 }
                 ScaffoldAct::EMPTY

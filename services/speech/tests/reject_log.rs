@@ -65,8 +65,15 @@ fn rejected_lines_are_logged_rate_limited_and_truncated() {
         lines.iter().take(5).copied().collect::<Vec<_>>().join("\n")
     );
     for l in &lines {
-        assert!(l.len() < 400, "a log line is not truncated ({} bytes): {l}", l.len());
-        assert!(!l.contains(&"x".repeat(121)), "more than 120 chars of the text: {l}");
+        assert!(
+            l.len() < 400,
+            "a log line is not truncated ({} bytes): {l}",
+            l.len()
+        );
+        assert!(
+            !l.contains(&"x".repeat(121)),
+            "more than 120 chars of the text: {l}"
+        );
     }
     assert!(
         lines.iter().any(|l| l.contains("suppressed")),

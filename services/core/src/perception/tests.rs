@@ -281,7 +281,10 @@ fn an_object_whose_body_never_arrives_is_counted_once() {
         r.clear();
         p.readings(&obs, 2, &mut r, &mut stats);
     }
-    assert_eq!(stats.bodies_never_seen, 1, "the ghost, once; not the button");
+    assert_eq!(
+        stats.bodies_never_seen, 1,
+        "the ghost, once; not the button"
+    );
     // No mocap at all is the supervisor's liveness, not a missing body.
     let mut stats = PerceptionStats::default();
     for _ in 0..3 * BODY_MISSING_FRAMES {
