@@ -19,8 +19,8 @@
 #![deny(unsafe_code)]
 
 pub mod bench;
-pub mod deploy;
 pub mod chaos;
+pub mod deploy;
 pub mod diag_camera;
 pub mod diag_speech;
 pub mod diag_vicon;

@@ -111,36 +111,31 @@ impl FrameInfo {
 /// [`ServiceOpenError`] if the name is invalid or iceoryx2 refuses.
 pub fn open_frames(node: &IpcNode, topic: &FrameTopic) -> Result<FrameService, ServiceOpenError> {
     let q = topic.qos;
-    node.service_builder(&service_name(topic.name)?)
-        .publish_subscribe::<[u8]>()
-        .user_header::<CameraFrameHeader>()
-        .history_size(q.history_size)
-        .subscriber_max_buffer_size(q.subscriber_max_buffer_size)
-        .subscriber_max_borrowed_samples(q.subscriber_max_borrowed_samples)
-        .max_publishers(q.max_publishers)
-        .max_subscribers(q.max_subscribers)
-        .max_nodes(q.max_nodes)
-        .enable_safe_overflow(q.safe_overflow)
-        .open_or_create()
-        .map_err(|source| {
-            // The existing service, opened without requirements: which
-            // limit differs.
-            let existing = crate::pubsub::service_name(topic.name).ok().and_then(|n| {
-                node.service_builder(&n)
-                    .publish_subscribe::<[u8]>()
-                    .user_header::<CameraFrameHeader>()
-                    .open()
-                    .ok()
-            });
-            ServiceOpenError::PubSub {
-                name: topic.name,
-                source,
-                detail: crate::pubsub::existing_limits(
-                    existing.as_ref().map(|s| s.static_config()),
-                    &q,
-                ),
-            }
-        })
+    q.apply(
+        node.service_builder(&service_name(topic.name)?)
+            .publish_subscribe::<[u8]>()
+            .user_header::<CameraFrameHeader>(),
+    )
+    .open_or_create()
+    .map_err(|source| {
+        // The existing service, opened without requirements: which
+        // limit differs.
+        let existing = crate::pubsub::service_name(topic.name).ok().and_then(|n| {
+            node.service_builder(&n)
+                .publish_subscribe::<[u8]>()
+                .user_header::<CameraFrameHeader>()
+                .open()
+                .ok()
+        });
+        ServiceOpenError::PubSub {
+            name: topic.name,
+            source,
+            detail: crate::pubsub::existing_limits(
+                existing.as_ref().map(|s| s.static_config()),
+                &q,
+            ),
+        }
+    })
 }
 
 /// Publishes frames of one camera (or the simulator's renderer).

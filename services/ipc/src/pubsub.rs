@@ -186,33 +186,28 @@ pub fn open_pubsub<T: Debug + ZeroCopySend + 'static>(
     topic: &Topic<T>,
 ) -> Result<PubSubService<T>, ServiceOpenError> {
     let q = topic.qos;
-    node.service_builder(&service_name(topic.name)?)
-        .publish_subscribe::<T>()
-        .user_header::<SampleHeader>()
-        .history_size(q.history_size)
-        .subscriber_max_buffer_size(q.subscriber_max_buffer_size)
-        .subscriber_max_borrowed_samples(q.subscriber_max_borrowed_samples)
-        .max_publishers(q.max_publishers)
-        .max_subscribers(q.max_subscribers)
-        .max_nodes(q.max_nodes)
-        .enable_safe_overflow(q.safe_overflow)
-        .open_or_create()
-        .map_err(|source| {
-            // Inspect the existing service (opened without requirements)
-            // to say which limit differs.
-            let existing = service_name(topic.name).ok().and_then(|n| {
-                node.service_builder(&n)
-                    .publish_subscribe::<T>()
-                    .user_header::<SampleHeader>()
-                    .open()
-                    .ok()
-            });
-            ServiceOpenError::PubSub {
-                name: topic.name,
-                source,
-                detail: existing_limits(existing.as_ref().map(|s| s.static_config()), &q),
-            }
-        })
+    q.apply(
+        node.service_builder(&service_name(topic.name)?)
+            .publish_subscribe::<T>()
+            .user_header::<SampleHeader>(),
+    )
+    .open_or_create()
+    .map_err(|source| {
+        // Inspect the existing service (opened without requirements)
+        // to say which limit differs.
+        let existing = service_name(topic.name).ok().and_then(|n| {
+            node.service_builder(&n)
+                .publish_subscribe::<T>()
+                .user_header::<SampleHeader>()
+                .open()
+                .ok()
+        });
+        ServiceOpenError::PubSub {
+            name: topic.name,
+            source,
+            detail: existing_limits(existing.as_ref().map(|s| s.static_config()), &q),
+        }
+    })
 }
 
 /// Why an existing pub-sub service cannot be opened with `q`: the limits in

@@ -94,6 +94,33 @@ pub struct Qos {
 }
 
 impl Qos {
+    /// Sets every publish-subscribe limit of this QoS on an iceoryx2
+    /// service builder: history, subscriber buffer and borrows, publishers,
+    /// subscribers, nodes, safe overflow. The one place these limits meet
+    /// iceoryx2, for our ports, observers (`sge echo`) and raw-iceoryx2
+    /// benchmarks alike, so they can never open a topic with other limits.
+    pub fn apply<P, H>(
+        &self,
+        builder: iceoryx2::service::builder::publish_subscribe::Builder<
+            P,
+            H,
+            iceoryx2::prelude::ipc::Service,
+        >,
+    ) -> iceoryx2::service::builder::publish_subscribe::Builder<P, H, iceoryx2::prelude::ipc::Service>
+    where
+        P: core::fmt::Debug + iceoryx2::prelude::IceoryxSend + ?Sized,
+        H: core::fmt::Debug + iceoryx2::prelude::ZeroCopySend,
+    {
+        builder
+            .history_size(self.history_size)
+            .subscriber_max_buffer_size(self.subscriber_max_buffer_size)
+            .subscriber_max_borrowed_samples(self.subscriber_max_borrowed_samples)
+            .max_publishers(self.max_publishers)
+            .max_subscribers(self.max_subscribers)
+            .max_nodes(self.max_nodes)
+            .enable_safe_overflow(self.safe_overflow)
+    }
+
     /// The QoS of most fixed-size topics: no history, `buffer` samples per
     /// subscriber, 2 publishers, 8 subscribers, 16 nodes, safe overflow.
     pub const fn stream(buffer: usize) -> Self {

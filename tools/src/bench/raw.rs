@@ -20,33 +20,23 @@ pub(super) fn raw_pubsub<T: Debug + ZeroCopySend + 'static>(
     name: &str,
     q: &Qos,
 ) -> Result<RawService<T>> {
-    node.service_builder(&ServiceName::new(name).map_err(|e| anyhow::anyhow!("{e:?}"))?)
-        .publish_subscribe::<T>()
-        .user_header::<SampleHeader>()
-        .history_size(q.history_size)
-        .subscriber_max_buffer_size(q.subscriber_max_buffer_size)
-        .subscriber_max_borrowed_samples(q.subscriber_max_borrowed_samples)
-        .max_publishers(q.max_publishers)
-        .max_subscribers(q.max_subscribers)
-        .max_nodes(q.max_nodes)
-        .enable_safe_overflow(q.safe_overflow)
-        .open_or_create()
-        .map_err(|e| anyhow::anyhow!("raw service {name}: {e:?}"))
+    q.apply(
+        node.service_builder(&ServiceName::new(name).map_err(|e| anyhow::anyhow!("{e:?}"))?)
+            .publish_subscribe::<T>()
+            .user_header::<SampleHeader>(),
+    )
+    .open_or_create()
+    .map_err(|e| anyhow::anyhow!("raw service {name}: {e:?}"))
 }
 
 pub(super) fn raw_frames(node: &IpcNode, name: &str, q: &Qos) -> Result<RawFrames> {
-    node.service_builder(&ServiceName::new(name).map_err(|e| anyhow::anyhow!("{e:?}"))?)
-        .publish_subscribe::<[u8]>()
-        .user_header::<CameraFrameHeader>()
-        .history_size(q.history_size)
-        .subscriber_max_buffer_size(q.subscriber_max_buffer_size)
-        .subscriber_max_borrowed_samples(q.subscriber_max_borrowed_samples)
-        .max_publishers(q.max_publishers)
-        .max_subscribers(q.max_subscribers)
-        .max_nodes(q.max_nodes)
-        .enable_safe_overflow(q.safe_overflow)
-        .open_or_create()
-        .map_err(|e| anyhow::anyhow!("raw frame service {name}: {e:?}"))
+    q.apply(
+        node.service_builder(&ServiceName::new(name).map_err(|e| anyhow::anyhow!("{e:?}"))?)
+            .publish_subscribe::<[u8]>()
+            .user_header::<CameraFrameHeader>(),
+    )
+    .open_or_create()
+    .map_err(|e| anyhow::anyhow!("raw frame service {name}: {e:?}"))
 }
 
 pub(super) fn raw_event(

@@ -258,17 +258,12 @@ fn fixed<T: Wire + ZeroCopySend>(
 ) -> Result<Box<dyn Tap>, TapError> {
     let info = services::topic(t.name).ok_or_else(|| TapError::UnknownTopic(t.name.into()))?;
     let q = t.qos;
-    let service = node
-        .service_builder(&name_of(t.name)?)
-        .publish_subscribe::<T>()
-        .user_header::<SampleHeader>()
-        .history_size(q.history_size)
-        .subscriber_max_buffer_size(q.subscriber_max_buffer_size)
-        .subscriber_max_borrowed_samples(q.subscriber_max_borrowed_samples)
-        .max_publishers(q.max_publishers)
-        .max_subscribers(q.max_subscribers)
-        .max_nodes(q.max_nodes)
-        .enable_safe_overflow(q.safe_overflow)
+    let service = q
+        .apply(
+            node.service_builder(&name_of(t.name)?)
+                .publish_subscribe::<T>()
+                .user_header::<SampleHeader>(),
+        )
         .open()
         .map_err(|e| pubsub_error(e, t.name, prefix))?;
     let sub = service
@@ -298,17 +293,12 @@ fn frames(
 ) -> Result<Box<dyn Tap>, TapError> {
     let info = services::topic(t.name).ok_or_else(|| TapError::UnknownTopic(t.name.into()))?;
     let q = t.qos;
-    let service = node
-        .service_builder(&name_of(t.name)?)
-        .publish_subscribe::<[u8]>()
-        .user_header::<CameraFrameHeader>()
-        .history_size(q.history_size)
-        .subscriber_max_buffer_size(q.subscriber_max_buffer_size)
-        .subscriber_max_borrowed_samples(q.subscriber_max_borrowed_samples)
-        .max_publishers(q.max_publishers)
-        .max_subscribers(q.max_subscribers)
-        .max_nodes(q.max_nodes)
-        .enable_safe_overflow(q.safe_overflow)
+    let service = q
+        .apply(
+            node.service_builder(&name_of(t.name)?)
+                .publish_subscribe::<[u8]>()
+                .user_header::<CameraFrameHeader>(),
+        )
         .open()
         .map_err(|e| pubsub_error(e, t.name, prefix))?;
     let sub = service
