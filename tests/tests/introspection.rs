@@ -367,5 +367,11 @@ fn a_replay_at_twice_the_speed_publishes_mocap_at_about_200_hz() {
     let rate = o.replay_hz["rate_hz"].as_f64().unwrap();
     assert!((150.0..=250.0).contains(&rate), "{}", o.replay_hz);
     assert!(o.replay_out.contains("sge/mocap/frame"), "{}", o.replay_out);
-    assert_eq!(o.replay_hz["lost"], 0, "{}", o.replay_hz);
+    // The replay publishes every recorded sample; the observing `sge hz`
+    // has a 4-sample buffer (the topic's QoS, safe overflow), so on a loaded
+    // machine it may drop one while descheduled at 200 Hz. Bound, not zero.
+    let lost = o.replay_hz["lost"].as_u64().unwrap();
+    let samples = o.replay_hz["samples"].as_u64().unwrap();
+    assert!(samples > 100, "{}", o.replay_hz);
+    assert!(lost * 100 <= samples, "lost more than 1 %: {}", o.replay_hz);
 }
