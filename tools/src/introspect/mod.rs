@@ -24,6 +24,10 @@
 //! // No graph runs there: opening a topic says so, and creates nothing.
 //! let err = obs.tap("sge/mocap/frame").err().unwrap();
 //! assert!(err.to_string().contains(&format!("no such topic sge/mocap/frame on prefix {prefix}")));
+//! drop(obs);
+//! // The node leaves its prefix's management file behind: remove it.
+//! sge_tools::run::iox::remove_prefix_files(&prefix).unwrap();
+//! assert!(sge_tools::run::iox::prefix_files(&prefix).is_empty());
 //! ```
 
 pub mod echo;
