@@ -55,8 +55,9 @@
 //! ```
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
-// Lock-free by construction: a Mutex, RwLock, Condvar, blocking channel or
-// sleep in this crate fails `cargo clippy` (the list: services/core/clippy.toml).
+// Lock-free by construction: every blocking type and call is banned for this
+// crate in services/core/clippy.toml, and these two lints make a use of one
+// fail `cargo clippy`.
 #![deny(clippy::disallowed_types, clippy::disallowed_methods)]
 
 pub mod core;

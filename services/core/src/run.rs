@@ -104,8 +104,8 @@ pub fn run(
 /// Every spin is a step (the tick is implied); the subscribers have no
 /// listeners, so a spin that finds nothing makes no syscall (an empty
 /// `receive` is a read of shared memory). The stop flag and SIGINT/SIGTERM
-/// are checked once per millisecond (the check takes iceoryx2's
-/// signal-handler mutex).
+/// are checked once per millisecond (the check goes through iceoryx2's
+/// process-wide signal state, which can block; docs/architecture.md).
 fn spin(inputs: &Inputs, core: &mut Core, stop: &Stop) {
     const SIGNAL_CHECK_NS: u64 = 1_000_000;
     let mut next_signal_check = 0;

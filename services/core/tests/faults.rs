@@ -70,6 +70,10 @@ fn body(name: &str, t: [f64; 3], rx: f64) -> RigidBody {
 }
 
 /// What the sensors see of the box (as in tests/closed_loop.rs).
+/// The fake world's frame period: the rig waits this long at most for a
+/// command before it emits again.
+const TICK: Duration = Duration::from_millis(5);
+
 struct Rig {
     puzzle: PuzzleBox,
     mocap: Publisher<MocapFrame>,
@@ -205,7 +209,7 @@ fn busy_refusals_back_off_and_are_not_failed_actions() -> TestResult {
                 executed += 1;
             }
         }
-        thread::sleep(Duration::from_millis(5));
+        rig.commands.wait(TICK)?; // the core's next command, or the fake world's next frame
     }
     stop.request();
     let summary = core.join().map_err(|_| "core thread panicked")?;
@@ -245,7 +249,7 @@ fn a_restarted_core_waits_for_the_motors_current_command() -> TestResult {
         rig.answer(42, MotorState::Executing, RejectReason::None)?;
         rig.emit()?;
         early.extend(rig.commands()?);
-        thread::sleep(Duration::from_millis(5));
+        rig.commands.wait(TICK)?; // the core's next command, or the fake world's next frame
     }
     assert!(rig.heartbeats >= 10, "the core never beat");
     assert!(early.is_empty(), "sent while the motor was busy: {early:?}");
@@ -254,7 +258,7 @@ fn a_restarted_core_waits_for_the_motors_current_command() -> TestResult {
     while after.is_empty() && started.elapsed() < PATIENCE {
         rig.emit()?;
         after.extend(rig.commands()?);
-        thread::sleep(Duration::from_millis(5));
+        rig.commands.wait(TICK)?; // the core's next command, or the fake world's next frame
     }
     stop.request();
     let summary = core.join().map_err(|_| "core thread panicked")?;
@@ -286,7 +290,7 @@ fn a_failed_checkpoint_save_is_retried_until_it_lands() -> TestResult {
         for c in rig.commands()? {
             rig.execute(&c)?;
         }
-        thread::sleep(Duration::from_millis(5));
+        rig.commands.wait(TICK)?; // the core's next command, or the fake world's next frame
     }
     assert!(rig.tasks_created >= 1, "no task learned");
     assert!(!ckpt.exists());
@@ -302,7 +306,7 @@ fn a_failed_checkpoint_save_is_retried_until_it_lands() -> TestResult {
                 RejectReason::EmergencyStop,
             )?;
         }
-        thread::sleep(Duration::from_millis(5));
+        rig.commands.wait(TICK)?; // the core's next command, or the fake world's next frame
     }
     assert!(ckpt.exists(), "the failed save was never retried");
     stop.request();
@@ -334,7 +338,7 @@ fn a_checkpoint_that_cannot_be_written_is_reported_at_exit() -> TestResult {
         for c in rig.commands()? {
             rig.execute(&c)?;
         }
-        thread::sleep(Duration::from_millis(5));
+        rig.commands.wait(TICK)?; // the core's next command, or the fake world's next frame
     }
     stop.request();
     let summary = core.join().map_err(|_| "core thread panicked")?;

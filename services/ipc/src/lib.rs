@@ -96,7 +96,7 @@ pub use prefix::{
     node, IpcNode, NodeCreateError, Prefix, PrefixError, TestPrefix, DEFAULT_PREFIX, PREFIX_ENV,
 };
 pub use pubsub::{
-    AnyWake, Event, Poll, PublishError, Publisher, PublisherOpenError, ServiceOpenError,
-    Subscriber, SubscriberOpenError, TopicSample, WakeMode,
+    AnyWake, Event, Poll, PublishError, Publisher, PublisherOpenError, SampleWaitError,
+    ServiceOpenError, Subscriber, SubscriberOpenError, TopicSample, WakeMode,
 };
 pub use service::{init_tracing, open_node, LoopEnd, SetupError, Stop, WaitLoop, Wake};

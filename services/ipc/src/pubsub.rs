@@ -521,7 +521,25 @@ impl<T: Debug + ZeroCopySend + 'static> Subscriber<T, Event> {
     pub fn listener(&self) -> &Listener<ipc::Service> {
         &self.listener
     }
+
+    /// Sleeps until a publisher's "sample sent" event reaches this
+    /// subscriber, or `timeout` passes; `true` if an event came. Read the
+    /// samples with [`drain`](Self::drain) afterwards.
+    ///
+    /// # Errors
+    /// [`SampleWaitError`] if the listener's wait fails.
+    pub fn wait(&self, timeout: core::time::Duration) -> Result<bool, SampleWaitError> {
+        self.listener
+            .timed_wait(|_| {}, timeout)
+            .map(|n| n > 0)
+            .map_err(SampleWaitError)
+    }
 }
+
+/// Waiting for a sample's event failed ([`Subscriber::wait`]).
+#[derive(Debug, thiserror::Error)]
+#[error("waiting for a sample event failed: {0:?}")]
+pub struct SampleWaitError(pub iceoryx2::port::listener::ListenerWaitError);
 
 impl<T: Debug + ZeroCopySend + 'static> Subscriber<T, Poll> {
     /// Opens `topic`'s pub-sub service and creates a subscriber without a

@@ -89,7 +89,7 @@ impl FakeCore {
                 self.beat()?;
                 let st = &mut self.statuses;
                 self.status.drain(|_, s| st.push(*s))?;
-                thread::sleep(Duration::from_millis(5));
+                self.status.wait(Duration::from_millis(5))?; // the next status, at most 5 ms
                 if final_state(&self.statuses, seq) {
                     break;
                 }
@@ -140,7 +140,7 @@ impl FakeCore {
                 return Ok(());
             }
             self.beat()?;
-            thread::sleep(Duration::from_millis(5));
+            self.status.wait(Duration::from_millis(5))?; // the next status, at most 5 ms
         }
         Err(format!("timed out; statuses {:?}", self.statuses).into())
     }
@@ -317,7 +317,7 @@ fn heartbeat_loss_stops_the_robot_and_blocks_new_commands() -> TestResult {
         while !final_state(&core.statuses, seq) && sent.elapsed() < Duration::from_secs(2) {
             let st = &mut core.statuses;
             core.status.drain(|_, s| st.push(*s))?;
-            thread::sleep(Duration::from_millis(5));
+            core.status.wait(Duration::from_millis(5))?; // the next status, at most 5 ms
         }
     }
     let answered: Vec<u64> = core.statuses.iter().map(|x| x.command_seq).collect();
@@ -346,7 +346,7 @@ fn heartbeat_loss_stops_the_robot_and_blocks_new_commands() -> TestResult {
             stopped = true;
             break;
         }
-        thread::sleep(Duration::from_millis(5));
+        core.status.wait(Duration::from_millis(5))?; // the next status, at most 5 ms
     }
     assert!(stopped, "not stopped: {:?}", core.states_of(100));
     assert!(

@@ -115,7 +115,8 @@ fn the_teacher_process_speaks_sentences_of_the_grammar() {
     let start = Instant::now();
     while said.is_empty() && start.elapsed() < Duration::from_secs(60) {
         collect(&mut said);
-        std::thread::sleep(Duration::from_millis(5));
+        // Woken by the teacher's next sentence (bounded, then look again).
+        text.wait(Duration::from_millis(100)).unwrap();
     }
     stop.request();
     let n = teacher.join().unwrap();

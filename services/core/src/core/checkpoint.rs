@@ -16,8 +16,9 @@
 //! `is_lock_free`). The core thread only ever swaps a new job in (dropping a
 //! superseded one that the writer had not taken yet) and unparks the writer;
 //! it never waits for the writer. The writer parks (`std::thread::park`) when
-//! the slot is empty, and publishes what it did in atomics. No mutex, no
-//! condition variable, no channel (`services/core/clippy.toml`).
+//! the slot is empty, and publishes what it did in atomics. Nothing blocks
+//! either thread on the other (`services/core/clippy.toml` bans the
+//! blocking types).
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};

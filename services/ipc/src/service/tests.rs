@@ -1,4 +1,4 @@
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::thread;
 use std::time::{Duration, Instant};
@@ -67,9 +67,8 @@ fn a_notification_wakes_the_step() {
     let beats = Subscriber::create(&node, &topic::CORE_HEARTBEAT).unwrap();
     let stop = Stop::new();
     let guard = stop_after(&stop, Duration::from_secs(10));
-    let done = Arc::new(AtomicBool::new(false));
+    let (done, publisher_done) = std::sync::mpsc::channel::<()>();
     let cfg = t.config().clone();
-    let publisher_done = Arc::clone(&done);
     // Ports are not Send: the publisher lives on its own thread and node.
     let publisher = thread::spawn(move || {
         let node = crate::node("sge-ipc-loop-wake-pub", &cfg).unwrap();
@@ -77,9 +76,8 @@ fn a_notification_wakes_the_step() {
         thread::sleep(Duration::from_millis(100));
         p.send_copy(Heartbeat::new(crate::now_ns(), 7), crate::now_ns())
             .unwrap();
-        while !publisher_done.load(Ordering::Relaxed) {
-            thread::sleep(Duration::from_millis(5));
-        }
+        // Keep the publisher alive until the loop has seen its sample.
+        let _ = publisher_done.recv();
     });
     let started = Instant::now();
     let mut got = Vec::new();
@@ -95,7 +93,7 @@ fn a_notification_wakes_the_step() {
             }
         })
         .unwrap();
-    done.store(true, Ordering::Relaxed);
+    done.send(()).unwrap();
     publisher.join().unwrap();
     assert_eq!(end, LoopEnd::Stopped);
     assert_eq!(got, vec![(3, 7)]);
@@ -114,12 +112,12 @@ fn an_interrupted_wait_does_not_end_the_loop() {
     let _ = Stop::new().should_stop();
     let cfg = t.config().clone();
     let stop = Stop::new();
-    let ready = Arc::new(AtomicBool::new(false));
+    let (ready, ready_rx) = std::sync::mpsc::channel::<()>();
     let interrupts = Arc::new(AtomicU64::new(0));
     let ended = Arc::new(AtomicU64::new(0)); // 1 = Stopped, 2 = TerminationRequest
     let (loop_stop, loop_ready, loop_interrupts, loop_ended) = (
         stop.clone(),
-        Arc::clone(&ready),
+        ready,
         Arc::clone(&interrupts),
         Arc::clone(&ended),
     );
@@ -132,7 +130,7 @@ fn an_interrupted_wait_does_not_end_the_loop() {
                 .timeout(Duration::from_secs(10))
                 .step_first()
                 .run(&loop_stop, |wake| {
-                    loop_ready.store(true, Ordering::Relaxed);
+                    let _ = loop_ready.send(());
                     loop_interrupts.store(wake.interrupts, Ordering::Relaxed);
                     if beats.drain(|_, _| {}).unwrap() > 0 {
                         loop_stop.request();
@@ -146,10 +144,9 @@ fn an_interrupted_wait_does_not_end_the_loop() {
             loop_ended.store(code, Ordering::Relaxed);
         })
         .unwrap();
-    let started = Instant::now();
-    while !ready.load(Ordering::Relaxed) && started.elapsed() < Duration::from_secs(5) {
-        thread::sleep(Duration::from_millis(5));
-    }
+    ready_rx
+        .recv_timeout(Duration::from_secs(5))
+        .expect("the loop took its first step");
     // The loop thread is now in (or about to enter) its 10 s wait.
     for _ in 0..3 {
         thread::sleep(Duration::from_millis(100));
