@@ -15,26 +15,17 @@ use std::path::PathBuf;
 use std::thread;
 use std::time::{Duration, Instant};
 
-use sge_core::{run, CoreOptions, CoreSummary, LoopOptions};
+use sge_core::{run, CoreOptions, LoopOptions};
 use sge_hal::puzzle_box::{BoxSpec, PuzzleBox};
 use sge_ipc::{topic, Publisher, Stop, Subscriber, TestPrefix};
-use sge_learner::LearnerConfig;
 use sge_types::{
-    BeliefState, CameraDetections, Detection, FaceCue, FixedStr, Heartbeat, LearnerEvent,
-    LearnerEventKind, MocapFrame, MotorCommand, MotorState, MotorStatus, RejectReason, RigidBody,
-    ScaffoldAct, ScaffoldKind, SoundLevel, Utterance,
+    BeliefState, CameraDetections, FaceCue, Heartbeat, LearnerEvent, LearnerEventKind, MocapFrame,
+    MotorCommand, MotorState, MotorStatus, RejectReason, ScaffoldAct, ScaffoldKind, SoundLevel,
+    Utterance,
 };
 
-type TestResult = Result<(), Box<dyn std::error::Error>>;
-
-/// Fast learner timing so a test sees several actions in a few seconds.
-fn fast_config() -> LearnerConfig {
-    LearnerConfig {
-        action_seconds: 0.3,
-        ready_pause_s: 0.05,
-        ..LearnerConfig::default()
-    }
-}
+mod common;
+use common::{detections, fast_config, mocap, sound, start_core, TestResult};
 
 fn options(checkpoint: Option<PathBuf>) -> CoreOptions {
     let mut o = CoreOptions::paper_box().expect("shipped perception");
@@ -42,76 +33,6 @@ fn options(checkpoint: Option<PathBuf>) -> CoreOptions {
     o.checkpoint = checkpoint;
     o.settle = Duration::from_millis(40);
     o
-}
-
-/// Starts the core loop on its own thread (its own node).
-fn start_core(
-    cfg: &iceoryx2::config::Config,
-    opts: CoreOptions,
-    stop: Stop,
-) -> thread::JoinHandle<CoreSummary> {
-    let cfg = cfg.clone();
-    thread::spawn(move || {
-        let node = sge_ipc::node("sge-core-under-test", &cfg).expect("node");
-        let loop_opts = LoopOptions {
-            spin: false,
-            tick: Duration::from_millis(10),
-        };
-        run(&node, opts, loop_opts, &stop).expect("core runs")
-    })
-}
-
-fn body(name: &str, t: [f64; 3], rx: f64) -> RigidBody {
-    RigidBody::new(
-        FixedStr::new(name).expect("name"),
-        t,
-        [0.0, 0.0, 0.0, 1.0],
-        [rx, 0.0, 0.0],
-    )
-}
-
-/// What the Vicon sees of the box (docs/runtime.md, "World emissions").
-fn mocap(b: &PuzzleBox, n: u32) -> MocapFrame {
-    let knob = |var: &str, home: f64| match b.value(var) {
-        Some("left") => home - 30.0,
-        _ => home + 30.0,
-    };
-    let lid = if b.value("lid") == Some("open") {
-        1.2
-    } else {
-        0.0
-    };
-    let mut f = MocapFrame::new(n);
-    for rb in [
-        body("button", [-200.0, 0.0, 30.0], 0.0),
-        body("switch", [knob("switch", -100.0), 0.0, 30.0], 0.0),
-        body("slider", [knob("slider", 0.0), 0.0, 30.0], 0.0),
-        body("lid", [0.0, 150.0, 100.0], lid),
-    ] {
-        f.try_push(rb).expect("capacity");
-    }
-    f
-}
-
-fn detections(b: &PuzzleBox, n: u64) -> CameraDetections {
-    let mut d = CameraDetections::new(n);
-    d.try_push(Detection {
-        label: FixedStr::new("led").expect("label"),
-        class_value: FixedStr::new(b.value("light").unwrap_or("white")).expect("colour"),
-        confidence: 0.9,
-        ..Detection::EMPTY
-    })
-    .expect("capacity");
-    d
-}
-
-fn sound(b: &PuzzleBox) -> SoundLevel {
-    let playing = b.value("sound") == Some("playing");
-    SoundLevel::new(
-        if playing { -20.0 } else { -90.0 },
-        playing,
-        sge_ipc::now_ns(),
-    )
 }
 
 fn status(c: &MotorCommand, state: MotorState, reason: RejectReason) -> MotorStatus {
@@ -249,7 +170,12 @@ fn core_decides_acts_learns_tasks_and_restores_them() -> TestResult {
     let mut rig = Rig::new(&node)?;
 
     let stop = Stop::new();
-    let core = start_core(t.config(), options(Some(ckpt.clone())), stop.clone());
+    let core = start_core(
+        t.config(),
+        "sge-core-under-test",
+        options(Some(ckpt.clone())),
+        stop.clone(),
+    );
     let started = Instant::now();
     while started.elapsed() < Duration::from_secs(40) {
         rig.emit()?;
@@ -309,9 +235,14 @@ fn core_decides_acts_learns_tasks_and_restores_them() -> TestResult {
     // A restarted core restores every task from the checkpoint.
     let stop = Stop::new();
     stop.request();
-    let again = start_core(t.config(), options(Some(ckpt.clone())), stop)
-        .join()
-        .map_err(|_| "core thread panicked")?;
+    let again = start_core(
+        t.config(),
+        "sge-core-under-test",
+        options(Some(ckpt.clone())),
+        stop,
+    )
+    .join()
+    .map_err(|_| "core thread panicked")?;
     assert_eq!(again.restored_tasks, summary.tasks);
 
     drop(rig);
@@ -326,7 +257,12 @@ fn rejected_commands_and_garbage_samples_are_survived() -> TestResult {
     let node = sge_ipc::node("sge-core-test-bad", t.config())?;
     let mut rig = Rig::new(&node)?;
     let stop = Stop::new();
-    let core = start_core(t.config(), options(None), stop.clone());
+    let core = start_core(
+        t.config(),
+        "sge-core-under-test",
+        options(None),
+        stop.clone(),
+    );
 
     let started = Instant::now();
     let mut rejected = 0;

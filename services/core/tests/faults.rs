@@ -10,30 +10,25 @@
 #![allow(clippy::disallowed_methods)]
 
 use std::path::PathBuf;
-use std::thread;
 use std::time::{Duration, Instant};
 
-use sge_core::{run, CoreOptions, CoreSummary, LoopOptions};
+use sge_core::CoreOptions;
 use sge_hal::puzzle_box::{BoxSpec, PuzzleBox};
 use sge_ipc::{topic, Publisher, Stop, Subscriber, TestPrefix};
 use sge_learner::checkpoint::TaskCheckpoint;
-use sge_learner::LearnerConfig;
 use sge_types::{
-    CameraDetections, Detection, FixedStr, Heartbeat, LearnerEvent, LearnerEventKind, MocapFrame,
-    MotorCommand, MotorState, MotorStatus, RejectReason, RigidBody, SoundLevel,
+    CameraDetections, Heartbeat, LearnerEvent, LearnerEventKind, MocapFrame, MotorCommand,
+    MotorState, MotorStatus, RejectReason, SoundLevel,
 };
 
-type TestResult = Result<(), Box<dyn std::error::Error>>;
+mod common;
+use common::{detections, fast_config, mocap, sound, start_core, TestResult};
 
 const PATIENCE: Duration = Duration::from_secs(60);
 
 fn options(checkpoint: Option<PathBuf>) -> CoreOptions {
     let mut o = CoreOptions::paper_box().expect("shipped perception");
-    o.learner_config = LearnerConfig {
-        action_seconds: 0.3,
-        ready_pause_s: 0.05,
-        ..LearnerConfig::default()
-    };
+    o.learner_config = fast_config();
     o.checkpoint = checkpoint;
     o.checkpoint_retry = sge_core::core::RetryPolicy {
         first: Duration::from_millis(20),
@@ -44,32 +39,6 @@ fn options(checkpoint: Option<PathBuf>) -> CoreOptions {
     o
 }
 
-fn start_core(
-    cfg: &iceoryx2::config::Config,
-    opts: CoreOptions,
-    stop: Stop,
-) -> thread::JoinHandle<CoreSummary> {
-    let cfg = cfg.clone();
-    thread::spawn(move || {
-        let node = sge_ipc::node("sge-core-under-faults", &cfg).expect("node");
-        let loop_opts = LoopOptions {
-            spin: false,
-            tick: Duration::from_millis(10),
-        };
-        run(&node, opts, loop_opts, &stop).expect("core runs")
-    })
-}
-
-fn body(name: &str, t: [f64; 3], rx: f64) -> RigidBody {
-    RigidBody::new(
-        FixedStr::new(name).expect("name"),
-        t,
-        [0.0, 0.0, 0.0, 1.0],
-        [rx, 0.0, 0.0],
-    )
-}
-
-/// What the sensors see of the box (as in tests/closed_loop.rs).
 /// The fake world's frame period: the rig waits this long at most for a
 /// command before it emits again.
 const TICK: Duration = Duration::from_millis(5);
@@ -107,43 +76,11 @@ impl Rig {
 
     fn emit(&mut self) -> TestResult {
         self.frame += 1;
-        let b = &self.puzzle;
-        let knob = |var: &str, home: f64| match b.value(var) {
-            Some("left") => home - 30.0,
-            _ => home + 30.0,
-        };
-        let lid = if b.value("lid") == Some("open") {
-            1.2
-        } else {
-            0.0
-        };
-        let mut f = MocapFrame::new(self.frame);
-        for rb in [
-            body("button", [-200.0, 0.0, 30.0], 0.0),
-            body("switch", [knob("switch", -100.0), 0.0, 30.0], 0.0),
-            body("slider", [knob("slider", 0.0), 0.0, 30.0], 0.0),
-            body("lid", [0.0, 150.0, 100.0], lid),
-        ] {
-            f.try_push(rb).expect("capacity");
-        }
-        let mut d = CameraDetections::new(u64::from(self.frame));
-        d.try_push(Detection {
-            label: FixedStr::new("led")?,
-            class_value: FixedStr::new(b.value("light").unwrap_or("white"))?,
-            confidence: 0.9,
-            ..Detection::EMPTY
-        })
-        .expect("capacity");
-        let playing = b.value("sound") == Some("playing");
-        let s = SoundLevel::new(
-            if playing { -20.0 } else { -90.0 },
-            playing,
-            sge_ipc::now_ns(),
-        );
         let now = sge_ipc::now_ns();
-        self.mocap.send_copy(f, now)?;
-        self.dets.send_copy(d, now)?;
-        self.sound.send_copy(s, now)?;
+        self.mocap.send_copy(mocap(&self.puzzle, self.frame), now)?;
+        self.dets
+            .send_copy(detections(&self.puzzle, u64::from(self.frame)), now)?;
+        self.sound.send_copy(sound(&self.puzzle), now)?;
         Ok(())
     }
 
@@ -193,7 +130,12 @@ fn busy_refusals_back_off_and_are_not_failed_actions() -> TestResult {
     let node = sge_ipc::node("sge-core-faults-busy", t.config())?;
     let mut rig = Rig::new(&node)?;
     let stop = Stop::new();
-    let core = start_core(t.config(), options(None), stop.clone());
+    let core = start_core(
+        t.config(),
+        "sge-core-under-faults",
+        options(None),
+        stop.clone(),
+    );
     let started = Instant::now();
     let mut busy_since: Option<Instant> = None;
     let (mut refused, mut executed) = (0, 0);
@@ -239,7 +181,7 @@ fn a_restarted_core_waits_for_the_motors_current_command() -> TestResult {
     let mut opts = options(None);
     // Long enough that the wait is the status, not the fallback bound.
     opts.learner_config.action_seconds = 10.0;
-    let core = start_core(t.config(), opts, stop.clone());
+    let core = start_core(t.config(), "sge-core-under-faults", opts, stop.clone());
     // A second of the core's life (10 heartbeats) with sensors flowing:
     // it would have decided by now, but the motor is busy.
     let started = Instant::now();
@@ -283,7 +225,12 @@ fn a_failed_checkpoint_save_is_retried_until_it_lands() -> TestResult {
     let node = sge_ipc::node("sge-core-faults-ckpt", t.config())?;
     let mut rig = Rig::new(&node)?;
     let stop = Stop::new();
-    let core = start_core(t.config(), options(Some(ckpt.clone())), stop.clone());
+    let core = start_core(
+        t.config(),
+        "sge-core-under-faults",
+        options(Some(ckpt.clone())),
+        stop.clone(),
+    );
     let started = Instant::now();
     while rig.tasks_created < 1 && started.elapsed() < PATIENCE {
         rig.emit()?;
@@ -331,7 +278,12 @@ fn a_checkpoint_that_cannot_be_written_is_reported_at_exit() -> TestResult {
     let node = sge_ipc::node("sge-core-faults-never", t.config())?;
     let mut rig = Rig::new(&node)?;
     let stop = Stop::new();
-    let core = start_core(t.config(), options(Some(ckpt)), stop.clone());
+    let core = start_core(
+        t.config(),
+        "sge-core-under-faults",
+        options(Some(ckpt)),
+        stop.clone(),
+    );
     let started = Instant::now();
     while rig.tasks_created < 1 && started.elapsed() < PATIENCE {
         rig.emit()?;
