@@ -527,20 +527,7 @@ pub fn sweep_report_data(
     tables: Vec<Table>,
     notes: Vec<String>,
 ) -> ReportData {
-    let all = ExperimentOutcome {
-        self_results: runs
-            .iter()
-            .flat_map(|(_, o)| o.self_results.clone())
-            .collect(),
-        guide_results: runs
-            .iter()
-            .flat_map(|(_, o)| o.guide_results.clone())
-            .collect(),
-        suites: runs
-            .first()
-            .map(|(_, o)| o.suites.clone())
-            .unwrap_or_default(),
-    };
+    let all = ExperimentOutcome::pooled(runs.iter().map(|(_, o)| o));
     let mut spec = base.clone();
     spec.sessions = all.self_results.len();
     let mut data = report_data(&spec, &all, tables, notes);

@@ -342,6 +342,28 @@ impl MeasureValues {
 }
 
 impl ExperimentOutcome {
+    /// Every session of several runs (a seed sweep's) in one outcome, with
+    /// the first run's suites (every seed of a sweep uses the same ones).
+    pub fn pooled<'a>(runs: impl IntoIterator<Item = &'a ExperimentOutcome> + Clone) -> Self {
+        Self {
+            self_results: runs
+                .clone()
+                .into_iter()
+                .flat_map(|o| o.self_results.iter().cloned())
+                .collect(),
+            guide_results: runs
+                .clone()
+                .into_iter()
+                .flat_map(|o| o.guide_results.iter().cloned())
+                .collect(),
+            suites: runs
+                .into_iter()
+                .next()
+                .map(|o| o.suites.clone())
+                .unwrap_or_default(),
+        }
+    }
+
     /// Every measure of [`measure_defs`] of `goals` with its values.
     pub fn measures_for(&self, goals: &[String]) -> Vec<MeasureValues> {
         measure_defs(goals)

@@ -345,20 +345,7 @@ pub fn summarize_sweep(base: &ExperimentSpec, runs: &[(u64, ExperimentOutcome)])
             }
         })
         .collect();
-    let all = ExperimentOutcome {
-        self_results: runs
-            .iter()
-            .flat_map(|(_, o)| o.self_results.clone())
-            .collect(),
-        guide_results: runs
-            .iter()
-            .flat_map(|(_, o)| o.guide_results.clone())
-            .collect(),
-        suites: runs
-            .first()
-            .map(|(_, o)| o.suites.clone())
-            .unwrap_or_default(),
-    };
+    let all = ExperimentOutcome::pooled(runs.iter().map(|(_, o)| o));
     let pooled = all
         .measures_for(&base.goals)
         .iter()
