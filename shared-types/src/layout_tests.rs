@@ -191,6 +191,43 @@ fn layouts() -> Vec<Layout> {
             text: "char[128]" @ 0,
             spoken_at_ns: "uint64_t" @ 128,
         }),
+        layout!(ConsumedInput, size 24, align 8, {
+            last_sequence: "uint64_t" @ 0,
+            last_published_at_ns: "uint64_t" @ 8,
+            count: "uint32_t" @ 16,
+            _pad: "uint32_t" @ 20,
+        }),
+        layout!(CoreStep, size 184, align 8, {
+            step: "uint64_t" @ 0,
+            now_ns: "uint64_t" @ 8,
+            start_ns: "uint64_t" @ 16,
+            seed: "uint64_t" @ 24,
+            config_digest: "uint64_t" @ 32,
+            tasks_digest: "uint64_t" @ 40,
+            inputs: "ConsumedInput[5]" @ 48,
+            task_count: "uint32_t" @ 168,
+            restored_tasks: "uint32_t" @ 172,
+            send_failures: "uint8_t" @ 176,
+            _pad: "uint8_t[7]" @ 177,
+        }),
+        layout!(TaskSummary, size 256, align 8, {
+            step: "uint64_t" @ 0,
+            digest: "uint64_t" @ 8,
+            q_sum: "double" @ 16,
+            q_max: "double" @ 24,
+            created_at_s: "double" @ 32,
+            task_id: "uint32_t" @ 40,
+            attempts: "uint32_t" @ 44,
+            successes: "uint32_t" @ 48,
+            patterns: "uint32_t" @ 52,
+            q_entries: "uint32_t" @ 56,
+            label_count: "uint8_t" @ 60,
+            removed: "uint8_t" @ 61,
+            goal_truncated: "uint8_t" @ 62,
+            _pad: "uint8_t" @ 63,
+            labels: "char[4][16]" @ 64,
+            goal: "char[128]" @ 128,
+        }),
     ]
 }
 
@@ -222,7 +259,7 @@ fn enums() -> Vec<(&'static str, Vec<(u8, &'static str)>)> {
 #[test]
 fn offsets_sizes_alignments_and_type_names() {
     // The asserts are inside `layout!`.
-    assert_eq!(layouts().len(), 18);
+    assert_eq!(layouts().len(), 21);
 }
 
 #[test]
@@ -304,6 +341,9 @@ fn default_is_empty_and_empty_holds_no_entries() {
     assert_eq!(LearnerEvent::default(), LearnerEvent::EMPTY);
     assert_eq!(SoundLevel::default(), SoundLevel::EMPTY);
     assert_eq!(TextLine::default(), TextLine::EMPTY);
+    assert_eq!(ConsumedInput::default(), ConsumedInput::EMPTY);
+    assert_eq!(CoreStep::default(), CoreStep::EMPTY);
+    assert_eq!(TaskSummary::default(), TaskSummary::EMPTY);
     // NaN positions: compare the rest.
     let d = Detection::default();
     assert!(!d.has_position() && d.label.is_empty() && d.bbox == [0; 4]);

@@ -32,6 +32,8 @@
 //! | `sge/sim/camera_raw` | `[u8]` (pixels) | [`CameraFrameHeader`] |
 //! | `sge/sim/sound` | [`SoundLevel`] | [`SampleHeader`] |
 //! | `sge/speech/text` | [`TextLine`] | [`SampleHeader`] |
+//! | `sge/core/step` | [`CoreStep`] | [`SampleHeader`] |
+//! | `sge/core/task` | [`TaskSummary`] | [`SampleHeader`] |
 //!
 //! # Examples
 //!
@@ -111,6 +113,7 @@ pub mod motor;
 pub mod services;
 pub mod sim;
 pub mod speech;
+pub mod trace;
 
 #[cfg(test)]
 mod layout_tests;
@@ -138,6 +141,7 @@ pub use motor::{
 };
 pub use sim::{SoundLevel, TextLine};
 pub use speech::{ScaffoldAct, ScaffoldKind, UnknownScaffoldKind, Utterance};
+pub use trace::{ConsumedInput, CoreStep, TaskSummary};
 
 /// A bounded array of a sample is full: the `try_push` that returned this
 /// changed nothing.

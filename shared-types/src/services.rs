@@ -23,8 +23,9 @@
 //! ```
 
 use crate::{
-    BeliefState, CameraDetections, CameraFrameHeader, FaceCue, Heartbeat, LearnerEvent, MocapFrame,
-    MotorCommand, MotorStatus, SampleHeader, SoundLevel, TextLine, Utterance,
+    BeliefState, CameraDetections, CameraFrameHeader, CoreStep, FaceCue, Heartbeat, LearnerEvent,
+    MocapFrame, MotorCommand, MotorStatus, SampleHeader, SoundLevel, TaskSummary, TextLine,
+    Utterance,
 };
 
 /// Motion-capture frames: payload [`MocapFrame`].
@@ -47,6 +48,11 @@ pub const FACE_CUE: &str = "sge/face/cue";
 pub const LEARNER_EVENT: &str = "sge/learner/event";
 /// The core's liveness signal: payload [`Heartbeat`].
 pub const CORE_HEARTBEAT: &str = "sge/core/heartbeat";
+/// The core's steps, for an exact replay of its learner: payload [`CoreStep`].
+pub const CORE_STEP: &str = "sge/core/step";
+/// The learner's tasks after a step that changed them: payload
+/// [`TaskSummary`].
+pub const CORE_TASK: &str = "sge/core/task";
 
 /// Simulator: actuation requests, motor → world: payload [`MotorCommand`].
 pub const SIM_ACTUATION: &str = "sge/sim/actuation";
@@ -142,6 +148,8 @@ pub const TOPICS: &[TopicInfo] = &[
     },
     fixed::<SoundLevel>(SIM_SOUND, "sge::SoundLevel"),
     fixed::<TextLine>(SPEECH_TEXT, "sge::TextLine"),
+    fixed::<CoreStep>(CORE_STEP, "sge::CoreStep"),
+    fixed::<TaskSummary>(CORE_TASK, "sge::TaskSummary"),
 ];
 
 /// The entry of [`TOPICS`] for `service`, if it is one of ours.
@@ -178,6 +186,8 @@ mod tests {
             (SIM_CAMERA_RAW, name_of::<u8>()),
             (SIM_SOUND, name_of::<SoundLevel>()),
             (SPEECH_TEXT, name_of::<TextLine>()),
+            (CORE_STEP, name_of::<CoreStep>()),
+            (CORE_TASK, name_of::<TaskSummary>()),
         ];
         assert_eq!(TOPICS.len(), expected.len());
         for (t, (service, payload_name)) in TOPICS.iter().zip(expected) {

@@ -35,6 +35,15 @@ pub fn free_udp_port() -> u16 {
     s.local_addr().expect("local address").port()
 }
 
+/// A free TCP port on 127.0.0.1 (bound to port 0, then released).
+///
+/// # Panics
+/// If no TCP socket can be bound.
+pub fn free_tcp_port() -> u16 {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").expect("bind a TCP socket");
+    l.local_addr().expect("local address").port()
+}
+
 /// One process of a [`Graph`].
 #[derive(Debug)]
 pub struct Proc {

@@ -120,6 +120,12 @@ pub struct RunFiles {
 /// GUIDE for `seconds`, with this graph's prefix, a free Vicon port, and the
 /// already built binaries. Returns the run's pid and its files.
 pub fn spawn_guide_run(g: &mut graph::Graph, seconds: u64) -> (u32, RunFiles) {
+    spawn_guide_run_with(g, seconds, &[])
+}
+
+/// [`spawn_guide_run`] with more `sge run` arguments, e.g.
+/// `["--teacher", "none"]` (GUIDE without the simulated teacher).
+pub fn spawn_guide_run_with(g: &mut graph::Graph, seconds: u64, extra: &[&str]) -> (u32, RunFiles) {
     let files = RunFiles {
         json: g.path("summary.json"),
         checkpoint: g.path("core.ckpt"),
@@ -153,7 +159,8 @@ pub fn spawn_guide_run(g: &mut graph::Graph, seconds: u64) -> (u32, RunFiles) {
         path(&bin_dir),
         "--no-build".to_owned(),
     ];
-    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let mut args: Vec<&str> = args.iter().map(String::as_str).collect();
+    args.extend_from_slice(extra);
     let pid = g.spawn("run", &sge, &args);
     (pid, files)
 }

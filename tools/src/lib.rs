@@ -19,7 +19,9 @@
 #![deny(unsafe_code)]
 
 pub mod bench;
+pub mod bridge;
 pub mod chaos;
+pub mod console;
 pub mod deploy;
 pub mod diag_camera;
 pub mod diag_speech;
@@ -29,4 +31,5 @@ pub mod introspect;
 pub mod mock;
 pub mod report;
 pub mod run;
+pub mod study;
 pub mod summary;

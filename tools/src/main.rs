@@ -52,6 +52,8 @@ enum Command {
     Camera(sge_tools::diag_camera::CameraCli),
     /// Speech diagnostics: recognize a WAV with CMU Sphinx, speak text with espeak-ng (docs/speech.md).
     Speech(sge_tools::diag_speech::SpeechDiagArgs),
+    /// The teacher's web page against a live graph (docs/console.md; tools/src/console/).
+    Console(sge_tools::console::ConsoleArgs),
     /// Print a topic's samples, decoded (tools/src/introspect/echo.rs).
     Echo(sge_tools::introspect::echo::EchoArgs),
     /// A topic's rate, jitter, gaps and sample age (tools/src/introspect/hz.rs).
@@ -62,6 +64,14 @@ enum Command {
     Record(sge_tools::introspect::record::RecordArgs),
     /// Publish an MCAP recording into a live graph (tools/src/introspect/replay.rs).
     Replay(sge_tools::introspect::replay::ReplayArgs),
+    /// Serve a running graph to Foxglove over WebSocket (tools/src/introspect/live.rs).
+    Foxglove(sge_tools::introspect::live::FoxgloveArgs),
+    /// Forward topics to and from another machine over zenoh (docs/hosts.md; tools/src/bridge/).
+    Bridge(sge_tools::bridge::BridgeArgs),
+    /// The bridge's latency, throughput and CPU on loopback next to the iceoryx2 hop (docs/hosts.md).
+    BridgeBench(sge_tools::bridge::bench::BridgeBenchArgs),
+    /// A study session with a participant, or `sge study report DIR…` (docs/console.md; tools/src/study/).
+    Study(sge_tools::study::StudyArgs),
     /// Check what a graph needs before a run: devices, limits, checkpoint folder (docs/deploy.md).
     Doctor(sge_tools::deploy::doctor::DoctorArgs),
     /// Write a systemd unit for `sge run --graph robot` (docs/deploy.md).
@@ -173,8 +183,14 @@ fn main() -> Result<()> {
                 std::process::exit(1);
             }
         }
+        Command::Study(args) => {
+            if !sge_tools::study::command(&args)? {
+                std::process::exit(1);
+            }
+        }
         Command::Bench(args) => sge_tools::bench::command(&args)?,
         Command::BenchPeer(args) => sge_tools::bench::peer(&args)?,
+        Command::Console(args) => sge_tools::console::command(&args)?,
         Command::Echo(args) => {
             sge_tools::introspect::echo::command(&args)?;
         }
@@ -184,9 +200,22 @@ fn main() -> Result<()> {
         Command::Record(args) => {
             sge_tools::introspect::record::command(&args)?;
         }
+        Command::Replay(args) if args.learner.learner => {
+            // Exit 3: the replayed task set differs from the recorded one.
+            if !sge_tools::introspect::learner_replay::command(&args.file, &args.learner)? {
+                std::process::exit(3);
+            }
+        }
         Command::Replay(args) => {
             sge_tools::introspect::replay::command(&args)?;
         }
+        Command::Foxglove(args) => {
+            sge_tools::introspect::live::command(&args)?;
+        }
+        Command::Bridge(args) => {
+            sge_tools::bridge::command(&args)?;
+        }
+        Command::BridgeBench(args) => sge_tools::bridge::bench::command(&args)?,
         Command::Top(args) => {
             sge_tools::introspect::top::command(&args)?;
         }

@@ -114,6 +114,8 @@ pub struct RunOptions {
     pub grace: Duration,
     /// Record every topic into this MCAP file (`sge run --record`).
     pub record: Option<PathBuf>,
+    /// Serve the live view for Foxglove on this host:port (`sge run --foxglove`).
+    pub foxglove: Option<String>,
 }
 
 impl RunOptions {
@@ -133,6 +135,7 @@ impl RunOptions {
             progress: true,
             grace: Duration::from_secs(3),
             record: None,
+            foxglove: None,
         }
     }
 }
@@ -242,6 +245,12 @@ pub fn run(opts: &RunOptions, stop: &StopSignal) -> Result<RunSummary, RunError>
         what: "starting the recorder (--record)".into(),
         source: std::io::Error::other(e.to_string()),
     })?;
+    // `--foxglove`: the live view, on the services the monitor created.
+    let live = crate::introspect::live::start_for_run(&opts.prefix, opts.foxglove.as_deref())
+        .map_err(|e| RunError::Prepare {
+            what: "starting the live view (--foxglove)".into(),
+            source: std::io::Error::other(e.to_string()),
+        })?;
     // Logs go to files: no ANSI colours (tracing-subscriber honours NO_COLOR).
     let base_env = [
         ("SGE_IOX2_PREFIX".to_string(), opts.prefix.clone()),
@@ -288,6 +297,7 @@ pub fn run(opts: &RunOptions, stop: &StopSignal) -> Result<RunSummary, RunError>
     let signals_at_stop = stop.count().min(1);
     let shutdown = sup.shutdown_unless(opts.grace, || stop.count() > signals_at_stop);
     drop(recorder.map(crate::introspect::record::finish_for_run));
+    drop(live.map(crate::introspect::live::finish_for_run));
     let samples: BTreeMap<String, u64> = monitor
         .samples()
         .into_iter()

@@ -278,6 +278,11 @@ pub enum AudioSource {
     /// The default microphone (`--audio mic`): `sox -d …` if installed,
     /// else `arecord -q -f S16_LE -r 16000 -c 1 -t raw`.
     Microphone,
+    /// Raw 16 kHz mono s16le PCM from the clients of a Unix socket
+    /// (`--audio unix:PATH`), one connection after another: push-to-talk
+    /// from `sge console`. A live source that never ends; the socket file
+    /// is created at open and removed at drop.
+    Socket(PathBuf),
 }
 
 impl std::str::FromStr for AudioSource {
@@ -286,6 +291,7 @@ impl std::str::FromStr for AudioSource {
         Ok(match s {
             "-" | "stdin" => AudioSource::Stdin,
             "mic" => AudioSource::Microphone,
+            s if s.starts_with("unix:") => AudioSource::Socket(PathBuf::from(&s["unix:".len()..])),
             path => AudioSource::File(PathBuf::from(path)),
         })
     }
@@ -306,6 +312,36 @@ pub enum AudioOpenError {
     /// The recorders started but gave no audio: no device, or it failed.
     #[error("cannot record from the microphone (no audio device, or it failed): {0}")]
     Device(String),
+    /// The audio socket could not be created.
+    #[error("cannot listen for audio on the Unix socket {path}: {source}")]
+    Socket {
+        /// The socket's path.
+        path: PathBuf,
+        /// The error.
+        source: std::io::Error,
+    },
+}
+
+/// Reads the clients of a Unix socket one after another, as one stream.
+struct SocketReader {
+    listener: std::os::unix::net::UnixListener,
+    client: Option<std::os::unix::net::UnixStream>,
+}
+
+impl Read for SocketReader {
+    fn read(&mut self, out: &mut [u8]) -> std::io::Result<usize> {
+        loop {
+            let client = match &mut self.client {
+                Some(c) => c,
+                None => self.client.insert(self.listener.accept()?.0),
+            };
+            match client.read(out) {
+                // A client that ends or breaks: wait for the next one.
+                Ok(0) | Err(_) => self.client = None,
+                Ok(n) => return Ok(n),
+            }
+        }
+    }
 }
 
 /// How long [`AudioStream::open`] waits for the microphone's first samples.
@@ -420,6 +456,8 @@ pub struct AudioStream {
     reader: Box<dyn Read + Send>,
     child: Option<Child>,
     carry: Option<u8>,
+    /// The socket file of [`AudioSource::Socket`], removed at drop.
+    socket: Option<PathBuf>,
 }
 
 impl AudioStream {
@@ -436,12 +474,14 @@ impl AudioStream {
                     reader: Box::new(std::io::Cursor::new(bytes)),
                     child: None,
                     carry: None,
+                    socket: None,
                 })
             }
             AudioSource::Stdin => Ok(AudioStream {
                 reader: Box::new(std::io::stdin()),
                 child: None,
                 carry: None,
+                socket: None,
             }),
             AudioSource::Microphone => {
                 let mut sox_args = vec!["-q", "-d"];
@@ -465,6 +505,28 @@ impl AudioStream {
                     reader: Box::new(reader),
                     child: Some(child),
                     carry: None,
+                    socket: None,
+                })
+            }
+            AudioSource::Socket(path) => {
+                use std::os::unix::fs::FileTypeExt;
+                let err = |source| AudioOpenError::Socket {
+                    path: path.clone(),
+                    source,
+                };
+                // A socket file left by a killed process; never another file.
+                if std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_socket()) {
+                    std::fs::remove_file(path).map_err(err)?;
+                }
+                let listener = std::os::unix::net::UnixListener::bind(path).map_err(err)?;
+                Ok(AudioStream {
+                    reader: Box::new(SocketReader {
+                        listener,
+                        client: None,
+                    }),
+                    child: None,
+                    carry: None,
+                    socket: Some(path.clone()),
                 })
             }
         }
@@ -473,7 +535,7 @@ impl AudioStream {
     /// Whether the stream is a live device (its end is a failure, not the
     /// end of a recording).
     pub fn is_live(&self) -> bool {
-        self.child.is_some()
+        self.child.is_some() || self.socket.is_some()
     }
 
     /// Reads the next chunk of samples into `out` (cleared first); `false`
@@ -511,12 +573,53 @@ impl Drop for AudioStream {
             let _ = c.kill();
             let _ = c.wait();
         }
+        if let Some(p) = &self.socket {
+            let _ = std::fs::remove_file(p);
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_socket_source_reads_its_clients_one_after_another() {
+        let dir = std::env::temp_dir().join(format!("sge-audio-sock-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("a.sock");
+        let source: AudioSource = format!("unix:{}", path.display()).parse().unwrap();
+        assert_eq!(source, AudioSource::Socket(path.clone()));
+        let mut stream = AudioStream::open(&source).unwrap();
+        assert!(stream.is_live());
+        // Two clients; the second's first byte completes nothing of the first.
+        for samples in [[1i16, -2, 3], [400, 500, -600]] {
+            let mut c = std::os::unix::net::UnixStream::connect(&path).unwrap();
+            let bytes: Vec<u8> = samples.iter().flat_map(|s| s.to_le_bytes()).collect();
+            c.write_all(&bytes).unwrap();
+            drop(c);
+            let mut got = Vec::new();
+            let mut chunk = Vec::new();
+            while got.len() < samples.len() {
+                assert!(stream.next_chunk(&mut chunk).unwrap());
+                got.extend_from_slice(&chunk);
+            }
+            assert_eq!(got, samples);
+        }
+        // A second open of the same path replaces a leftover socket file.
+        drop(stream);
+        assert!(!path.exists(), "the socket file is removed at drop");
+        let _ = std::os::unix::net::UnixListener::bind(&path).unwrap();
+        let again = AudioStream::open(&source).unwrap();
+        drop(again);
+        // Never a file that is not a socket.
+        std::fs::write(&path, b"data").unwrap();
+        assert!(matches!(
+            AudioStream::open(&source),
+            Err(AudioOpenError::Socket { .. })
+        ));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn wav_round_trip_and_format_detection() {
@@ -582,6 +685,7 @@ mod tests {
             reader: Box::new(std::io::Cursor::new(bytes)),
             child: None,
             carry: None,
+            socket: None,
         };
         let mut out = Vec::new();
         assert!(s.next_chunk(&mut out).unwrap());

@@ -41,7 +41,7 @@ pub mod vad;
 
 pub use act::{act_from, fixed_text, utterance_from_text};
 pub use recognizer::{
-    Evidence, Hypothesis, Recognizer, TextRecognizer, NO_SPEECH_TEXT, REJECTED_TEXT,
+    Alternative, Evidence, Hypothesis, Recognizer, TextRecognizer, NO_SPEECH_TEXT, REJECTED_TEXT,
 };
 pub use reject::{
     RejectArgs, Rejection, DEFAULT_REJECT_HIDDEN, DEFAULT_REJECT_MARGIN, DEFAULT_REJECT_WORD_MARGIN,

@@ -112,6 +112,21 @@ pub struct Hypothesis {
     pub confidence: f32,
     /// Audio samples in the utterance (0 for text).
     pub samples: usize,
+    /// The grammar search's n-best list, best first, one entry per distinct
+    /// word string (empty without rejection, and for text).
+    pub alternatives: Vec<Alternative>,
+}
+
+/// One hypothesis of the grammar search's n-best list.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Alternative {
+    /// Its words.
+    pub words: String,
+    /// Its path score (scaled log, larger is better).
+    pub score: i32,
+    /// Its worst word margin against the phone loop
+    /// ([`Evidence::worst_word_margin`]).
+    pub worst_word_margin: f64,
 }
 
 impl Hypothesis {
@@ -126,6 +141,7 @@ impl Hypothesis {
             evidence: None,
             confidence: 1.0,
             samples: 0,
+            alternatives: Vec::new(),
         }
     }
 }
@@ -148,6 +164,10 @@ pub struct Evidence {
     /// the phone loop's acoustic score is than the word's, per frame (words
     /// of at least 8 frames; 0 without any).
     pub worst_word_margin: f64,
+    /// The smallest lattice posterior of a word of the grammar's best path
+    /// (words of at least 8 frames; 1 without any): how sure the grammar
+    /// search is of that word against the grammar's other words.
+    pub min_word_posterior: f64,
 }
 
 impl Evidence {

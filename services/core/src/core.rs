@@ -2,6 +2,13 @@
 //! let the learner decide, publish what changed. Everything is owned by the
 //! one thread that calls [`Core::step`]; nothing is shared.
 //!
+//! Steps 1–4 below are [`sge_sim::schedule::Schedule::step`], pure (the
+//! clock is the step's argument), which `sge replay --learner` runs too; the
+//! core adds the ports, the heartbeat, the publishing and the checkpoint,
+//! and publishes each step's record on `sge/core/step` and the tasks it
+//! changed on `sge/core/task` (when [`CoreOptions::trace`] is on), so that a
+//! recording can be replayed exactly.
+//!
 //! A step, at `now_ns`:
 //! 1. Copies the newest mocap frame, camera detections and sound level out of
 //!    shared memory ([`Observations`]), and feeds the learner the readings
@@ -41,7 +48,6 @@
 //! ```
 
 mod checkpoint;
-mod command;
 mod counters;
 mod io;
 mod options;
@@ -51,15 +57,17 @@ pub use self::checkpoint::{CheckpointStatus, RetryPolicy};
 use std::path::PathBuf;
 use std::time::Duration;
 
-use sge_ipc::{IpcNode, SetupError};
+use sge_ipc::{IpcNode, PublishError, SetupError};
 use sge_learner::learner::LearnerNewError;
-use sge_learner::{Behavior, Learner, PerceptReading};
+use sge_learner::Learner;
+use sge_sim::schedule::{CommandSink, Feed, Schedule, ScheduleOptions};
+use sge_sim::wire::RateLimit;
+use sge_types::{
+    CameraDetections, MocapFrame, MotorCommand, MotorStatus, SampleHeader, SoundLevel, Utterance,
+};
 
-use crate::perception::{recycle, Observations, Perception, PerceptionStats};
-use crate::wire;
+use crate::perception::PerceptionStats;
 
-use self::command::Pending;
-use self::counters::RateLimit;
 pub use self::counters::{CoreCounters, CoreSummary};
 pub use self::io::Inputs;
 use self::io::Outputs;
@@ -80,32 +88,24 @@ pub enum CoreSetupError {
 }
 sge_ipc::setup_error_conversions!(CoreSetupError);
 
-/// The core: the learner, its perception, its publishers and its state.
+/// The core: the schedule (learner, perception, command in flight), its
+/// publishers and its state.
 pub struct Core {
-    learner: Learner,
-    perception: Perception,
-    obs: Observations,
-    readings: Vec<PerceptReading<'static>>,
+    schedule: Schedule,
     event_buf: Vec<sge_learner::LearnerEvent>,
     outputs: Outputs,
-    start_ns: u64,
-    next_command_seq: u64,
-    pending: Option<Pending>,
-    foreign_busy: Option<command::ForeignBusy>,
-    behavior: Option<Behavior>,
     /// The learner state last published on `sge/belief/state`.
     published_state: Option<sge_learner::state::StateId>,
     next_heartbeat_ns: u64,
     heartbeat_seq: u64,
     heartbeat_period_ns: u64,
-    settle_ns: u64,
     checkpoint: Option<PathBuf>,
     checkpoint_dirty: bool,
     checkpoint_writer: Option<checkpoint::CheckpointWriter>,
     checkpoint_refused: Option<PathBuf>,
     restored_tasks: usize,
+    trace: bool,
     counters: CoreCounters,
-    perception_stats: PerceptionStats,
     warn_input: RateLimit,
     warn_publish: RateLimit,
 }
@@ -113,8 +113,8 @@ pub struct Core {
 impl core::fmt::Debug for Core {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.debug_struct("Core")
-            .field("tasks", &self.learner.tasks().len())
-            .field("pending", &self.pending)
+            .field("tasks", &self.schedule.learner().tasks().len())
+            .field("pending", &self.schedule.pending_command())
             .field("counters", &self.counters)
             .finish_non_exhaustive()
     }
@@ -129,52 +129,48 @@ impl Core {
     /// aside, and the core starts without tasks.
     pub fn new(node: &IpcNode, opts: CoreOptions) -> Result<Self, CoreSetupError> {
         let outputs = Outputs::create(node, opts.source_id)?;
-        let mut learner = Learner::new(
-            opts.learner_config,
-            sge_sim::glue::actions(&opts.box_spec),
-            opts.seed,
+        let start_ns = sge_ipc::now_ns();
+        let mut schedule = Schedule::new(
+            ScheduleOptions {
+                box_spec: opts.box_spec,
+                perception: opts.perception,
+                learner_config: opts.learner_config,
+                seed: opts.seed,
+                settle: opts.settle,
+            },
+            start_ns,
         )?;
         let restored = opts
             .checkpoint
             .as_deref()
-            .map(|path| checkpoint::restore(&mut learner, path));
+            .map(|path| checkpoint::restore(schedule.learner_mut(), path));
         let (restored_tasks, checkpoint_refused) = match restored {
             Some(checkpoint::Restored::Tasks(n)) => (n, None),
             Some(checkpoint::Restored::Refused(aside)) => (0, Some(aside.unwrap_or_default())),
             None => (0, None),
         };
+        schedule.set_restored_tasks(restored_tasks);
         let checkpoint_writer = opts
             .checkpoint
             .clone()
             .map(|p| checkpoint::CheckpointWriter::spawn(p, opts.checkpoint_retry))
             .transpose()
             .map_err(CoreSetupError::Writer)?;
-        let start_ns = sge_ipc::now_ns();
         Ok(Self {
-            learner,
-            perception: opts.perception,
-            obs: Observations::default(),
-            readings: Vec::with_capacity(64),
+            schedule,
             event_buf: Vec::with_capacity(16),
             outputs,
-            start_ns,
-            // Strictly above any earlier core's numbers on this machine.
-            next_command_seq: start_ns,
-            pending: None,
-            foreign_busy: None,
-            behavior: None,
             published_state: None,
             next_heartbeat_ns: start_ns,
             heartbeat_seq: 0,
             heartbeat_period_ns: duration_ns(opts.heartbeat_period).max(1),
-            settle_ns: duration_ns(opts.settle),
             checkpoint: opts.checkpoint,
             checkpoint_dirty: false,
             checkpoint_writer,
             checkpoint_refused,
             restored_tasks,
+            trace: opts.trace,
             counters: CoreCounters::default(),
-            perception_stats: PerceptionStats::default(),
             warn_input: RateLimit::default(),
             warn_publish: RateLimit::default(),
         })
@@ -182,7 +178,12 @@ impl Core {
 
     /// The learner.
     pub fn learner(&self) -> &Learner {
-        &self.learner
+        self.schedule.learner()
+    }
+
+    /// The schedule (learner, perception, command in flight).
+    pub fn schedule(&self) -> &Schedule {
+        &self.schedule
     }
 
     /// The counters so far.
@@ -192,7 +193,7 @@ impl Core {
 
     /// Perception's counters so far.
     pub fn perception_stats(&self) -> &PerceptionStats {
-        &self.perception_stats
+        self.schedule.perception_stats()
     }
 
     /// Tasks restored from the checkpoint at start.
@@ -202,119 +203,37 @@ impl Core {
 
     /// The command in flight, if any.
     pub fn pending_command(&self) -> Option<u64> {
-        self.pending.map(|p| p.seq)
-    }
-
-    /// Learner time: monotonic seconds since the core started.
-    fn learner_time(&self, now_ns: u64) -> f64 {
-        now_ns.saturating_sub(self.start_ns) as f64 * 1e-9
-    }
-
-    /// Learner time back on the monotonic clock, ns.
-    fn clock_ns(&self, t: f64) -> u64 {
-        if t.is_finite() && t > 0.0 {
-            self.start_ns.saturating_add((t * 1e9) as u64)
-        } else {
-            self.start_ns
-        }
+        self.schedule.pending_command()
     }
 
     /// One step at `now_ns` (see the module docs). Never panics on input.
     pub fn step(&mut self, inputs: &Inputs, now_ns: u64) {
-        self.counters.steps += 1;
-        let t = self.learner_time(now_ns);
         // First, so that motor has seen a live heartbeat before the first
         // command. A wake by the heartbeat interval may come a hair early.
         let slack = self.heartbeat_period_ns / 10;
         if now_ns.saturating_add(slack) >= self.next_heartbeat_ns {
             self.beat(now_ns);
         }
-        if self.drain_sensors(inputs, now_ns) {
-            self.perceive(now_ns);
-        }
-        self.hear(inputs, now_ns);
-        self.read_status(inputs, now_ns);
-        self.finish_settled(now_ns);
-        self.check_timeout(now_ns);
-        if let Some(d) = self.learner.advance(t) {
-            self.behavior = Some(d.behavior);
-            self.send_command(d.action, now_ns);
-        }
+        let mut feed = LiveFeed {
+            inputs,
+            warn: &mut self.warn_input,
+            now_ns,
+        };
+        let mut sink = LiveSink {
+            outputs: &mut self.outputs,
+            counters: &mut self.counters,
+            warn: &mut self.warn_publish,
+            now_ns,
+        };
+        self.schedule.step(now_ns, &mut feed, &mut sink);
+        self.counters.absorb(self.schedule.counters());
         self.publish_events(now_ns);
         self.publish_belief_state(now_ns);
+        if self.trace {
+            self.publish_trace(now_ns);
+        }
         if self.checkpoint_dirty {
             self.save_checkpoint();
-        }
-    }
-
-    fn drain_sensors(&mut self, inputs: &Inputs, now_ns: u64) -> bool {
-        let mut any = false;
-        let obs = &mut self.obs;
-        let c = &mut self.counters;
-        let r = inputs.mocap.drain(|h, f| {
-            obs.set_mocap(f, now_ns, h.born_at_ns);
-            c.mocap_frames += 1;
-            any = true;
-        });
-        let r2 = inputs.detections.drain(|h, d| {
-            obs.set_detections(d, now_ns, h.born_at_ns);
-            c.detection_samples += 1;
-            any = true;
-        });
-        let r3 = inputs.sound.drain(|h, s| {
-            obs.set_sound(s, now_ns, h.born_at_ns);
-            c.sound_samples += 1;
-            any = true;
-        });
-        for (name, r) in [
-            (inputs.mocap.name(), r),
-            (inputs.detections.name(), r2),
-            (inputs.sound.name(), r3),
-        ] {
-            if let Err(e) = r {
-                if let Some(s) = self.warn_input.allow(now_ns) {
-                    tracing::warn!(topic = name, error = ?e, suppressed = s, "receive failed");
-                }
-            }
-        }
-        any
-    }
-
-    /// Feeds the readings of every fresh source to the learner.
-    fn perceive(&mut self, now_ns: u64) {
-        let t = self.learner_time(now_ns);
-        let mut buf = recycle(std::mem::take(&mut self.readings));
-        self.perception
-            .readings(&self.obs, now_ns, &mut buf, &mut self.perception_stats);
-        self.learner.perceive(t, &buf);
-        self.counters.perceptions += 1;
-        self.readings = recycle(buf);
-    }
-
-    fn hear(&mut self, inputs: &Inputs, now_ns: u64) {
-        let t = self.learner_time(now_ns);
-        let learner = &mut self.learner;
-        let c = &mut self.counters;
-        let warn = &mut self.warn_input;
-        let r = inputs.utterance.drain(|_, u| match wire::scaffold_of(u) {
-            Ok((point, act)) => {
-                c.utterances += 1;
-                if let Some(object) = point {
-                    learner.hear(t, sge_learner::Scaffold::Point { object });
-                }
-                learner.hear(t, act);
-            }
-            Err(e) => {
-                c.bad_utterances += 1;
-                if let Some(s) = warn.allow(now_ns) {
-                    tracing::warn!(error = %e, suppressed = s, "bad utterance sample");
-                }
-            }
-        });
-        if let Err(e) = r {
-            if let Some(s) = self.warn_input.allow(now_ns) {
-                tracing::warn!(error = ?e, suppressed = s, "receive utterance failed");
-            }
         }
     }
 
@@ -325,8 +244,8 @@ impl Core {
         let summary = CoreSummary {
             checkpoint: ckpt,
             counters: self.counters,
-            perception: self.perception_stats,
-            tasks: self.learner.tasks().len(),
+            perception: *self.schedule.perception_stats(),
+            tasks: self.schedule.learner().tasks().len(),
             restored_tasks: self.restored_tasks,
         };
         tracing::info!(
@@ -342,4 +261,68 @@ impl Core {
 
 fn duration_ns(d: Duration) -> u64 {
     u64::try_from(d.as_nanos()).unwrap_or(u64::MAX)
+}
+
+/// The subscribers as the schedule's [`Feed`]; a failed receive is warned
+/// about (rate-limited), the samples before it are used.
+struct LiveFeed<'a> {
+    inputs: &'a Inputs,
+    warn: &'a mut RateLimit,
+    now_ns: u64,
+}
+
+impl LiveFeed<'_> {
+    fn check(&mut self, topic: &str, r: Result<usize, sge_ipc::iceoryx2::port::ReceiveError>) {
+        if let Err(e) = r {
+            if let Some(s) = self.warn.allow(self.now_ns) {
+                tracing::warn!(topic, error = ?e, suppressed = s, "receive failed");
+            }
+        }
+    }
+}
+
+impl Feed for LiveFeed<'_> {
+    fn mocap(&mut self, f: &mut dyn FnMut(&SampleHeader, &MocapFrame)) {
+        let r = self.inputs.mocap.drain(f);
+        self.check(self.inputs.mocap.name(), r);
+    }
+    fn detections(&mut self, f: &mut dyn FnMut(&SampleHeader, &CameraDetections)) {
+        let r = self.inputs.detections.drain(f);
+        self.check(self.inputs.detections.name(), r);
+    }
+    fn sound(&mut self, f: &mut dyn FnMut(&SampleHeader, &SoundLevel)) {
+        let r = self.inputs.sound.drain(f);
+        self.check(self.inputs.sound.name(), r);
+    }
+    fn utterances(&mut self, f: &mut dyn FnMut(&SampleHeader, &Utterance)) {
+        let r = self.inputs.utterance.drain(f);
+        self.check(self.inputs.utterance.name(), r);
+    }
+    fn statuses(&mut self, f: &mut dyn FnMut(&SampleHeader, &MotorStatus)) {
+        let r = self.inputs.status.drain(f);
+        self.check(self.inputs.status.name(), r);
+    }
+}
+
+/// `sge/motor/command` as the schedule's [`CommandSink`].
+struct LiveSink<'a> {
+    outputs: &'a mut Outputs,
+    counters: &'a mut CoreCounters,
+    warn: &'a mut RateLimit,
+    now_ns: u64,
+}
+
+impl CommandSink for LiveSink<'_> {
+    fn send(&mut self, command: &MotorCommand, born_ns: u64) -> bool {
+        match self.outputs.command.send_copy(*command, born_ns) {
+            Ok(_) | Err(PublishError::Notify { .. }) => true,
+            Err(e) => {
+                self.counters.publish_errors += 1;
+                if let Some(s) = self.warn.allow(self.now_ns) {
+                    tracing::warn!(topic = "sge/motor/command", error = %e, suppressed = s, "publish failed");
+                }
+                false
+            }
+        }
+    }
 }

@@ -61,9 +61,12 @@
 #![deny(clippy::disallowed_types, clippy::disallowed_methods)]
 
 pub mod core;
-pub mod perception;
 pub mod run;
-pub mod wire;
+
+/// Perception, shared with the learner replay (`sge_sim::perception`).
+pub use sge_sim::perception;
+/// Wire conversions, shared with the learner replay (`sge_sim::wire`).
+pub use sge_sim::wire;
 
 pub use crate::core::{Core, CoreCounters, CoreOptions, CoreSetupError, CoreSummary, Inputs};
 pub use perception::{Perception, PerceptionLoadError};

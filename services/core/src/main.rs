@@ -84,6 +84,9 @@ fn main() -> anyhow::Result<()> {
         source_id: args.source_id,
         heartbeat_period: Duration::from_millis(args.heartbeat_ms.max(1)),
         settle: Duration::from_millis(args.settle_ms),
+        // The trace (`sge replay --learner`) needs a record per step: not
+        // when busy-polling.
+        trace: !args.spin,
     };
     let loop_opts = LoopOptions {
         spin: args.spin,

@@ -134,7 +134,13 @@ impl Sensors {
 
 /// Samples the core published so far (each is one loan).
 fn published(c: &sge_core::CoreCounters) -> u64 {
-    c.heartbeats + c.belief_states + c.events + c.cues + c.commands_sent
+    c.heartbeats
+        + c.belief_states
+        + c.events
+        + c.cues
+        + c.commands_sent
+        + c.trace_steps
+        + c.trace_tasks
 }
 
 /// What the steady-state steps did.
@@ -152,7 +158,7 @@ struct Window {
     frames: u64,
 }
 
-fn steady_state(polling: bool) -> Window {
+fn steady_state(polling: bool, trace: bool) -> Window {
     let t = TestPrefix::new();
     let node = sge_ipc::node("sge-core-alloc-test", t.config()).expect("node");
     let inputs = if polling {
@@ -167,8 +173,12 @@ fn steady_state(polling: bool) -> Window {
         sound: Publisher::create(&node, &topic::SIM_SOUND, 3).expect("sound"),
         n: 0,
     };
-    // No checkpoint: saving one is file I/O, not the step's hot path.
-    let mut core = Core::new(&node, CoreOptions::paper_box().expect("box")).expect("core");
+    // No checkpoint: saving one is file I/O, not the step's hot path. The
+    // trace (a record per step, for `sge replay --learner`) is iceoryx2's
+    // one allocation per sample on every step: checked apart, below.
+    let mut opts = CoreOptions::paper_box().expect("box");
+    opts.trace = trace;
+    let mut core = Core::new(&node, opts).expect("core");
     let period = 10_000_000; // 100 Hz of simulated time
     let mut now = sge_ipc::now_ns();
     // Warm-up: 5 simulated seconds (beliefs created, states interned, the
@@ -229,10 +239,24 @@ fn the_counter_sees_an_allocation() {
 
 #[test]
 fn a_step_with_one_sample_of_each_sensor_allocates_nothing_when_waiting() {
-    check(&steady_state(false));
+    check(&steady_state(false, false));
 }
 
 #[test]
 fn a_step_with_one_sample_of_each_sensor_allocates_nothing_when_polling() {
-    check(&steady_state(true));
+    check(&steady_state(true, false));
+}
+
+#[test]
+fn with_the_trace_every_step_publishes_and_allocates_only_iceoryx2s_one_per_sample() {
+    let w = steady_state(false, true);
+    assert_eq!(
+        w.quiet_steps, 0,
+        "the trace publishes a record every step: {w:?}"
+    );
+    assert!(w.samples >= 300, "{w:?}");
+    assert_eq!(
+        w.excess_allocs, 0,
+        "allocations beyond iceoryx2's one per sample: {w:?}"
+    );
 }

@@ -10,7 +10,7 @@
 //! | topic | payload | history | subscriber buffer | max publishers | max subscribers | max nodes | safe overflow |
 //! |---|---|---:|---:|---:|---:|---:|---|
 //! | `sge/mocap/frame` | `MocapFrame` | 1 | 4 | 2 | 8 | 16 | yes |
-//! | `sge/speech/utterance` | `Utterance` | 0 | 16 | 2 | 8 | 16 | yes |
+//! | `sge/speech/utterance` | `Utterance` | 0 | 16 | 4 | 8 | 16 | yes |
 //! | `sge/camera/detections` | `CameraDetections` | 1 | 4 | 2 | 8 | 16 | yes |
 //! | `sge/belief/state` | `BeliefState` | 1 | 4 | 2 | 8 | 16 | yes |
 //! | `sge/motor/command` | `MotorCommand` | 0 | 8 | 2 | 8 | 16 | yes |
@@ -22,6 +22,8 @@
 //! | `sge/sim/actuation_done` | `MotorStatus` | 0 | 8 | 2 | 8 | 16 | yes |
 //! | `sge/sim/sound` | `SoundLevel` | 1 | 4 | 2 | 8 | 16 | yes |
 //! | `sge/speech/text` | `TextLine` | 0 | 16 | 4 | 8 | 16 | yes |
+//! | `sge/core/step` | `CoreStep` | 0 | 256 | 2 | 8 | 16 | yes |
+//! | `sge/core/task` | `TaskSummary` | 0 | 256 | 2 | 8 | 16 | yes |
 //! | `sge/camera/frame` | `[u8]` | 0 | 1 | 1 | 2 | 8 | yes |
 //! | `sge/sim/camera_raw` | `[u8]` | 0 | 1 | 1 | 2 | 8 | yes |
 //!
@@ -58,8 +60,8 @@ use core::marker::PhantomData;
 
 use iceoryx2::prelude::EventId;
 use sge_types::{
-    services, BeliefState, CameraDetections, FaceCue, Heartbeat, LearnerEvent, MocapFrame,
-    MotorCommand, MotorStatus, SoundLevel, TextLine, Utterance,
+    services, BeliefState, CameraDetections, CoreStep, FaceCue, Heartbeat, LearnerEvent,
+    MocapFrame, MotorCommand, MotorStatus, SoundLevel, TaskSummary, TextLine, Utterance,
 };
 
 /// The event id a publisher notifies after each `send`.
@@ -208,9 +210,12 @@ pub struct FrameTopic {
 /// `sge/mocap/frame`.
 pub const MOCAP_FRAME: Topic<MocapFrame> = Topic::new(services::MOCAP_FRAME, Qos::state(4));
 /// `sge/speech/utterance`: no history (an utterance is an act, not a state),
-/// a deep buffer so none is lost.
-pub const SPEECH_UTTERANCE: Topic<Utterance> =
-    Topic::new(services::SPEECH_UTTERANCE, Qos::stream(16));
+/// a deep buffer so none is lost; four publishers: the speech service, its
+/// restarted successor, and pointing from `sge console` or a tool.
+pub const SPEECH_UTTERANCE: Topic<Utterance> = Topic::new(
+    services::SPEECH_UTTERANCE,
+    Qos::stream(16).with_max_publishers(4),
+);
 /// `sge/camera/detections`.
 pub const CAMERA_DETECTIONS: Topic<CameraDetections> =
     Topic::new(services::CAMERA_DETECTIONS, Qos::state(4));
@@ -238,6 +243,10 @@ pub const SPEECH_TEXT: Topic<TextLine> = Topic::new(
     services::SPEECH_TEXT,
     Qos::stream(16).with_max_publishers(4),
 );
+/// `sge/core/step`: one per core step; deep, so a recorder loses none.
+pub const CORE_STEP: Topic<CoreStep> = Topic::new(services::CORE_STEP, Qos::stream(256));
+/// `sge/core/task`: a burst of every changed task after a step.
+pub const CORE_TASK: Topic<TaskSummary> = Topic::new(services::CORE_TASK, Qos::stream(256));
 /// `sge/camera/frame`.
 pub const CAMERA_FRAME: FrameTopic = FrameTopic {
     name: services::CAMERA_FRAME,
@@ -267,6 +276,8 @@ pub const QOS_TABLE: &[(&str, Qos)] = &[
     (SIM_CAMERA_RAW.name, SIM_CAMERA_RAW.qos),
     (SIM_SOUND.name, SIM_SOUND.qos),
     (SPEECH_TEXT.name, SPEECH_TEXT.qos),
+    (CORE_STEP.name, CORE_STEP.qos),
+    (CORE_TASK.name, CORE_TASK.qos),
 ];
 
 /// The sensor topics whose silence is a fault, with their deadline: the

@@ -108,7 +108,9 @@ pub struct SpeechArgs {
     #[arg(long, value_enum, default_value_t = Backend::Text)]
     pub backend: Backend,
     /// Sphinx audio: `mic` (default microphone via `sox -d` or `arecord`),
-    /// `-` (raw 16 kHz mono s16le PCM on stdin), or a WAV file.
+    /// `-` (raw 16 kHz mono s16le PCM on stdin), `unix:PATH` (the same PCM
+    /// from clients of a Unix socket: `sge console --audio-socket PATH`
+    /// push-to-talk), or a WAV file.
     #[arg(long, default_value = "mic")]
     pub audio: audio::AudioSource,
     /// Sphinx model directory (with `en-us/` and `cmudict-en-us.dict`);

@@ -43,7 +43,7 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use sge_hal::puzzle_box::{BoxLoadError, BoxSpec, BoxState, PerceptSource};
+use sge_hal::puzzle_box::{BoxLoadError, BoxSpec, BoxState};
 use sge_ipc::{topic, Publisher, SetupError, Stop, Subscriber, WaitLoop};
 use sge_learner::{CueKind, TransparencyCue};
 use sge_sim::session::{Seen, SessionTeacher};
@@ -117,75 +117,9 @@ pub fn cue_kind(cue: WireCue) -> CueKind {
     }
 }
 
-/// The visible box state from a belief snapshot: starting from `prev`,
-/// every fresh belief that matches one box object sets that object's state
-/// variables from its state percepts.
-///
-/// A belief matches an object when none of the object's constant percepts
-/// contradicts it (same name, other value) and it carries at least one of
-/// the object's state percepts; among several candidates the one with the
-/// most matching constant percepts wins, and a tie is ambiguous (skipped).
-/// Values that are not values of the variable are ignored.
-pub fn state_from_beliefs(spec: &BoxSpec, beliefs: &BeliefState, prev: &BoxState) -> BoxState {
-    let mut state = *prev;
-    for b in beliefs.beliefs() {
-        if b.stale != 0 {
-            continue;
-        }
-        let percept = |name: &str| {
-            b.percepts()
-                .iter()
-                .find(|p| p.name == name)
-                .and_then(|p| p.value.try_as_str().ok())
-        };
-        let mut best: Option<(usize, usize)> = None; // (object, score)
-        let mut tie = false;
-        for (i, o) in spec.objects().iter().enumerate() {
-            let mut score = 0;
-            let mut conflict = false;
-            let mut has_state = false;
-            for p in &o.percepts {
-                match &p.source {
-                    PerceptSource::Constant(c) => match percept(&p.name) {
-                        Some(v) if v == c => score += 1,
-                        Some(_) => conflict = true,
-                        None => {}
-                    },
-                    PerceptSource::Variable(_) => has_state |= percept(&p.name).is_some(),
-                }
-            }
-            if conflict || !has_state {
-                continue;
-            }
-            match best {
-                Some((_, s)) if s > score => {}
-                Some((_, s)) if s == score => tie = true,
-                _ => {
-                    best = Some((i, score));
-                    tie = false;
-                }
-            }
-        }
-        let Some((object, _)) = best else { continue };
-        if tie {
-            tracing::debug!(
-                belief = b.belief_id,
-                "belief matches several box objects; skipped"
-            );
-            continue;
-        }
-        for p in &spec.objects()[object].percepts {
-            if let PerceptSource::Variable(v) = p.source {
-                if let Some(value) = percept(&p.name) {
-                    if let Some(index) = spec.variables()[v].value_index(value) {
-                        state.set(v, index);
-                    }
-                }
-            }
-        }
-    }
-    state
-}
+/// The visible box state from a belief snapshot (moved to `sge_sim::glue`,
+/// which `sge study` shares).
+pub use sge_sim::glue::state_from_beliefs;
 
 /// The teacher's view of the world and the [`SimulatedTeacher`], without
 /// IPC: feed it samples, call [`TeacherBridge::tick`].

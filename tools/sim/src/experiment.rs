@@ -19,7 +19,7 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sge_hal::puzzle_box::BoxSpec;
-use sge_learner::LearnerConfig;
+use sge_learner::{Learner, LearnerConfig};
 
 use crate::evaluation::{evaluate, test_suite, SuiteError, SuiteState, Trial};
 use crate::session::{run_session, SessionError, SessionLog, SessionSpec};
@@ -445,8 +445,59 @@ pub fn run_one(
             .map(|t| t as &mut dyn crate::session::SessionTeacher),
         |_| {},
     )?;
-    let log = out.log;
-    let leo = out.learner;
+    let ev = evaluate_session(spec, suites, &out.log, &out.learner)?;
+    let teacher_rates = teacher
+        .as_ref()
+        .map(|t| teacher_rates(t.said, t.actions_seen));
+    let teacher_contexts = teacher.as_ref().map(|t| t.said_contexts);
+    let teacher_rounds = teacher.as_ref().map(|t| t.rounds());
+    Ok(SessionResult {
+        condition: session.condition,
+        index,
+        seed,
+        measures: ev.measures,
+        trials: ev.trials,
+        related: ev.related,
+        tasks_per_minute: ev.tasks_per_minute,
+        goals_per_minute: ev.goals_per_minute,
+        teacher_rates,
+        teacher_contexts,
+        teacher_rounds,
+        log: out.log,
+    })
+}
+
+/// What [`evaluate_session`] derives from one finished session.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluated {
+    /// The measures, in [`measure_defs`] order (see [`SessionResult::measures`]).
+    pub measures: Vec<Option<f64>>,
+    /// Post-evaluation trials per goal.
+    pub trials: Vec<(String, Vec<Trial>)>,
+    /// Tasks related to each goal (R10.4).
+    pub related: Vec<(String, usize)>,
+    /// Tasks in the set at the end of each minute.
+    pub tasks_per_minute: Vec<f64>,
+    /// Goal-state entries so far at the end of each minute.
+    pub goals_per_minute: Vec<f64>,
+}
+
+/// The post-evaluation (R10.7) and the measures of Table 2 of one finished
+/// session: its log (R10.6) and the learner holding its final task set.
+/// The simulated experiment ([`run_one`]) and a study session with a
+/// person (`sge study`, whose learner is rebuilt from the core's
+/// checkpoint) both go through here. `spec` gives the box, the goals (the
+/// first two are the measured ones), the post-evaluation's action limit and
+/// the session's minutes (for the per-minute curves).
+pub fn evaluate_session(
+    spec: &ExperimentSpec,
+    suites: &[(String, Vec<SuiteState>)],
+    log: &SessionLog,
+    leo: &Learner,
+) -> Result<Evaluated, ExperimentError> {
+    if spec.goals.len() < 2 {
+        return Err(ExperimentError::Goals(spec.goals.clone()));
+    }
     let related: Vec<(String, usize)> = spec
         .goals
         .iter()
@@ -455,7 +506,7 @@ pub fn run_one(
                 g.clone(),
                 leo.tasks()
                     .iter()
-                    .filter(|t| crate::glue::related(&spec.spec, &leo, t, g))
+                    .filter(|t| crate::glue::related(&spec.spec, leo, t, g))
                     .count(),
             )
         })
@@ -465,7 +516,7 @@ pub fn run_one(
         trials.push((
             goal.clone(),
             evaluate(
-                &leo,
+                leo,
                 &spec.spec,
                 goal,
                 suite,
@@ -496,14 +547,15 @@ pub fn run_one(
         (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
     };
     let (ga, gb) = (&spec.goals[0], &spec.goals[1]);
+    let related_to = |g: &str| related.iter().find(|(n, _)| n == g).map_or(0, |r| r.1);
     let first = log
         .actions_to_first_goal()
         .map_or(log.actions.len() as f64 + 1.0, |n| n as f64);
     let measures = vec![
         Some(first),
         Some(log.final_tasks.len() as f64),
-        Some(related[0].1 as f64),
-        Some(related[1].1 as f64),
+        Some(related_to(ga) as f64),
+        Some(related_to(gb) as f64),
         Some(reached(gb) as f64),
         mean_actions(ga),
         Some(reached(ga) as f64),
@@ -526,26 +578,56 @@ pub fn run_one(
         *slot = created - merged;
         goals_per_minute[m] = log.goal_entries.iter().filter(|g| g.at <= end).count() as f64;
     }
-    let teacher_rates = teacher.as_ref().map(|t| {
-        let n = f64::from(t.actions_seen.max(1));
-        t.said.map(|c| f64::from(c) / n)
-    });
-    let teacher_contexts = teacher.as_ref().map(|t| t.said_contexts);
-    let teacher_rounds = teacher.as_ref().map(|t| t.rounds());
-    Ok(SessionResult {
-        condition: session.condition,
-        index,
-        seed,
+    Ok(Evaluated {
         measures,
         trials,
         related,
         tasks_per_minute,
         goals_per_minute,
-        teacher_rates,
-        teacher_contexts,
-        teacher_rounds,
-        log,
     })
+}
+
+/// Table 3's kinds of scaffolding, in [`SessionResult::teacher_rates`]
+/// order: suggestion, label, test, positive, negative.
+pub const TEACHER_KINDS: [&str; 5] = [
+    "suggestions",
+    "labels",
+    "tests",
+    "positive feedback",
+    "negative feedback",
+];
+
+/// The Table 3 kind (index into [`TEACHER_KINDS`]) of an utterance's act,
+/// named as in the session log ([`sge_learner::Scaffold::kind_name`]): a
+/// pre-label counts as a label (the simulated teacher counts it so); points,
+/// queries and sentences that did not parse are not Table 3 kinds.
+pub fn teacher_kind(act: &str) -> Option<usize> {
+    match act {
+        "suggestion" => Some(0),
+        "label" | "pre-label" => Some(1),
+        "test" => Some(2),
+        "feedback+" => Some(3),
+        "feedback-" => Some(4),
+        _ => None,
+    }
+}
+
+/// Utterances of the session log per Table 3 kind ([`teacher_kind`]).
+pub fn said_by_kind(log: &SessionLog) -> [u32; 5] {
+    let mut said = [0; 5];
+    for u in &log.utterances {
+        if let Some(k) = teacher_kind(&u.act) {
+            said[k] += 1;
+        }
+    }
+    said
+}
+
+/// Table 3: utterances per robot action by kind, from the counts per kind
+/// and the robot actions the teacher saw (at least one, so no division by 0).
+pub fn teacher_rates(said: [u32; 5], actions: u32) -> [f64; 5] {
+    let n = f64::from(actions.max(1));
+    said.map(|c| f64::from(c) / n)
 }
 
 /// The post-evaluation suites of the experiment's goals (R10.7).
@@ -600,6 +682,65 @@ pub fn run_experiment(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn table3_counts_from_the_log_are_the_simulated_teachers_own() {
+        // `sge study` counts a person's utterances from the session log;
+        // for the simulated teacher that count must be the one it keeps.
+        let ex = ExperimentSpec {
+            sessions: 1,
+            minutes: 6.0,
+            ..ExperimentSpec::default()
+        };
+        let session = SessionSpec {
+            minutes: ex.minutes,
+            learner: ex.learner.clone(),
+            goals: ex.goals.clone(),
+            condition: "guide".into(),
+            ..SessionSpec::default()
+        };
+        let mut cfg = TeacherConfig::teaching(TeacherStyle::Paper, &ex.goals);
+        cfg.action_seconds = ex.learner.action_seconds;
+        let mut t = SimulatedTeacher::new(cfg, &ex.spec, 5).unwrap();
+        let out = run_session(
+            &session,
+            Some(&mut t as &mut dyn crate::session::SessionTeacher),
+            |_| {},
+        )
+        .unwrap();
+        assert!(t.said.iter().sum::<u32>() > 3, "{:?}", t.said);
+        assert_eq!(said_by_kind(&out.log), t.said);
+        let rates = teacher_rates(t.said, t.actions_seen);
+        assert_eq!(rates[0], f64::from(t.said[0]) / f64::from(t.actions_seen));
+        assert_eq!(teacher_rates([2, 0, 0, 0, 0], 0), [2.0, 0.0, 0.0, 0.0, 0.0]);
+        assert_eq!(teacher_kind("pre-label"), Some(1));
+        assert_eq!(teacher_kind("did-not-parse"), None);
+    }
+
+    #[test]
+    fn evaluate_session_is_what_run_one_reports() {
+        let ex = ExperimentSpec {
+            sessions: 1,
+            minutes: 4.0,
+            ..ExperimentSpec::default()
+        };
+        let suites = suites(&ex).unwrap();
+        let r = run_one(&ex, &suites, false, ex.teacher, 0).unwrap();
+        let session = SessionSpec {
+            seed: r.seed,
+            minutes: ex.minutes,
+            learner: ex.learner.clone(),
+            goals: ex.goals.clone(),
+            initial: ex.initial,
+            nudge: ex.nudge,
+            ..SessionSpec::default()
+        };
+        let out = run_session(&session, None, |_| {}).unwrap();
+        let ev = evaluate_session(&ex, &suites, &out.log, &out.learner).unwrap();
+        assert_eq!(ev.measures, r.measures);
+        assert_eq!(ev.trials, r.trials);
+        assert_eq!(ev.tasks_per_minute.len(), 4);
+    }
 
     #[test]
     fn the_paper_box_has_the_papers_goals() {

@@ -4,7 +4,9 @@
 //! knows only its variables. This module turns one into the other: box
 //! observations into percept readings, box actions into learner actions,
 //! parsed utterances into scaffolding acts, and a teacher's label into the
-//! percept it names (to count the tasks "related" to a goal, R10.4).
+//! percept it names (to count the tasks "related" to a goal, R10.4); and
+//! back: the core's belief snapshots into the box state they show
+//! ([`state_from_beliefs`], for the teacher service and `sge study`).
 //!
 //! # Examples
 //! ```
@@ -19,9 +21,10 @@
 //! assert_eq!(act, sge_learner::Scaffold::Label { labels: vec!["blue".into()] });
 //! ```
 
-use sge_hal::puzzle_box::{BoxSpec, ObjectObservation, PerceptSource};
+use sge_hal::puzzle_box::{BoxSpec, BoxState, ObjectObservation, PerceptSource};
 use sge_hal::speech::grammar::{Feedback, ParseError, Utterance};
 use sge_learner::{ActionSpec, Learner, PerceptReading, Polarity, Scaffold, Task};
+use sge_types::BeliefState;
 
 /// The learner's view of the box's actions: names and the objects acted on.
 pub fn actions(spec: &BoxSpec) -> Vec<ActionSpec> {
@@ -95,4 +98,71 @@ pub fn related(spec: &BoxSpec, learner: &Learner, task: &Task, label: &str) -> b
         && percepts
             .iter()
             .all(|(p, v)| learner.task_expects(task, p, v))
+}
+
+/// The visible box state from a belief snapshot: starting from `prev`,
+/// every fresh belief that matches one box object sets that object's state
+/// variables from its state percepts.
+///
+/// A belief matches an object when none of the object's constant percepts
+/// contradicts it (same name, other value) and it carries at least one of
+/// the object's state percepts; among several candidates the one with the
+/// most matching constant percepts wins, and a tie is ambiguous (skipped).
+/// Values that are not values of the variable are ignored.
+pub fn state_from_beliefs(spec: &BoxSpec, beliefs: &BeliefState, prev: &BoxState) -> BoxState {
+    let mut state = *prev;
+    for b in beliefs.beliefs() {
+        if b.stale != 0 {
+            continue;
+        }
+        let percept = |name: &str| {
+            b.percepts()
+                .iter()
+                .find(|p| p.name == name)
+                .and_then(|p| p.value.try_as_str().ok())
+        };
+        let mut best: Option<(usize, usize)> = None; // (object, score)
+        let mut tie = false;
+        for (i, o) in spec.objects().iter().enumerate() {
+            let mut score = 0;
+            let mut conflict = false;
+            let mut has_state = false;
+            for p in &o.percepts {
+                match &p.source {
+                    PerceptSource::Constant(c) => match percept(&p.name) {
+                        Some(v) if v == c => score += 1,
+                        Some(_) => conflict = true,
+                        None => {}
+                    },
+                    PerceptSource::Variable(_) => has_state |= percept(&p.name).is_some(),
+                }
+            }
+            if conflict || !has_state {
+                continue;
+            }
+            match best {
+                Some((_, s)) if s > score => {}
+                Some((_, s)) if s == score => tie = true,
+                _ => {
+                    best = Some((i, score));
+                    tie = false;
+                }
+            }
+        }
+        let Some((object, _)) = best else { continue };
+        if tie {
+            // Ambiguous: two objects fit equally well; it sets nothing.
+            continue;
+        }
+        for p in &spec.objects()[object].percepts {
+            if let PerceptSource::Variable(v) = p.source {
+                if let Some(value) = percept(&p.name) {
+                    if let Some(index) = spec.variables()[v].value_index(value) {
+                        state.set(v, index);
+                    }
+                }
+            }
+        }
+    }
+    state
 }

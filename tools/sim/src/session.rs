@@ -469,8 +469,16 @@ pub fn run_session(
             observer(TraceItem::Learner(e));
         }
     }
-    log.final_tasks = leo
-        .tasks()
+    log.final_tasks = final_tasks(&spec.spec, &spec.goals, &leo);
+    log.final_placement_mm = world.placement_mm();
+    Ok(SessionOutcome { log, learner: leo })
+}
+
+/// The session log's final task set (R10.6): every task of `leo` with the
+/// `goals` it is related to (R10.4). `sge study` calls it on the learner it
+/// rebuilds from the core's checkpoint.
+pub fn final_tasks(spec: &BoxSpec, goals: &[String], leo: &Learner) -> Vec<TaskSummary> {
+    leo.tasks()
         .iter()
         .map(|t| TaskSummary {
             id: t.id.0,
@@ -479,16 +487,13 @@ pub fn run_session(
             attempts: t.attempts,
             successes: t.successes,
             initiation: t.initiation.len(),
-            related: spec
-                .goals
+            related: goals
                 .iter()
-                .filter(|g| glue::related(&spec.spec, &leo, t, g))
+                .filter(|g| glue::related(spec, leo, t, g))
                 .cloned()
                 .collect(),
         })
-        .collect();
-    log.final_placement_mm = world.placement_mm();
-    Ok(SessionOutcome { log, learner: leo })
+        .collect()
 }
 
 fn record(log: &mut SessionLog, e: &LearnerEvent) {

@@ -172,9 +172,10 @@ impl Drop for Graph {
     }
 }
 
-/// SIGTERM to our own child (the supervisor stops its processes on it).
+/// SIGTERM to our own child (the supervisor stops its processes on it;
+/// `sge bridge` sums up on it).
 #[allow(unsafe_code)]
-fn terminate(pid: i32) {
+pub(crate) fn terminate(pid: i32) {
     // SAFETY: kill(2) with a pid of a child this process started and has
     // not reaped yet (so the pid is not reused); no memory is involved.
     unsafe {
@@ -218,6 +219,11 @@ struct Stat {
     name: String,
     ppid: u32,
     ticks: u64,
+}
+
+/// CPU seconds (user + system) `pid` has used so far.
+pub(crate) fn cpu_seconds(pid: u32) -> Option<f64> {
+    stat_of(pid).map(|s| s.ticks as f64 / clock_ticks())
 }
 
 /// `/proc/PID/stat`: the name (in parentheses, may hold spaces), the

@@ -218,6 +218,114 @@ pub fn raw_image(
     )
 }
 
+/// Which view of a topic a channel carries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum View {
+    /// The exact sample bytes ([`RAW_ENCODING`]), channel `TOPIC`.
+    Raw,
+    /// The JSON mirror of a fixed-size topic, channel `TOPIC/json`.
+    Json,
+    /// `foxglove.FrameTransforms` of the mocap bodies, channel `TOPIC/tf`.
+    Transforms,
+    /// `foxglove.RawImage` of a camera frame, channel `TOPIC/image`.
+    Image,
+}
+
+/// One channel of a recording (`sge record`) or of the live view
+/// (`sge run --foxglove`): both take theirs from [`channels_of`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ChannelSpec {
+    /// What it carries.
+    pub view: View,
+    /// The channel's topic.
+    pub topic: String,
+    /// Encoding of its messages ([`RAW_ENCODING`] or `json`).
+    pub message_encoding: &'static str,
+    /// The schema's name.
+    pub schema_name: String,
+    /// The schema's encoding ([`RAW_ENCODING`] or `jsonschema`).
+    pub schema_encoding: &'static str,
+    /// The schema.
+    pub schema: Vec<u8>,
+}
+
+/// The channels of a registry topic: its raw channel first, then, with
+/// `foxglove`, its JSON mirror (fixed-size topics), its transforms (the
+/// mocap topic) or its image (camera frame topics).
+pub fn channels_of(t: &TopicInfo, foxglove: bool) -> Vec<ChannelSpec> {
+    let (name, data) = raw_schema(t);
+    let mut v = vec![ChannelSpec {
+        view: View::Raw,
+        topic: t.service.to_string(),
+        message_encoding: RAW_ENCODING,
+        schema_name: name,
+        schema_encoding: RAW_ENCODING,
+        schema: data,
+    }];
+    if !foxglove {
+        return v;
+    }
+    let json = |view, suffix: &str, schema_name: String, schema: Vec<u8>| ChannelSpec {
+        view,
+        topic: format!("{}{suffix}", t.service),
+        message_encoding: "json",
+        schema_name,
+        schema_encoding: "jsonschema",
+        schema,
+    };
+    if t.payload_kind == PayloadKind::Fixed {
+        v.push(json(
+            View::Json,
+            JSON_SUFFIX,
+            format!("{}.json", t.payload.type_name),
+            json_mirror_schema(t),
+        ));
+    }
+    if t.service == services::MOCAP_FRAME {
+        v.push(json(
+            View::Transforms,
+            TF_SUFFIX,
+            "foxglove.FrameTransforms".into(),
+            frame_transforms_schema(),
+        ));
+    } else if t.payload_kind == PayloadKind::Slice {
+        v.push(json(
+            View::Image,
+            IMAGE_SUFFIX,
+            "foxglove.RawImage".into(),
+            raw_image_schema(),
+        ));
+    }
+    v
+}
+
+/// A sample of `t` (its user header bytes `h`, payload bytes `p`) as the
+/// JSON message of `view`, stamped `at_ns` (wall clock); `None` for
+/// [`View::Raw`] (its message is the bytes themselves), for a view the
+/// topic does not have, or when the sample does not decode.
+pub fn view_message(t: &TopicInfo, view: View, h: &[u8], p: &[u8], at_ns: u64) -> Option<Value> {
+    use super::wire::{self, Wire};
+    match view {
+        View::Raw => None,
+        View::Json if t.payload_kind == PayloadKind::Fixed => {
+            match (
+                wire::json_of(t.user_header.type_name, h),
+                wire::json_of(t.payload.type_name, p),
+            ) {
+                (Ok(h), Ok(p)) => Some(json!({"header": h, "payload": p})),
+                _ => None,
+            }
+        }
+        View::Transforms if t.service == services::MOCAP_FRAME => MocapFrame::from_bytes(p)
+            .ok()
+            .map(|f| frame_transforms(&f, at_ns)),
+        View::Image if t.payload_kind == PayloadKind::Slice => CameraFrameHeader::from_bytes(h)
+            .ok()
+            .and_then(|fh| raw_image(&fh, p, t.service, at_ns)),
+        _ => None,
+    }
+}
+
 /// Standard base64 with padding (RFC 4648), as JSON `bytes` fields use.
 pub fn base64(data: &[u8]) -> String {
     const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
@@ -238,6 +346,7 @@ pub fn base64(data: &[u8]) -> String {
 
 #[cfg(test)]
 mod tests {
+    use super::super::wire::Wire;
     use super::*;
     use sge_types::{FixedStr, RigidBody};
 
@@ -301,5 +410,60 @@ mod tests {
         assert_eq!(img["encoding"], "rgb8");
         // A header that claims more pixels than came is not an image.
         assert!(raw_image(&h, &[1, 2, 3], "camera", 0).is_none());
+    }
+
+    #[test]
+    fn every_topic_has_its_raw_channel_first_and_the_views_it_converts() {
+        for t in services::TOPICS {
+            let raw_only = channels_of(t, false);
+            assert_eq!(raw_only.len(), 1);
+            let all = channels_of(t, true);
+            assert_eq!(all[0], raw_only[0]);
+            assert_eq!(all[0].topic, t.service);
+            assert_eq!(
+                (all[0].view, all[0].message_encoding),
+                (View::Raw, RAW_ENCODING)
+            );
+            assert_eq!(all[0].schema, raw_schema(t).1);
+            let views: Vec<View> = all[1..].iter().map(|c| c.view).collect();
+            let expected = match (t.payload_kind, t.service) {
+                (PayloadKind::Fixed, services::MOCAP_FRAME) => vec![View::Json, View::Transforms],
+                (PayloadKind::Fixed, _) => vec![View::Json],
+                (PayloadKind::Slice, _) => vec![View::Image],
+            };
+            assert_eq!(views, expected, "{}", t.service);
+            for c in &all[1..] {
+                assert_eq!(
+                    (c.message_encoding, c.schema_encoding),
+                    ("json", "jsonschema")
+                );
+                let schema: Value = serde_json::from_slice(&c.schema).unwrap();
+                assert_eq!(schema["type"], "object", "{}", c.topic);
+            }
+            // Zero bytes of the right sizes convert to the JSON mirror; a
+            // short payload does not; a view the topic lacks is None.
+            let h = vec![0u8; t.user_header.size];
+            if t.payload_kind == PayloadKind::Fixed {
+                let p = vec![0u8; t.payload.size];
+                let v = view_message(t, View::Json, &h, &p, 0).unwrap();
+                assert!(v["header"].is_object() && v["payload"].is_object());
+                assert!(view_message(t, View::Json, &h, &p[1..], 0).is_none());
+                assert!(view_message(t, View::Image, &h, &p, 0).is_none());
+            }
+            assert!(view_message(t, View::Raw, &h, &[], 0).is_none());
+        }
+        let mocap = services::topic(services::MOCAP_FRAME).unwrap();
+        let mut f = MocapFrame::new(1);
+        f.try_push(RigidBody::new(
+            FixedStr::new("cube").unwrap(),
+            [0.0, 2000.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+            [0.0; 3],
+        ))
+        .unwrap();
+        let h = vec![0u8; mocap.user_header.size];
+        let tf = view_message(mocap, View::Transforms, &h, f.bytes(), 7).unwrap();
+        assert_eq!(tf, frame_transforms(&f, 7));
+        assert_eq!(tf["transforms"][0]["translation"]["y"], 2.0);
     }
 }

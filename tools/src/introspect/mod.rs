@@ -13,6 +13,7 @@
 //! - [`top`]: the live terminal view (ratatui).
 //! - [`record`]: MCAP recording with bounded memory.
 //! - [`replay`]: publish a recording into a live graph.
+//! - [`live`]: the live view in Foxglove (`sge run --foxglove`, `sge foxglove`).
 //!
 //! # Examples
 //!
@@ -32,6 +33,8 @@
 
 pub mod echo;
 pub mod hz;
+pub mod learner_replay;
+pub mod live;
 pub mod mcap_schema;
 pub mod record;
 pub mod replay;
@@ -161,6 +164,12 @@ pub fn watch(
                 return Ok(WatchEnd::Time);
             }
             timeout = timeout.min(d - now);
+        }
+        if guards.is_empty() {
+            // Nothing to wait on (no tap, or none with an event service):
+            // iceoryx2 refuses an empty WaitSet, so sleep out the period.
+            std::thread::sleep(timeout);
+            continue;
         }
         match ws.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, timeout) {
             Ok(WaitSetRunResult::Interrupt | WaitSetRunResult::TerminationRequest) => {

@@ -113,11 +113,15 @@ pub enum ReplayError {
 
 /// A message that does not fit its topic.
 #[derive(Debug)]
-struct BadLength;
+pub(crate) struct BadLength;
 
-trait Port {
-    /// Publishes the recorded bytes; `now` is the replay's clock.
-    fn send(&mut self, data: &[u8], now: u64) -> Result<Result<(), BadLength>, String>;
+/// A publisher of raw sample bytes (user header, then payload) on one
+/// topic, with the topic's event notifier (also `sge bridge`'s importer).
+pub(crate) trait Port {
+    /// Publishes the bytes and notifies; `now`: the header's
+    /// `published_at_ns` becomes it (born moved along), `None` keeps the
+    /// header as it came.
+    fn send(&mut self, data: &[u8], now: Option<u64>) -> Result<Result<(), BadLength>, String>;
 }
 
 fn retime(h: &mut SampleHeader, now: u64) {
@@ -134,7 +138,7 @@ struct FixedPort<T: Wire + ZeroCopySend> {
 }
 
 impl<T: Wire + ZeroCopySend> Port for FixedPort<T> {
-    fn send(&mut self, data: &[u8], now: u64) -> Result<Result<(), BadLength>, String> {
+    fn send(&mut self, data: &[u8], now: Option<u64>) -> Result<Result<(), BadLength>, String> {
         let hs = size_of::<SampleHeader>();
         if data.len() != hs + size_of::<T>() {
             return Ok(Err(BadLength));
@@ -143,7 +147,9 @@ impl<T: Wire + ZeroCopySend> Port for FixedPort<T> {
         let (Ok(mut header), Ok(value)) = (SampleHeader::from_bytes(h), T::from_bytes(p)) else {
             return Ok(Err(BadLength));
         };
-        retime(&mut header, now);
+        if let Some(now) = now {
+            retime(&mut header, now);
+        }
         let mut s = self.publisher.loan_uninit().map_err(|e| format!("{e:?}"))?;
         *s.user_header_mut() = header;
         s.write_payload(value)
@@ -162,7 +168,7 @@ struct FramePort {
 }
 
 impl Port for FramePort {
-    fn send(&mut self, data: &[u8], now: u64) -> Result<Result<(), BadLength>, String> {
+    fn send(&mut self, data: &[u8], now: Option<u64>) -> Result<Result<(), BadLength>, String> {
         let hs = size_of::<CameraFrameHeader>();
         if data.len() < hs {
             return Ok(Err(BadLength));
@@ -171,7 +177,9 @@ impl Port for FramePort {
         let Ok(mut header) = CameraFrameHeader::from_bytes(h) else {
             return Ok(Err(BadLength));
         };
-        retime(&mut header.header, now);
+        if let Some(now) = now {
+            retime(&mut header.header, now);
+        }
         let s = self
             .publisher
             .loan_slice_uninit(p.len())
@@ -239,7 +247,9 @@ fn frames(node: &sge_ipc::IpcNode, t: &FrameTopic) -> Result<Box<dyn Port>, Stri
     }))
 }
 
-fn port(node: &sge_ipc::IpcNode, service: &str) -> Result<Box<dyn Port>, String> {
+/// A [`Port`] on registry topic `service`: opens or creates its services
+/// with `sge_ipc::topic`'s QoS.
+pub(crate) fn port(node: &sge_ipc::IpcNode, service: &str) -> Result<Box<dyn Port>, String> {
     use topic as t;
     match service {
         s if s == t::MOCAP_FRAME.name => fixed(node, &t::MOCAP_FRAME),
@@ -255,6 +265,8 @@ fn port(node: &sge_ipc::IpcNode, service: &str) -> Result<Box<dyn Port>, String>
         s if s == t::SIM_ACTUATION_DONE.name => fixed(node, &t::SIM_ACTUATION_DONE),
         s if s == t::SIM_SOUND.name => fixed(node, &t::SIM_SOUND),
         s if s == t::SPEECH_TEXT.name => fixed(node, &t::SPEECH_TEXT),
+        s if s == t::CORE_STEP.name => fixed(node, &t::CORE_STEP),
+        s if s == t::CORE_TASK.name => fixed(node, &t::CORE_TASK),
         s if s == t::CAMERA_FRAME.name => frames(node, &t::CAMERA_FRAME),
         s if s == t::SIM_CAMERA_RAW.name => frames(node, &t::SIM_CAMERA_RAW),
         other => Err(format!("{other} is not a registry topic")),
@@ -484,7 +496,7 @@ impl Replayer {
             else {
                 continue;
             };
-            match port.send(&m.data, sge_ipc::now_ns()) {
+            match port.send(&m.data, Some(sge_ipc::now_ns())) {
                 Ok(Ok(())) => c.sent += 1,
                 Ok(Err(BadLength)) => c.invalid += 1,
                 Err(reason) => {
@@ -543,6 +555,9 @@ pub struct ReplayArgs {
     /// Only these topics (comma-separated service names; default: all recorded).
     #[arg(long, value_delimiter = ',')]
     pub topics: Option<Vec<String>>,
+    /// `--learner` and its options (`introspect::learner_replay`).
+    #[command(flatten)]
+    pub learner: super::learner_replay::LearnerReplayArgs,
 }
 
 /// Runs `sge replay`.

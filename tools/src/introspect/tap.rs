@@ -347,6 +347,8 @@ pub fn open_tap(
         s if s == t::SIM_ACTUATION_DONE.name => fixed(node, &t::SIM_ACTUATION_DONE, prefix),
         s if s == t::SIM_SOUND.name => fixed(node, &t::SIM_SOUND, prefix),
         s if s == t::SPEECH_TEXT.name => fixed(node, &t::SPEECH_TEXT, prefix),
+        s if s == t::CORE_STEP.name => fixed(node, &t::CORE_STEP, prefix),
+        s if s == t::CORE_TASK.name => fixed(node, &t::CORE_TASK, prefix),
         s if s == t::CAMERA_FRAME.name => frames(node, &t::CAMERA_FRAME, prefix),
         s if s == t::SIM_CAMERA_RAW.name => frames(node, &t::SIM_CAMERA_RAW, prefix),
         other => Err(TapError::UnknownTopic(other.to_string())),

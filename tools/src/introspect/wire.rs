@@ -166,6 +166,8 @@ wire_type!(Heartbeat, "sge::Heartbeat");
 wire_type!(SoundLevel, "sge::SoundLevel");
 wire_type!(TextLine, "sge::TextLine");
 
+mod trace;
+
 impl Wire for SampleHeader {
     const TYPE_NAME: &'static str = <Self as WireName>::NAME;
     fn to_json(&self) -> Value {
@@ -605,6 +607,8 @@ pub fn decode(type_name: &str, bytes: &[u8]) -> Result<Decoded, WireError> {
         "sge::Heartbeat" => d::<Heartbeat>(bytes),
         "sge::SoundLevel" => d::<SoundLevel>(bytes),
         "sge::TextLine" => d::<TextLine>(bytes),
+        "sge::CoreStep" => d::<sge_types::CoreStep>(bytes),
+        "sge::TaskSummary" => d::<sge_types::TaskSummary>(bytes),
         other => Err(WireError::UnknownType(other.to_string())),
     }
 }

@@ -18,6 +18,11 @@
 //! assert_eq!(opts.prefix, "demo_");
 //! // The default graph, SELF: no teacher.
 //! assert!(opts.graph.processes_for(opts.condition).all(|p| p.name != "teacher"));
+//! // GUIDE without the simulated teacher: a person teaches (sge console).
+//! let cli = Cli::parse_from(["sge", "--condition", "guide", "--teacher", "none"]);
+//! let opts = cli.run.options().unwrap();
+//! assert!(opts.graph.processes_for(opts.condition).all(|p| p.name != "teacher"));
+//! assert!(opts.graph.processes_for(opts.condition).any(|p| p.name == "speech"));
 //! ```
 
 use std::path::PathBuf;
@@ -36,6 +41,11 @@ pub struct RunArgs {
     /// SELF (the robot alone) or GUIDE (with the simulated teacher).
     #[arg(long, value_enum, default_value = "guide")]
     pub condition: Condition,
+    /// Who teaches in GUIDE: `sim` (the graph's GUIDE-only processes, the
+    /// simulated teacher) or `none` (leave those out: a person teaches
+    /// through `sge console` or `sge-speech`; docs/runtime.md).
+    #[arg(long, value_enum, default_value = "sim")]
+    pub teacher: TeacherMode,
     /// Stop after this many seconds (default: run until Ctrl-C or SIGTERM).
     #[arg(long)]
     pub seconds: Option<f64>,
@@ -82,6 +92,27 @@ pub struct RunArgs {
     /// Record every topic into this MCAP file (docs/introspection.md).
     #[arg(long, value_name = "OUT.mcap")]
     pub record: Option<PathBuf>,
+    /// Serve the live view for Foxglove over WebSocket (docs/introspection.md):
+    /// in Foxglove, Open connection → ws://127.0.0.1:8765.
+    #[arg(long)]
+    pub foxglove: bool,
+    /// Port of the live view (0: a free one, printed).
+    #[arg(long, default_value_t = crate::introspect::live::DEFAULT_PORT)]
+    pub foxglove_port: u16,
+    /// Address of the live view: a host (127.0.0.1: this machine only;
+    /// 0.0.0.0: every interface) or host:port.
+    #[arg(long, default_value = crate::introspect::live::DEFAULT_BIND)]
+    pub foxglove_bind: String,
+}
+
+/// `sge run --teacher`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TeacherMode {
+    /// The graph as written: in GUIDE its `only_in = "guide"` processes
+    /// (the simulated teacher) run.
+    Sim,
+    /// The `only_in = "guide"` processes are left out: a person teaches.
+    None,
 }
 
 /// Why `sge run` failed.
@@ -117,11 +148,16 @@ impl RunArgs {
     /// # Errors
     /// [`RunCommandError::Graph`] if the graph file is unusable.
     pub fn options(&self) -> Result<RunOptions, RunCommandError> {
-        let graph = match &self.graph {
+        let mut graph = match &self.graph {
             // `robot` / `default`: the shipped graphs (crate::deploy).
             Some(p) => crate::deploy::load_graph(p)?,
             None => Graph::default_graph()?,
         };
+        if self.teacher == TeacherMode::None {
+            graph
+                .processes
+                .retain(|p| p.only_in != Some(Condition::Guide));
+        }
         Ok(RunOptions {
             seconds: self.seconds,
             prefix: self.prefix.clone().unwrap_or_else(default_prefix),
@@ -133,8 +169,22 @@ impl RunArgs {
             progress: !self.quiet,
             grace: Duration::from_millis(self.grace_ms),
             record: self.record.clone(),
+            foxglove: self
+                .foxglove
+                .then(|| live_address(&self.foxglove_bind, self.foxglove_port)),
             ..RunOptions::new(graph, self.condition)
         })
+    }
+}
+
+/// `--foxglove-bind` and `--foxglove-port` as one address for
+/// [`crate::introspect::live::parse_bind`]: a bind without a port takes
+/// `port` (an IPv6 address is bracketed).
+fn live_address(bind: &str, port: u16) -> String {
+    match crate::introspect::live::parse_bind(bind, port) {
+        Ok((host, port)) => format!("{host}:{port}"),
+        // Refused, naming what was given, when the live view starts.
+        Err(_) => bind.to_string(),
     }
 }
 
@@ -178,8 +228,12 @@ pub fn command(args: &RunArgs) -> Result<bool, RunCommandError> {
             Some(s) => format!("for {s} s (Ctrl-C stops earlier)"),
             None => "until Ctrl-C".into(),
         };
+        let teacher = match args.teacher {
+            TeacherMode::None => " without the simulated teacher",
+            TeacherMode::Sim => "",
+        };
         eprintln!(
-            "sge run: condition {}, prefix {}, {until}",
+            "sge run: condition {}{teacher}, prefix {}, {until}",
             opts.condition.name(),
             opts.prefix
         );

@@ -394,6 +394,10 @@ fn counted_topics() -> Vec<Box<dyn Counted>> {
         Box::new(Topic::new(t::SIM_ACTUATION_DONE)),
         Box::new(Topic::new(t::SIM_SOUND)),
         Box::new(Topic::new(t::SPEECH_TEXT)),
+        // Created before the recorder starts, so `--record` has the core's
+        // trace from its first step (`sge replay --learner`).
+        Box::new(Topic::new(t::CORE_STEP)),
+        Box::new(Topic::new(t::CORE_TASK)),
     ]
 }
 

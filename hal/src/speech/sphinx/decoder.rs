@@ -7,12 +7,14 @@ use std::sync::{Mutex, PoisonError};
 
 use pocketsphinx::{CmdLn, PsDecoder, PsDecoderSearchExt};
 
-use super::ffi::best_path;
+use super::ffi::{best_path, nbest};
 use super::jsgf::{dictionary_entries, garbage_jsgf, jsgf_words, GARBAGE_PREFIX, PHONES};
-use super::segments::{evidence, Segment};
+use super::segments::{evidence, worst_word_margin, Segment};
 use super::{SphinxModel, SphinxOptions};
 use crate::speech::grammar::Grammar;
-use crate::speech::recognizer::{Hypothesis, Recognizer, NO_SPEECH_TEXT, REJECTED_TEXT};
+use crate::speech::recognizer::{
+    Alternative, Hypothesis, Recognizer, NO_SPEECH_TEXT, REJECTED_TEXT,
+};
 use crate::speech::reject::Rejection;
 use crate::speech::vad::{self, Vad};
 
@@ -93,7 +95,15 @@ struct Decoded {
     score: i32,
     frames: u32,
     path: Vec<Segment>,
+    /// The n-best list (distinct word strings, best first; grammar search
+    /// with rejection only).
+    alternatives: Vec<super::ffi::Alternative>,
 }
+
+/// Hypotheses read from PocketSphinx's n-best iterator (duplicates
+/// included) and distinct ones kept.
+const NBEST_READ: usize = 30;
+const NBEST_KEEP: usize = 10;
 
 /// A PocketSphinx decoder constrained by the R9 grammar, with the garbage
 /// search for rejection. Not `Send` (the C decoder): make one per thread.
@@ -277,11 +287,21 @@ impl SphinxRecognizer {
         } else {
             best_path(&self.decoder)
         };
+        let mut alternatives: Vec<super::ffi::Alternative> = Vec::new();
+        if !path.is_empty() && self.decoder.get_search() == Some(self.grammar_search.as_str()) {
+            for a in nbest(&self.decoder, NBEST_READ) {
+                let w = a.words.split_whitespace().collect::<Vec<_>>().join(" ");
+                if alternatives.len() < NBEST_KEEP && !alternatives.iter().any(|b| b.words == w) {
+                    alternatives.push(super::ffi::Alternative { words: w, ..a });
+                }
+            }
+        }
         Decoded {
             words,
             score,
             frames: u32::try_from(self.decoder.get_n_frames().max(0)).unwrap_or(0),
             path,
+            alternatives,
         }
     }
 
@@ -308,6 +328,7 @@ impl SphinxRecognizer {
             evidence: None,
             confidence: 1.0,
             samples: samples.len(),
+            alternatives: Vec::new(),
         };
         if h.words.is_empty() {
             // No final state reached (or nothing but silence): not a sentence.
@@ -321,6 +342,15 @@ impl SphinxRecognizer {
                 grammar.frames,
             );
             h.evidence = Some(e);
+            h.alternatives = grammar
+                .alternatives
+                .iter()
+                .map(|a| Alternative {
+                    words: a.words.clone(),
+                    score: a.score,
+                    worst_word_margin: worst_word_margin(&a.path, &garbage.path),
+                })
+                .collect();
             h.confidence = e.confidence(&rejection);
             h.rejected = e.rejects(&rejection);
         }
@@ -365,6 +395,7 @@ fn no_speech(samples: usize) -> Hypothesis {
         evidence: None,
         confidence: 0.0,
         samples,
+        alternatives: Vec::new(),
     }
 }
 

@@ -82,6 +82,14 @@ pub struct Heard {
     pub hidden_speech: Option<f64>,
     /// The largest per-word margin.
     pub word_margin: Option<f64>,
+    /// The smallest lattice word posterior of the best path.
+    pub word_posterior: Option<f64>,
+    /// Utterance frames.
+    pub frames: Option<u32>,
+    /// The act the words parse to, rejected or not (`Debug` form).
+    pub act: Option<String>,
+    /// The n-best list: words, path score, worst word margin, act.
+    pub alternatives: Vec<(String, i32, f64, Option<String>)>,
 }
 
 /// One trial's outcome.
@@ -97,6 +105,8 @@ pub struct Trial {
     pub heard: Vec<Heard>,
     /// The acts those parse to (kind and details, `Debug` form).
     pub acts: Vec<String>,
+    /// The expected act (`Debug` form; in grammar only).
+    pub expected: Option<String>,
     /// In grammar: exactly the expected act; otherwise: no act.
     pub right: bool,
     /// Seconds of audio fed (the utterance with its lead and tail).
@@ -459,9 +469,25 @@ fn judge(
                 margin: h.evidence.map(|e| e.margin()),
                 hidden_speech: h.evidence.map(|e| e.hidden_speech()),
                 word_margin: h.evidence.map(|e| e.worst_word_margin),
+                word_posterior: h.evidence.map(|e| e.min_word_posterior),
+                frames: h.evidence.map(|e| e.frames),
+                alternatives: h
+                    .alternatives
+                    .iter()
+                    .map(|a| {
+                        (
+                            a.words.clone(),
+                            a.score,
+                            a.worst_word_margin,
+                            grammar.parse(&a.words).ok().map(|u| format!("{u:?}")),
+                        )
+                    })
+                    .collect(),
+                act: grammar.parse(&h.words).ok().map(|u| format!("{u:?}")),
             })
             .collect(),
         acts: parsed.iter().map(|u| format!("{u:?}")).collect(),
+        expected: expected.map(|u| format!("{u:?}")),
         right,
         audio_seconds: 0.0,
         decode_seconds: 0.0,

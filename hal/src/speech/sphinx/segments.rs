@@ -7,7 +7,7 @@ use crate::speech::recognizer::Evidence;
 
 /// One word of a search's best path: the word and its first and last frame
 /// (inclusive).
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub(super) struct Segment {
     /// The word (`<sil>`, `<s>`, `</s>` for silence, `(NULL)` for a
     /// grammar's empty transition).
@@ -18,6 +18,9 @@ pub(super) struct Segment {
     pub(super) end: i32,
     /// Its acoustic score (`ps_seg_prob`; scaled log, larger is better).
     pub(super) ascr: i32,
+    /// Its posterior probability in the search's lattice (0..=1; 1 where
+    /// PocketSphinx computes none, e.g. on an n-best path).
+    pub(super) posterior: f64,
 }
 
 /// Marks `frames` frames: `true` where a segment whose word passes `keep`
@@ -61,6 +64,12 @@ pub(super) fn evidence(
         speech_frames: u32::try_from(speech_frames).unwrap_or(u32::MAX),
         hidden_frames: u32::try_from(hidden_frames).unwrap_or(u32::MAX),
         worst_word_margin: worst_word_margin(grammar.1, garbage.1),
+        min_word_posterior: grammar
+            .1
+            .iter()
+            .filter(|s| is_speech_word(&s.word) && s.end - s.start + 1 >= MIN_WORD_FRAMES)
+            .map(|s| s.posterior)
+            .fold(1.0, f64::min),
     }
 }
 
@@ -74,7 +83,7 @@ const MIN_WORD_FRAMES: i32 = 8;
 /// differs from what was said by one word ("press the lever" forced onto
 /// "press the button") has a small margin over the whole utterance but a
 /// large one on that word.
-fn worst_word_margin(grammar: &[Segment], garbage: &[Segment]) -> f64 {
+pub(super) fn worst_word_margin(grammar: &[Segment], garbage: &[Segment]) -> f64 {
     let mut worst = 0.0f64;
     for w in grammar.iter().filter(|s| is_speech_word(&s.word)) {
         let n = w.end - w.start + 1;

@@ -43,6 +43,7 @@ fn seg(word: &str, start: i32, end: i32) -> Segment {
         start,
         end,
         ascr: 0,
+        posterior: 1.0,
     }
 }
 
@@ -109,6 +110,7 @@ fn the_worst_word_margin_is_the_phone_loops_advantage_on_one_word() {
         start,
         end,
         ascr,
+        posterior: 1.0,
     };
     // "leo" (frames 10..=29) fits as well as the phones; "button"
     // (30..=59) is 40 per frame worse than the phones over its frames; the

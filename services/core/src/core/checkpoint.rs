@@ -283,7 +283,7 @@ impl Core {
     pub(super) fn save_checkpoint(&mut self) {
         self.checkpoint_dirty = false;
         if let Some(w) = &mut self.checkpoint_writer {
-            w.submit(self.learner.export_tasks());
+            w.submit(self.schedule.learner().export_tasks());
         }
     }
 
@@ -315,7 +315,7 @@ impl Core {
         if !st.final_on_disk {
             tracing::error!(
                 path = ?self.checkpoint,
-                tasks = self.learner.tasks().len(),
+                tasks = self.schedule.learner().tasks().len(),
                 "the final task set is NOT on disk"
             );
         }

@@ -1,5 +1,5 @@
-//! What the core counts ([`CoreCounters`]), what a run ends with
-//! ([`CoreSummary`]) and the rate limit of its warnings.
+//! What the core counts ([`CoreCounters`]) and what a run ends with
+//! ([`CoreSummary`]).
 
 use crate::perception::PerceptionStats;
 
@@ -56,6 +56,32 @@ pub struct CoreCounters {
     pub checkpoint_errors: u64,
     /// Beliefs or percepts that did not fit `sge/belief/state`.
     pub snapshot_overflow: u64,
+    /// Step records published on `sge/core/step`.
+    pub trace_steps: u64,
+    /// Task summaries published on `sge/core/task`.
+    pub trace_tasks: u64,
+}
+
+impl CoreCounters {
+    /// Takes the schedule's counters (steps, inputs, commands, actions).
+    pub(super) fn absorb(&mut self, s: &sge_sim::schedule::ScheduleCounters) {
+        self.steps = s.steps;
+        self.mocap_frames = s.mocap_frames;
+        self.detection_samples = s.detection_samples;
+        self.sound_samples = s.sound_samples;
+        self.utterances = s.utterances;
+        self.bad_utterances = s.bad_utterances;
+        self.statuses = s.statuses;
+        self.bad_statuses = s.bad_statuses;
+        self.foreign_statuses = s.foreign_statuses;
+        self.perceptions = s.perceptions;
+        self.commands_sent = s.commands_sent;
+        self.actions_completed = s.actions_completed;
+        self.actions_failed = s.actions_failed;
+        self.command_timeouts = s.command_timeouts;
+        self.busy_refusals = s.busy_refusals;
+        self.commands_held = s.commands_held;
+    }
 }
 
 /// The end of a run.
@@ -72,28 +98,4 @@ pub struct CoreSummary {
     /// The checkpoint writer's figures at exit (`None` without a checkpoint
     /// path); `final_on_disk` false means the final task set is not saved.
     pub checkpoint: Option<super::CheckpointStatus>,
-}
-
-/// At most one warning per second per kind; the others are counted and
-/// reported with the next warning.
-#[derive(Debug, Clone, Copy, Default)]
-pub(super) struct RateLimit {
-    next_ns: u64,
-    suppressed: u64,
-}
-
-impl RateLimit {
-    /// `Some(suppressed since the last warning)` if a warning may be
-    /// logged at `now_ns`.
-    pub(super) fn allow(&mut self, now_ns: u64) -> Option<u64> {
-        if now_ns >= self.next_ns {
-            self.next_ns = now_ns.saturating_add(1_000_000_000);
-            let s = self.suppressed;
-            self.suppressed = 0;
-            Some(s)
-        } else {
-            self.suppressed += 1;
-            None
-        }
-    }
 }

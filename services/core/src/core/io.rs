@@ -6,8 +6,8 @@ use sge_ipc::{
     topic, AnyWake, IpcNode, Publisher, PublisherOpenError, Subscriber, SubscriberOpenError,
 };
 use sge_types::{
-    BeliefState, CameraDetections, FaceCue, Heartbeat, LearnerEvent as WireEvent, MocapFrame,
-    MotorCommand, MotorStatus, SoundLevel, Utterance,
+    BeliefState, CameraDetections, CoreStep, FaceCue, Heartbeat, LearnerEvent as WireEvent,
+    MocapFrame, MotorCommand, MotorStatus, SoundLevel, TaskSummary, Utterance,
 };
 
 /// The core's subscribers. Separate from [`Core`](super::Core) so that a
@@ -80,6 +80,8 @@ pub(super) struct Outputs {
     pub(super) cue: Publisher<FaceCue>,
     pub(super) event: Publisher<WireEvent>,
     pub(super) heartbeat: Publisher<Heartbeat>,
+    pub(super) step: Publisher<CoreStep>,
+    pub(super) task: Publisher<TaskSummary>,
 }
 
 impl Outputs {
@@ -92,6 +94,8 @@ impl Outputs {
             cue: Publisher::create(node, &topic::FACE_CUE, sid)?,
             event: Publisher::create(node, &topic::LEARNER_EVENT, sid)?,
             heartbeat: Publisher::create(node, &topic::CORE_HEARTBEAT, sid)?,
+            step: Publisher::create(node, &topic::CORE_STEP, sid)?,
+            task: Publisher::create(node, &topic::CORE_TASK, sid)?,
         })
     }
 }

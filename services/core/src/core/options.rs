@@ -31,12 +31,17 @@ pub struct CoreOptions {
     /// After `Completed`, how long to keep perceiving before the experience
     /// is learned (the sensor path may deliver the result a little later).
     pub settle: Duration,
+    /// Publish the trace (`sge/core/step` every step, `sge/core/task` for
+    /// every changed task) for `sge replay --learner`. Off for busy-polling
+    /// (a record per spin would flood the topic).
+    pub trace: bool,
 }
 
 impl CoreOptions {
     /// The paper box with the shipped perception, default learner, seed 1,
     /// no checkpoint, heartbeat every 100 ms, 200 ms settle time (the camera
-    /// runs at 10 Hz: its view of a result can take 100 ms and more).
+    /// runs at 10 Hz: its view of a result can take 100 ms and more), the
+    /// trace on.
     ///
     /// # Errors
     /// [`PerceptionLoadError`] if the shipped perception file is broken (a
@@ -52,6 +57,7 @@ impl CoreOptions {
             source_id: 0,
             heartbeat_period: Duration::from_millis(100),
             settle: Duration::from_millis(200),
+            trace: true,
         })
     }
 }

@@ -1,6 +1,7 @@
 //! What the core publishes besides commands: learner events, face cues,
-//! the belief state when it changed, the heartbeat; and the rate-limited
-//! warning when publishing fails.
+//! the belief state when it changed, the heartbeat, the trace (the step's
+//! record and the tasks it changed); and the rate-limited warning when
+//! publishing fails.
 
 use sge_ipc::PublishError;
 use sge_learner::EventKind;
@@ -19,22 +20,22 @@ impl Core {
     }
 
     pub(super) fn publish_events(&mut self, now_ns: u64) {
-        let born = self.obs.newest_born_ns().max(1);
+        let born = self.schedule.observations().newest_born_ns().max(1);
         let mut events = std::mem::take(&mut self.event_buf);
-        events.extend(self.learner.drain_events());
+        events.extend(self.schedule.learner_mut().drain_events());
         if events.is_empty() {
             self.event_buf = events;
             return;
         }
-        let (novelty, mastery) = self.learner.drives();
-        let task_count = self.learner.tasks().len() as u32;
+        let (novelty, mastery) = self.schedule.learner().drives();
+        let task_count = self.schedule.learner().tasks().len() as u32;
         for e in events.drain(..) {
             let base = WireEvent {
-                at_ns: self.clock_ns(e.at),
+                at_ns: self.schedule.clock_ns(e.at),
                 novelty: novelty as f32,
                 mastery: mastery as f32,
                 task_count,
-                behavior: wire::behavior(self.behavior).into(),
+                behavior: wire::behavior(self.schedule.behavior()).into(),
                 ..WireEvent::EMPTY
             };
             let out = match &e.kind {
@@ -43,7 +44,7 @@ impl Core {
                         wire::cue(cue.kind),
                         cue.target.as_deref().map(fit).unwrap_or_default(),
                         (cue.duration_s * 1000.0).clamp(0.0, u32::MAX as f64) as u32,
-                        self.clock_ns(cue.at),
+                        self.schedule.clock_ns(cue.at),
                     );
                     match self.outputs.cue.send_copy(face, born) {
                         Ok(_) | Err(PublishError::Notify { .. }) => self.counters.cues += 1,
@@ -91,11 +92,11 @@ impl Core {
                     ..base
                 }),
                 EventKind::BehaviorSelected { behavior, .. } => {
-                    self.behavior = Some(*behavior);
+                    self.schedule.set_behavior(*behavior);
                     Some(WireEvent {
                         kind: LearnerEventKind::BehaviorSelected.into(),
                         behavior: wire::behavior(Some(*behavior)).into(),
-                        task_id: wire::task_id(self.learner.executing()),
+                        task_id: wire::task_id(self.schedule.learner().executing()),
                         ..base
                     })
                 }
@@ -111,12 +112,13 @@ impl Core {
                 EventKind::ActionCompleted { action, .. } => Some(WireEvent {
                     kind: LearnerEventKind::ActionCompleted.into(),
                     action: self
-                        .learner
+                        .schedule
+                        .learner()
                         .actions()
                         .get(*action)
                         .map(|a| fit(&a.name))
                         .unwrap_or_default(),
-                    task_id: self.learner.executing().map_or(NO_TASK, |t| t.0),
+                    task_id: self.schedule.learner().executing().map_or(NO_TASK, |t| t.0),
                     ..base
                 }),
                 _ => None,
@@ -135,14 +137,14 @@ impl Core {
         // The learner interns its state by value (R1.4) and has just been
         // advanced to now: an unchanged id means an unchanged snapshot, so
         // the 8 KB snapshot is only built when there is something to send.
-        let state = self.learner.current_state();
+        let state = self.schedule.learner().current_state();
         if self.published_state == Some(state) {
             return;
         }
-        let t = self.learner_time(now_ns);
-        let born = self.obs.newest_born_ns().max(1);
+        let t = self.schedule.learner_time(now_ns);
+        let born = self.schedule.observations().newest_born_ns().max(1);
         // Built where it is sent: in the loaned shared memory, no copy.
-        let learner = &self.learner;
+        let learner = self.schedule.learner();
         let mut stats = wire::SnapshotStats::default();
         let sent = self
             .outputs
@@ -171,5 +173,23 @@ impl Core {
             Err(e) => self.publish_failed("sge/core/heartbeat", &e, now_ns),
         }
         self.next_heartbeat_ns = now_ns.saturating_add(self.heartbeat_period_ns);
+    }
+
+    /// The step's record on `sge/core/step`, then every task it changed on
+    /// `sge/core/task`.
+    pub(super) fn publish_trace(&mut self, now_ns: u64) {
+        let born = self.schedule.observations().newest_born_ns().max(1);
+        let step = *self.schedule.trace();
+        match self.outputs.step.send_copy(step, born) {
+            Ok(_) | Err(PublishError::Notify { .. }) => self.counters.trace_steps += 1,
+            Err(e) => self.publish_failed("sge/core/step", &e, now_ns),
+        }
+        for i in 0..self.schedule.changed_tasks().len() {
+            let task = self.schedule.changed_tasks()[i];
+            match self.outputs.task.send_copy(task, born) {
+                Ok(_) | Err(PublishError::Notify { .. }) => self.counters.trace_tasks += 1,
+                Err(e) => self.publish_failed("sge/core/task", &e, now_ns),
+            }
+        }
     }
 }

@@ -10,10 +10,10 @@
 //! same action is sent again after a backoff (100 ms doubling to 2 s). Only
 //! when the motor stays busy past [`BUSY_GIVE_UP_NS`] does the action fail.
 
-use sge_ipc::PublishError;
+use sge_types::trace::input;
 use sge_types::{MotorCommand, MotorState, RejectReason};
 
-use super::{Core, Inputs};
+use super::{CommandSink, Feed, Schedule};
 use crate::wire::fit;
 
 /// The first delay before a command refused `Busy` is sent again.
@@ -36,9 +36,9 @@ enum Phase {
 
 /// The command in flight.
 #[derive(Debug, Clone, Copy)]
-pub(super) struct Pending {
+pub(crate) struct Pending {
     /// Its `command_seq` (of the last send).
-    pub(super) seq: u64,
+    pub(crate) seq: u64,
     /// The learner's action index.
     action: usize,
     /// When the learner decided it.
@@ -52,7 +52,7 @@ pub(super) struct Pending {
 
 /// A command of someone else (a dead core's) that the motor is executing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(super) struct ForeignBusy {
+pub(crate) struct ForeignBusy {
     seq: u64,
     /// Stop waiting for its final status then (the motor's own deadline
     /// watchdog has ended it by then).
@@ -67,8 +67,8 @@ fn is_final(state: MotorState) -> bool {
     )
 }
 
-impl Core {
-    pub(super) fn read_status(&mut self, inputs: &Inputs, now_ns: u64) {
+impl Schedule {
+    pub(super) fn read_status(&mut self, feed: &mut dyn Feed, now_ns: u64) {
         // Statuses are few; handled one by one after the drain.
         let mut finished: Option<(u64, MotorState, RejectReason)> = None;
         let pending = self.pending;
@@ -76,7 +76,9 @@ impl Core {
         let foreign_wait_ns = self.action_ns().saturating_mul(4);
         let c = &mut self.counters;
         let warn = &mut self.warn_input;
-        let r = inputs.status.drain(|_, s| {
+        let slot = &mut self.trace.inputs[input::STATUS];
+        feed.statuses(&mut |h, s| {
+            super::consumed(slot, h);
             c.statuses += 1;
             let state = match s.state() {
                 Ok(state) => state,
@@ -129,11 +131,6 @@ impl Core {
             }
         });
         self.foreign_busy = foreign;
-        if let Err(e) = r {
-            if let Some(s) = self.warn_input.allow(now_ns) {
-                tracing::warn!(error = ?e, suppressed = s, "receive status failed");
-            }
-        }
         match finished {
             Some((_, MotorState::Completed, _)) => {
                 if let Some(p) = &mut self.pending {
@@ -180,7 +177,7 @@ impl Core {
 
     /// Fails a sent command without a final status in time; sends a held
     /// command once the motor is free and its backoff has passed.
-    pub(super) fn check_timeout(&mut self, now_ns: u64) {
+    pub(super) fn check_timeout(&mut self, now_ns: u64, sink: &mut dyn CommandSink) {
         if self.foreign_busy.is_some_and(|f| now_ns >= f.until_ns) {
             tracing::warn!("no final status of the motor's other command; assuming it ended");
             self.foreign_busy = None;
@@ -198,7 +195,7 @@ impl Core {
                     tracing::warn!("the motor stayed busy; action failed");
                     self.fail_pending(now_ns);
                 } else if self.foreign_busy.is_none() {
-                    self.publish_command(p.action, now_ns);
+                    self.publish_command(p.action, now_ns, sink);
                 }
             }
             _ => {}
@@ -223,7 +220,7 @@ impl Core {
 
     /// The learner decided `action`: sent at once, or held while the motor
     /// is busy with another command.
-    pub(super) fn send_command(&mut self, action: usize, now_ns: u64) {
+    pub(super) fn send_command(&mut self, action: usize, now_ns: u64, sink: &mut dyn CommandSink) {
         if self.learner.actions().get(action).is_none() {
             return;
         }
@@ -239,11 +236,11 @@ impl Core {
             self.counters.commands_held += 1;
             return;
         }
-        self.publish_command(action, now_ns);
+        self.publish_command(action, now_ns, sink);
     }
 
     /// Publishes the pending action under a new `command_seq`.
-    fn publish_command(&mut self, action: usize, now_ns: u64) {
+    fn publish_command(&mut self, action: usize, now_ns: u64, sink: &mut dyn CommandSink) {
         let Some(spec) = self.learner.actions().get(action) else {
             return;
         };
@@ -259,23 +256,25 @@ impl Core {
             target_object: spec.object.as_deref().map(fit).unwrap_or_default(),
         };
         let born = self.obs.newest_born_ns().max(1);
-        match self.outputs.command.send_copy(command, born) {
-            Ok(_) | Err(PublishError::Notify { .. }) => {
-                self.counters.commands_sent += 1;
-                if let Some(p) = &mut self.pending {
-                    p.seq = seq;
-                    p.give_up_ns = command.deadline_ns.saturating_add(duration_ns);
-                    p.phase = Phase::Sent;
-                }
-                tracing::debug!(seq, action = %spec.name, "command sent");
+        let bit = self.sends_in_step;
+        self.sends_in_step += 1;
+        if sink.send(&command, born) {
+            self.counters.commands_sent += 1;
+            if let Some(p) = &mut self.pending {
+                p.seq = seq;
+                p.give_up_ns = command.deadline_ns.saturating_add(duration_ns);
+                p.phase = Phase::Sent;
             }
-            Err(e) => {
-                self.publish_failed("sge/motor/command", &e, now_ns);
-                // The learner thinks it acts: tell it the action failed.
-                self.pending = None;
-                self.learner.action_failed(self.learner_time(now_ns));
-                self.counters.actions_failed += 1;
+            tracing::debug!(seq, action = %spec.name, "command sent");
+        } else {
+            if bit < 8 {
+                self.trace.send_failures |= 1 << bit;
             }
+            self.counters.command_send_failures += 1;
+            // The learner thinks it acts: tell it the action failed.
+            self.pending = None;
+            self.learner.action_failed(self.learner_time(now_ns));
+            self.counters.actions_failed += 1;
         }
     }
 }

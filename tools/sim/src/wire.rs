@@ -8,7 +8,7 @@
 //! # Examples
 //!
 //! ```
-//! use sge_core::wire::scaffold_of;
+//! use sge_sim::wire::scaffold_of;
 //! use sge_learner::Scaffold;
 //! use sge_types::{FixedStr, ScaffoldAct, ScaffoldKind, Utterance};
 //!
@@ -366,5 +366,29 @@ mod tests {
         assert_ne!(s3.state_id, s2.state_id);
         let p = s2.beliefs()[0].percepts();
         assert!(p.iter().any(|x| x.name == "state" && x.value == "on"));
+    }
+}
+
+/// At most one warning per second per kind; the others are counted and
+/// reported with the next warning.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RateLimit {
+    next_ns: u64,
+    suppressed: u64,
+}
+
+impl RateLimit {
+    /// `Some(suppressed since the last warning)` if a warning may be
+    /// logged at `now_ns`.
+    pub fn allow(&mut self, now_ns: u64) -> Option<u64> {
+        if now_ns >= self.next_ns {
+            self.next_ns = now_ns.saturating_add(1_000_000_000);
+            let s = self.suppressed;
+            self.suppressed = 0;
+            Some(s)
+        } else {
+            self.suppressed += 1;
+            None
+        }
     }
 }

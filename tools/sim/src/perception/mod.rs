@@ -36,7 +36,7 @@
 //! # Examples
 //!
 //! ```
-//! use sge_core::perception::{Observations, Perception, PerceptionStats};
+//! use sge_sim::perception::{Observations, Perception, PerceptionStats};
 //! use sge_types::{FixedStr, MocapFrame, RigidBody};
 //!
 //! let p = Perception::from_toml_str(r#"
@@ -81,7 +81,8 @@ use rules::ObjectRule;
 pub use rules::{Axis, Classifier};
 
 /// The shipped perception of the paper puzzle box.
-pub const PUZZLE_BOX_TOML: &str = include_str!("../../perception/puzzle_box.toml");
+pub const PUZZLE_BOX_TOML: &str =
+    include_str!("../../../../services/core/perception/puzzle_box.toml");
 
 /// The perception file format this build reads.
 pub const PERCEPTION_FORMAT: u32 = 1;

@@ -1,0 +1,371 @@
+//! `sge console` in a real browser (docs/console.md): a GUIDE graph without
+//! the simulated teacher (`sge run --condition guide --teacher none`) on its
+//! own prefix, `sge console` on a free port, and Debian's headless Chromium
+//! driven over the DevTools protocol (raw CDP over a tungstenite WebSocket).
+//!
+//! The test waits for a transparency cue to show in the page's DOM, clicks
+//! the action suggestion "Leo, try to press the button" with real mouse
+//! events and checks that the robot hears it as a suggestion and then acts
+//! on it (a `Button-Press` motor command), then clicks "Good job" and checks
+//! that it reaches `sge/speech/utterance` as positive feedback and shows in
+//! the page's transcript. Every wait is on a condition, bounded.
+//!
+//! Without `/usr/bin/chromium` (env `SGE_CHROMIUM` names another) the test
+//! is skipped with a printed reason; with `SGE_REQUIRE_CHROMIUM=1` (CI) it
+//! fails instead. Wall time: about 20 s after the build.
+
+use std::io::{Read, Write};
+use std::net::TcpStream;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use serde_json::{json, Value};
+use sge_ipc::{topic, Subscriber};
+use sge_tests::graph::{free_tcp_port, Graph};
+use sge_tests::{build, procs, spawn_guide_run_with, tail_logs};
+use sge_types::ScaffoldKind;
+use tungstenite::{Message, WebSocket};
+
+/// The suggestion clicked, and the action it names.
+const SUGGESTION: &str = "Leo, try to press the button";
+const ACTION: &str = "Button-Press";
+
+fn chromium() -> Option<PathBuf> {
+    let path = std::env::var_os("SGE_CHROMIUM")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("/usr/bin/chromium"));
+    if path.is_file() {
+        return Some(path);
+    }
+    let why = format!(
+        "{} not found (apt-get install chromium, or set SGE_CHROMIUM)",
+        path.display()
+    );
+    if std::env::var_os("SGE_REQUIRE_CHROMIUM").is_some_and(|v| v == "1") {
+        panic!("console test: SGE_REQUIRE_CHROMIUM=1 but {why}");
+    }
+    eprintln!("console test SKIPPED: {why}");
+    None
+}
+
+/// A plain HTTP/1.1 GET; the body.
+fn http_get(port: u16, path: &str) -> Option<String> {
+    let mut s = TcpStream::connect(("127.0.0.1", port)).ok()?;
+    s.set_read_timeout(Some(Duration::from_secs(5))).ok()?;
+    write!(
+        s,
+        "GET {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nConnection: close\r\n\r\n"
+    )
+    .ok()?;
+    // Chromium's DevTools server keeps the connection open whatever the
+    // request says: read the head, then exactly Content-Length bytes (or to
+    // the end when the server gives no length).
+    let mut buf = Vec::new();
+    let mut chunk = [0u8; 4096];
+    loop {
+        if let Some(end) = buf.windows(4).position(|w| w == b"\r\n\r\n") {
+            let head = String::from_utf8_lossy(&buf[..end]).to_ascii_lowercase();
+            let len = head
+                .lines()
+                .find_map(|l| l.strip_prefix("content-length:"))
+                .and_then(|v| v.trim().parse::<usize>().ok());
+            let body_start = end + 4;
+            match len {
+                Some(n) => {
+                    while buf.len() < body_start + n {
+                        let got = s.read(&mut chunk).ok()?;
+                        if got == 0 {
+                            return None;
+                        }
+                        buf.extend_from_slice(&chunk[..got]);
+                    }
+                    return String::from_utf8(buf[body_start..body_start + n].to_vec()).ok();
+                }
+                None => {
+                    s.read_to_end(&mut buf).ok()?;
+                    return String::from_utf8(buf[body_start..].to_vec()).ok();
+                }
+            }
+        }
+        let got = s.read(&mut chunk).ok()?;
+        if got == 0 {
+            return None;
+        }
+        buf.extend_from_slice(&chunk[..got]);
+    }
+}
+
+/// A DevTools protocol session on one page.
+struct Cdp {
+    ws: WebSocket<TcpStream>,
+    next_id: u64,
+}
+
+impl Cdp {
+    fn connect(url: &str) -> Cdp {
+        let hostport = url
+            .trim_start_matches("ws://")
+            .split('/')
+            .next()
+            .expect("a ws:// URL");
+        let tcp = TcpStream::connect(hostport).expect("connect to the DevTools port");
+        tcp.set_read_timeout(Some(Duration::from_secs(20)))
+            .expect("read timeout");
+        let (ws, _) = tungstenite::client(url, tcp).expect("the DevTools WebSocket handshake");
+        Cdp { ws, next_id: 1 }
+    }
+
+    /// Calls `method`; returns its `result` (events in between are skipped).
+    fn call(&mut self, method: &str, params: Value) -> Value {
+        let id = self.next_id;
+        self.next_id += 1;
+        let msg = json!({"id": id, "method": method, "params": params}).to_string();
+        self.ws
+            .send(Message::text(msg))
+            .unwrap_or_else(|e| panic!("CDP {method}: {e}"));
+        loop {
+            let m = self
+                .ws
+                .read()
+                .unwrap_or_else(|e| panic!("CDP {method}: {e}"));
+            let Message::Text(t) = m else { continue };
+            let v: Value = serde_json::from_str(t.as_str()).expect("CDP JSON");
+            if v["id"] == id {
+                assert!(v.get("error").is_none(), "CDP {method}: {v}");
+                return v["result"].clone();
+            }
+        }
+    }
+
+    /// Evaluates `js` in the page; its value.
+    fn eval(&mut self, js: &str) -> Value {
+        let r = self.call(
+            "Runtime.evaluate",
+            json!({"expression": js, "returnByValue": true, "awaitPromise": true}),
+        );
+        assert!(r.get("exceptionDetails").is_none(), "{js}: {r}");
+        r["result"]["value"].clone()
+    }
+
+    /// Clicks the centre of the element `selector` with real mouse events.
+    fn click(&mut self, selector: &str) {
+        let sel = serde_json::to_string(selector).unwrap();
+        let rect = self.eval(&format!(
+            "(() => {{ const e = document.querySelector({sel}); if (!e) return null; \
+             e.scrollIntoView({{block: 'center'}}); const r = e.getBoundingClientRect(); \
+             return {{x: r.x + r.width / 2, y: r.y + r.height / 2}}; }})()"
+        ));
+        assert!(rect.is_object(), "no element {selector} in the page");
+        for kind in ["mousePressed", "mouseReleased"] {
+            self.call(
+                "Input.dispatchMouseEvent",
+                json!({"type": kind, "x": rect["x"], "y": rect["y"], "button": "left", "clickCount": 1}),
+            );
+        }
+    }
+}
+
+#[test]
+fn a_teacher_in_the_browser_teaches_a_guide_graph_without_the_simulated_teacher() {
+    let Some(chromium) = chromium() else { return };
+    build::ensure_built(build::GRAPH_PACKAGES);
+    let mut g = Graph::new("console");
+    let prefix = g.prefix().to_string();
+    let (_run, files) = spawn_guide_run_with(&mut g, 150, &["--teacher", "none"]);
+    let port = free_tcp_port();
+    let listen = format!("127.0.0.1:{port}");
+    let sge = build::bin("sge-tools", "sge");
+    g.spawn(
+        "console",
+        &sge,
+        &[
+            "console",
+            "--prefix",
+            &prefix,
+            "--listen",
+            &listen,
+            "--seconds",
+            "150",
+        ],
+    );
+    let logs = |g: &Graph| {
+        format!(
+            "console log:\n{}\nrun log:\n{}\n{}",
+            g.log("console"),
+            g.log("run"),
+            tail_logs(&files.run_dir, 20)
+        )
+    };
+    assert!(
+        procs::wait_until(Duration::from_secs(30), || http_get(port, "/api/box")
+            .is_some()),
+        "the console does not answer on {listen}\n{}",
+        logs(&g)
+    );
+    // No simulated teacher in this graph: the speech service runs, no teacher.
+    assert!(
+        procs::wait_until(Duration::from_secs(30), || files
+            .run_dir
+            .join("speech.log")
+            .exists()),
+        "{}",
+        logs(&g)
+    );
+    assert!(!files.run_dir.join("teacher.log").exists(), "{}", logs(&g));
+
+    let profile = g.path("chromium-profile");
+    std::fs::create_dir_all(&profile).expect("the Chromium profile folder");
+    let url = format!("http://{listen}/");
+    let profile_arg = format!("--user-data-dir={}", profile.display());
+    g.spawn(
+        "chromium",
+        &chromium,
+        &[
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--remote-debugging-port=0",
+            &profile_arg,
+            &url,
+        ],
+    );
+    // Chromium writes its DevTools port into the profile folder.
+    let active = profile.join("DevToolsActivePort");
+    let mut devtools_port = 0u16;
+    assert!(
+        procs::wait_until(Duration::from_secs(30), || {
+            devtools_port = std::fs::read_to_string(&active)
+                .ok()
+                .and_then(|t| t.lines().next().and_then(|l| l.trim().parse().ok()))
+                .unwrap_or(0);
+            devtools_port != 0
+        }),
+        "Chromium did not start its DevTools server:\n{}",
+        g.log("chromium")
+    );
+    let mut page_ws = String::new();
+    let mut list = Value::Null;
+    assert!(
+        procs::wait_until(Duration::from_secs(20), || {
+            list = http_get(devtools_port, "/json/list")
+                .and_then(|b| serde_json::from_str(&b).ok())
+                .unwrap_or(Value::Null);
+            page_ws = list
+                .as_array()
+                .into_iter()
+                .flatten()
+                .find(|t| {
+                    t["type"] == "page" && t["url"].as_str().is_some_and(|u| u.starts_with(&url))
+                })
+                .and_then(|t| t["webSocketDebuggerUrl"].as_str())
+                .unwrap_or_default()
+                .to_string();
+            !page_ws.is_empty()
+        }),
+        "no page target for {url} in the DevTools list: {list}\n{}",
+        g.log("chromium")
+    );
+    let mut cdp = Cdp::connect(&page_ws);
+
+    // A cue of the robot shows in the page (drawn from sge/face/cue).
+    let mut cue = Value::Null;
+    assert!(
+        procs::wait_until(Duration::from_secs(60), || {
+            cue = cdp.eval("document.getElementById('cue')?.dataset.cue ?? ''");
+            cue.as_str().is_some_and(|c| !c.is_empty())
+        }),
+        "no cue in the page\n{}",
+        logs(&g)
+    );
+    eprintln!("console test: the page shows the cue {cue}");
+    // The suggestion buttons come from the box's grammar.
+    let selector = format!("button.suggestion[data-text=\"{SUGGESTION}\"]");
+    let found = cdp.eval(&format!(
+        "document.querySelector({}) !== null",
+        serde_json::to_string(&selector).unwrap()
+    ));
+    assert_eq!(found, json!(true), "no suggestion button {SUGGESTION:?}");
+
+    let node = g.node("sge-console-test");
+    let heard = Subscriber::create(&node, &topic::SPEECH_UTTERANCE).expect("utterances");
+    let commands = Subscriber::create(&node, &topic::MOTOR_COMMAND).expect("motor commands");
+
+    // Click the suggestion; the robot hears it, and acts on it. A suggestion
+    // raises Explore's weight but is not an order (SGE-SPEC R7.4): if the
+    // robot does something else first, click again, within the deadline.
+    let deadline = Instant::now() + Duration::from_secs(90);
+    let mut suggestions_heard = 0;
+    let mut clicks = 0;
+    let mut acted = false;
+    let mut other_commands = Vec::new();
+    while !acted && Instant::now() < deadline {
+        cdp.click(&selector);
+        clicks += 1;
+        let heard_now = procs::wait_until(Duration::from_secs(10), || {
+            let _ = heard.drain(|_, u| {
+                if u.act.kind() == Ok(ScaffoldKind::ActionSuggestion) && u.act.action == ACTION {
+                    suggestions_heard += 1;
+                }
+            });
+            suggestions_heard >= clicks
+        });
+        assert!(
+            heard_now,
+            "the click did not reach sge/speech/utterance\n{}",
+            logs(&g)
+        );
+        let before = other_commands.len();
+        procs::wait_until(Duration::from_secs(20), || {
+            let _ = commands.drain(|_, c| {
+                if c.action == ACTION {
+                    acted = true;
+                } else {
+                    other_commands.push(c.action.as_str().to_string());
+                }
+            });
+            acted || other_commands.len() > before + 1
+        });
+    }
+    assert!(
+        acted,
+        "the robot never pressed the button after {clicks} suggestions; it did {other_commands:?}\n{}",
+        logs(&g)
+    );
+    eprintln!(
+        "console test: {ACTION} after {clicks} click(s); other actions first: {other_commands:?}"
+    );
+
+    // "Good job" reaches the robot as positive feedback …
+    cdp.click("#good-job");
+    let mut positive = false;
+    assert!(
+        procs::wait_until(Duration::from_secs(10), || {
+            let _ = heard.drain(|_, u| {
+                if u.act.kind() == Ok(ScaffoldKind::PositiveFeedback) && u.text == "Good job" {
+                    positive = true;
+                }
+            });
+            positive
+        }),
+        "\"Good job\" did not reach sge/speech/utterance as positive feedback\n{}",
+        logs(&g)
+    );
+    // … and the page's transcript shows what the robot heard.
+    assert!(
+        procs::wait_until(Duration::from_secs(10), || {
+            cdp.eval(
+                "document.querySelector('#transcript li[data-kind=\"PositiveFeedback\"]') !== null",
+            ) == json!(true)
+        }),
+        "the transcript does not show the feedback"
+    );
+    let counters: Value = serde_json::from_str(&http_get(port, "/api/counters").unwrap()).unwrap();
+    assert_eq!(counters["said"], json!(clicks + 1), "{counters}");
+    assert_eq!(counters["publish_errors"], 0, "{counters}");
+    let _ = cdp.call("Browser.close", json!({}));
+}
