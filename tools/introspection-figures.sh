@@ -7,7 +7,12 @@
 #   bash tools/introspection-figures.sh [SECONDS]   # default 60 s per recording
 #   SGE=target/release/sge bash tools/introspection-figures.sh   # no build
 #
-# Takes about 2 x SECONDS + 40 s. Prints one block of figures; the machine
+# Also, with the Python packages of examples/python/requirements.txt: the
+# latency of a line said with and without notifying the event service
+# (say.py), and a SECONDS `sge run --record` read by the Python mcap reader
+# (check_recording.py against the run summary).
+#
+# Takes about 3 x SECONDS + 60 s. Prints one block of figures; the machine
 # and its load are printed with them.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -16,6 +21,11 @@ S=${1:-60}
 if [ -z "${SGE:-}" ]; then
   cargo build --release -q -p sge-tools --bin sge
   SGE=target/release/sge
+fi
+# The graph's binaries beside $SGE, if built, else `sge run` builds them.
+NOBUILD=()
+if [ -x "$(dirname "$SGE")/sge-core" ] && [ -x "$(dirname "$SGE")/sge-world" ]; then
+  NOBUILD=(--no-build --bin-dir "$(dirname "$SGE")")
 fi
 D=$(mktemp -d)
 P="sge_fig_$$_"
@@ -26,7 +36,7 @@ trap '[ -n "$RUN" ] && kill "$RUN" 2>/dev/null || true; wait 2>/dev/null || true
   > "$D/graph.toml"
 grep -q -- '"--width", "640"' "$D/graph.toml" || { echo "the world's args changed: edit this script" >&2; exit 1; }
 "$SGE" run --graph "$D/graph.toml" --condition guide --seconds $((2 * S + 30)) --prefix "$P" \
-  --vicon-port 0 --quiet --json "$D/run.json" > "$D/run.out" 2>&1 &
+  --vicon-port 0 --quiet --json "$D/run.json" "${NOBUILD[@]}" > "$D/run.out" 2>&1 &
 RUN=$!
 until "$SGE" echo sge/mocap/frame --prefix "$P" --count 1 --seconds 2 > /dev/null 2>&1; do
   kill -0 "$RUN" 2>/dev/null || { cat "$D/run.out"; exit 1; }
@@ -49,6 +59,14 @@ PY
 echo "--- sge hz, 5 s"
 "$SGE" hz sge/mocap/frame --prefix "$P" --seconds 5 | tail -2 | head -1
 "$SGE" hz sge/camera/frame --prefix "$P" --seconds 5 | tail -2 | head -1
+echo "--- examples/python/say.py, 20 lines: notified, then not (publish to utterance)"
+if python3 -c "import iceoryx2" 2> /dev/null; then
+  for mode in "" "--no-notify"; do
+    (cd examples/python && python3 say.py --prefix "$P" --repeat 20 --timeout 5 $mode "Look Leo, it's blue" | tail -1)
+  done
+else
+  echo "skipped: no iceoryx2 Python package (pip install -r examples/python/requirements.txt)"
+fi
 for mode in "" "--no-foxglove"; do
   echo "--- sge record $mode, $S s"
   /usr/bin/time -f "wall %e s, user %U s, sys %S s, max RSS %M KB" \
@@ -66,3 +84,24 @@ for t in r["topics"]:
         print(f"  {t['topic']}: {t['written']} written ({t['written'] / r['seconds']:.1f}/s)")
 PY
 done
+kill "$RUN" 2> /dev/null || true
+wait "$RUN" 2> /dev/null || true
+RUN=""
+echo "--- sge run --record, $S s, read by the Python mcap package"
+if python3 -c "import mcap" 2> /dev/null; then
+  "$SGE" run --graph "$D/graph.toml" --condition guide --seconds "$S" --prefix "${P}rec_" \
+    --vicon-port 0 --quiet --record "$D/run.mcap" --json "$D/run2.json" "${NOBUILD[@]}" > "$D/run2.out" 2>&1 \
+    || { tail -5 "$D/run2.out"; exit 1; }
+  (cd examples/python && python3 check_recording.py "$D/run.mcap" --summary "$D/run2.json") > "$D/check.json" || true
+  python3 - "$D/check.json" <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+worst = max((abs(t["recorded"] - t["run"]) / max(t["run"], 1), k) for k, t in r["topics"].items() if "run" in t)
+apart = (f"largest count difference to the run summary {worst[0] * 100:.2f} % ({worst[1]})"
+         if worst[0] > 0 else "every topic's count equal to the run summary's")
+print(f"{r['channels']} channels, {r['schemas']} schemas, {r['messages']} messages; {apart}; "
+      f"problems: {r['problems'] or 'none'}")
+PY
+else
+  echo "skipped: no mcap Python package (pip install -r examples/python/requirements.txt)"
+fi

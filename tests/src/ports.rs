@@ -93,6 +93,8 @@ pub fn port_owners(cfg: &iceoryx2::config::Config, observer: &str) -> BTreeMap<S
             services::CORE_HEARTBEAT => ids_of!(node, t.service, Heartbeat, SampleHeader),
             services::SIM_SOUND => ids_of!(node, t.service, SoundLevel, SampleHeader),
             services::SPEECH_TEXT => ids_of!(node, t.service, TextLine, SampleHeader),
+            services::CORE_STEP => ids_of!(node, t.service, CoreStep, SampleHeader),
+            services::CORE_TASK => ids_of!(node, t.service, TaskSummary, SampleHeader),
             services::CAMERA_FRAME | services::SIM_CAMERA_RAW => {
                 ids_of!(node, t.service, [u8], CameraFrameHeader)
             }

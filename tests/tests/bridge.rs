@@ -5,6 +5,9 @@
 //! - a belief state published on A arrives on B with every byte as sent
 //!   (header included), and the real `sge echo --prefix B` decodes it;
 //! - a rate limit forwards no more than it allows and counts the rest;
+//! - a topic exported before anything publishes it locally loses not even
+//!   the first sample of a publisher that comes later and sends at once
+//!   (a console's first sentence);
 //! - a topic both exported and imported is refused (it would loop).
 //!
 //! The foreign-sample refusals (wrong type, size, length, wire version) are
@@ -19,7 +22,7 @@ use sge_tests::graph::{free_tcp_port, Graph};
 use sge_tests::{build, read_json};
 use sge_tools::introspect::wire::Wire;
 use sge_types::belief::BeliefSnapshot;
-use sge_types::{BeliefState, SampleHeader};
+use sge_types::{BeliefState, SampleHeader, TextLine};
 
 /// The two sides and their bridges (A exports `sge/belief/**` and listens,
 /// B imports it and connects); each bridge writes its summary JSON on exit
@@ -30,7 +33,8 @@ struct Pair {
 }
 
 impl Pair {
-    fn start(name: &str, export_extra: &[&str]) -> Self {
+    /// `topics`: what A exports and B imports.
+    fn start(name: &str, topics: &str, export_extra: &[&str]) -> Self {
         let sge = build::bin("sge-tools", "sge");
         let mut a = Graph::new(&format!("{name}_a"));
         let mut b = Graph::new(&format!("{name}_b"));
@@ -42,7 +46,7 @@ impl Pair {
             "--prefix",
             &pa,
             "--export",
-            "sge/belief/**",
+            topics,
             "--listen",
             &endpoint,
             "--seconds",
@@ -61,7 +65,7 @@ impl Pair {
                 "--prefix",
                 &pb,
                 "--import",
-                "sge/belief/**",
+                topics,
                 "--connect",
                 &endpoint,
                 "--seconds",
@@ -115,7 +119,7 @@ fn topic_counts<'a>(summary: &'a serde_json::Value, topic: &str) -> &'a serde_js
 
 #[test]
 fn a_belief_state_crosses_two_bridges_byte_for_byte_and_sge_echo_decodes_it() {
-    let mut pair = Pair::start("bridge_belief", &[]);
+    let mut pair = Pair::start("bridge_belief", "sge/belief/**", &[]);
     let pub_node = pair.a.node("test-belief-pub");
     let mut publisher = Publisher::create(&pub_node, &topic::BELIEF_STATE, 42).unwrap();
     // The same samples on A, as the graph there sees them.
@@ -223,7 +227,11 @@ fn a_belief_state_crosses_two_bridges_byte_for_byte_and_sge_echo_decodes_it() {
 
 #[test]
 fn a_rate_limit_is_honoured_and_what_it_cuts_is_counted() {
-    let mut pair = Pair::start("bridge_rate", &["--rate", "sge/belief/state=5"]);
+    let mut pair = Pair::start(
+        "bridge_rate",
+        "sge/belief/**",
+        &["--rate", "sge/belief/state=5"],
+    );
     let pub_node = pair.a.node("test-rate-pub");
     let mut publisher = Publisher::create(&pub_node, &topic::BELIEF_STATE, 5).unwrap();
     let sub_node = pair.b.node("test-rate-sub");
@@ -270,6 +278,56 @@ fn a_rate_limit_is_honoured_and_what_it_cuts_is_counted() {
     assert!(
         received <= forwarded && received >= 1,
         "received {received}"
+    );
+}
+
+/// Publishes belief states on A until one is through: both bridges are up
+/// and connected.
+fn until_connected(pair: &Pair, name: &str) {
+    let node = pair.a.node(&format!("{name}-pub"));
+    let mut publisher = Publisher::create(&node, &topic::BELIEF_STATE, 3).unwrap();
+    let sub_node = pair.b.node(&format!("{name}-sub"));
+    let sub = Subscriber::create(&sub_node, &topic::BELIEF_STATE).unwrap();
+    let end = Instant::now() + Duration::from_secs(30);
+    while sub.drain(|_, _| {}).unwrap() == 0 {
+        assert!(
+            Instant::now() < end,
+            "nothing crossed in 30 s:\n{}\n{}",
+            pair.a.log("bridge"),
+            pair.b.log("bridge")
+        );
+        publisher.send_copy(belief(1), sge_ipc::now_ns()).unwrap();
+        sub.wait(Duration::from_millis(50)).unwrap();
+    }
+}
+
+#[test]
+fn a_late_publishers_first_sample_crosses() {
+    let mut pair = Pair::start("bridge_late", "sge/belief/**,sge/speech/text", &[]);
+    until_connected(&pair, "test-late");
+    let sub_node = pair.b.node("test-late-text-sub");
+    let sub = Subscriber::create(&sub_node, &topic::SPEECH_TEXT).unwrap();
+    // Nothing published sge/speech/text on A before: one publisher, one
+    // line, sent the moment the port exists (as `sge console` does).
+    let pub_node = pair.a.node("test-late-text-pub");
+    let mut publisher = Publisher::create(&pub_node, &topic::SPEECH_TEXT, 0xC0).unwrap();
+    let line = TextLine::new(
+        sge_types::FixedStr::new("Leo, try to press the button").unwrap(),
+        sge_ipc::now_ns(),
+    );
+    publisher.send_copy(line, sge_ipc::now_ns()).unwrap();
+    let mut got = Vec::new();
+    let end = Instant::now() + Duration::from_secs(10);
+    while got.is_empty() && Instant::now() < end {
+        sub.wait(Duration::from_millis(50)).unwrap();
+        sub.drain(|h, t| got.push((h.source_id, t.text.to_string())))
+            .unwrap();
+    }
+    let (a, _) = pair.stop();
+    assert_eq!(
+        got,
+        vec![(0xC0, "Leo, try to press the button".to_string())],
+        "the first line did not cross: {a}"
     );
 }
 

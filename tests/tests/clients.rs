@@ -8,12 +8,15 @@
 //! - the Python module's layout checks pass;
 //! - the Python examples, run against `sge run`, read belief state, a mocap
 //!   frame and a camera frame (PNG), and a line they say reaches
-//!   `sge/speech/utterance` (seen by this test's own subscriber).
+//!   `sge/speech/utterance` (seen by this test's own subscriber);
+//! - the same run's `--record` file, read by the Python `mcap` package
+//!   (examples/python/check_recording.py): every topic a channel with a
+//!   schema, the message counts within 1 % of the run summary's.
 //!
-//! gcc, python3 and the `iceoryx2` Python package (examples/python/
-//! requirements.txt) are external: without them a test prints why it skips,
-//! unless `SGE_REQUIRE_CLIENTS` is set (CI sets it), where it fails.
-//! Wall time: about 25 s (the `sge run` test).
+//! gcc, python3 and the `iceoryx2` and `mcap` Python packages
+//! (examples/python/requirements.txt) are external: without them a test
+//! prints why it skips, unless `SGE_REQUIRE_CLIENTS` is set (CI sets it),
+//! where it fails. Wall time: about 30 s (the `sge run` test).
 
 #[path = "clients/codegen.rs"]
 mod codegen;
@@ -286,31 +289,39 @@ fn python_with_iceoryx2() -> Option<&'static str> {
     if !have("python3", "to run examples/python") {
         return None;
     }
+    python_package("iceoryx2").then_some("python3")
+}
+
+/// Whether the Python package `name` is installed at the version
+/// requirements.txt pins; `false` (skip, with the reason) if not, a panic
+/// under `SGE_REQUIRE_CLIENTS`.
+fn python_package(name: &str) -> bool {
     let want = std::fs::read_to_string(codegen::root().join("examples/python/requirements.txt"))
         .expect("read requirements.txt");
+    let pin = format!("{name}==");
     let want = want
         .lines()
-        .find_map(|l| l.trim().strip_prefix("iceoryx2=="))
-        .expect("requirements.txt pins iceoryx2")
+        .find_map(|l| l.trim().strip_prefix(pin.as_str()))
+        .unwrap_or_else(|| panic!("requirements.txt pins {name}"))
         .to_string();
     let o = Command::new("python3")
         .args([
             "-c",
-            "import importlib.metadata as m; print(m.version('iceoryx2'))",
+            &format!("import importlib.metadata as m; print(m.version('{name}'))"),
         ])
         .output()
         .expect("run python3");
     let got = String::from_utf8_lossy(&o.stdout).trim().to_string();
     if !o.status.success() || got != want {
         let msg = format!(
-            "the Python package iceoryx2=={want} is not installed (found {got:?}); \
+            "the Python package {name}=={want} is not installed (found {got:?}); \
              pip install -r examples/python/requirements.txt"
         );
         assert!(!required(), "{msg} (SGE_REQUIRE_CLIENTS is set)");
         eprintln!("skipped: {msg}");
-        return None;
+        return false;
     }
-    Some("python3")
+    true
 }
 
 fn py(script: &str, args: &[&str]) -> Output {
@@ -385,7 +396,9 @@ fn the_python_examples_work_against_sge_run() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("does not exist"), "{}", text(&o));
 
-    let (_pid, files) = sge_tests::spawn_guide_run(&mut g, 40);
+    let mcap = g.path("run.mcap");
+    let mcap_arg = mcap.to_str().expect("UTF-8 path").to_owned();
+    let (_pid, files) = sge_tests::spawn_guide_run_with(&mut g, 60, &["--record", &mcap_arg]);
     // This test's own observer of the utterances, opened with the graph's QoS
     // once the speech service made the topic.
     let node = g.node("clients-test");
@@ -512,4 +525,39 @@ fn the_python_examples_work_against_sge_run() {
     );
     assert!(w > 0 && h > 0, "{info}");
     check_png(&png, w, h);
+
+    // The run's recording, read by the Python mcap package: the run is
+    // stopped (SIGINT) so that the recorder closes the file and the summary
+    // is written.
+    g.signal("run", libc::SIGINT);
+    let status = g.wait("run", Duration::from_secs(60));
+    assert!(
+        status.is_some_and(|s| s.success()),
+        "sge run: {status:?}\n{}",
+        g.log("run")
+    );
+    if !python_package("mcap") {
+        return;
+    }
+    let summary = files.json.to_str().unwrap();
+    let o = py("check_recording.py", &[&mcap_arg, "--summary", summary]);
+    assert!(o.status.success(), "{}", text(&o));
+    let report = &json_lines(&o)[0];
+    assert_eq!(report["problems"], serde_json::json!([]), "{report}");
+    let topics = report["topics"].as_object().unwrap();
+    for t in sge_types::services::TOPICS {
+        assert!(topics.contains_key(t.service), "{t:?} in {report}");
+    }
+    assert!(
+        topics["sge/mocap/frame"]["run"].as_u64() > Some(100),
+        "{report}"
+    );
+    // A damaged file is refused with a reason, not a traceback.
+    let cut = g.path("cut.mcap");
+    let data = std::fs::read(&mcap).unwrap();
+    std::fs::write(&cut, &data[..data.len() / 2]).unwrap();
+    let o = py("check_recording.py", &[cut.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("cannot read"), "{}", text(&o));
+    assert!(!text(&o).contains("Traceback"), "{}", text(&o));
 }

@@ -1,11 +1,15 @@
-//! `sge echo`, `sge hz`, `sge top`, `sge run --record` and `sge replay`
-//! against a real graph (docs/introspection.md).
+//! `sge echo`, `sge hz`, `sge top`, `sge run --record --foxglove`,
+//! `sge replay` and `sge replay --learner` against a real graph
+//! (docs/introspection.md).
 //!
-//! One 20 s SELF `sge run --record` of the shipped graph, shared by the
-//! tests of this file (a `OnceLock`); while it runs, `sge hz`, `sge echo`
-//! and `sge top --snapshot` look at it from outside; afterwards the MCAP
-//! file is read with the `mcap` crate and replayed into a second prefix,
-//! where `sge hz` measures the replayed mocap rate. Wall time: about 30 s.
+//! One 20 s SELF `sge run --record --foxglove` of the shipped graph, shared
+//! by the tests of this file (a `OnceLock`); while it runs, `sge hz`, `sge
+//! echo` and `sge top --snapshot` look at it from outside and a WebSocket
+//! client speaks the Foxglove protocol to its live view; afterwards the
+//! MCAP file is read with the `mcap` crate, replayed into a second prefix
+//! (where `sge hz` measures the replayed mocap rate), and replayed through a
+//! fresh learner (`--learner`), as recorded, with a changed learner, and cut
+//! so that it cannot be replayed. Wall time: about 35 s.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -15,6 +19,9 @@ use std::time::Duration;
 
 use sge_tests::graph::Graph;
 use sge_tests::{build, procs, read_json};
+
+#[path = "introspection/foxglove_client.rs"]
+mod foxglove_client;
 
 const SECONDS: u64 = 20;
 
@@ -31,6 +38,8 @@ struct Observed {
     missing_topic: Output,
     replay_hz: serde_json::Value,
     replay_out: String,
+    /// What a Foxglove WebSocket client saw of `sge run --foxglove`.
+    foxglove: foxglove_client::Seen,
     // Keeps the folder (and the MCAP file) until the end of the test binary.
     _g: Graph,
 }
@@ -121,6 +130,22 @@ fn hz_side_by_side(g: &Graph, prefix: &str) -> (serde_json::Value, f64) {
     (hz, (stamps.len() - 1) as f64 / span)
 }
 
+/// The live view channels the Foxglove client subscribes to: the learner's
+/// drives and the mocap frames' JSON mirror.
+const FOXGLOVE_SUBSCRIBED: [&str; 2] = ["sge/learner/drives", "sge/mocap/frame/json"];
+
+/// The port in `sge run --foxglove`'s line "live view for Foxglove on
+/// ws://127.0.0.1:PORT".
+fn live_view_port(log: &str) -> Option<u16> {
+    let rest = log
+        .split("live view for Foxglove on ws://127.0.0.1:")
+        .nth(1)?;
+    rest.split(|c: char| !c.is_ascii_digit())
+        .next()?
+        .parse()
+        .ok()
+}
+
 fn observed() -> &'static Observed {
     static RUN: OnceLock<Observed> = OnceLock::new();
     RUN.get_or_init(|| {
@@ -147,6 +172,9 @@ fn observed() -> &'static Observed {
             &p(&json),
             "--record",
             &p(&mcap),
+            "--foxglove",
+            "--foxglove-port",
+            "0",
             "--run-dir",
             &p(&run_dir),
             "--bin-dir",
@@ -162,6 +190,13 @@ fn observed() -> &'static Observed {
             "{}",
             g.log("run")
         );
+        // The live view's port (0 asked: the one it bound is printed).
+        let mut port = None;
+        procs::wait_until(Duration::from_secs(10), || {
+            port = live_view_port(&g.log("run"));
+            port.is_some()
+        });
+        let port = port.unwrap_or_else(|| panic!("no live view port in\n{}", g.log("run")));
         let (hz, hz_side_by_side) = hz_side_by_side(&g, &prefix);
         assert!(
             wait_for_topic(&prefix, "sge/learner/event"),
@@ -180,6 +215,10 @@ fn observed() -> &'static Observed {
         assert!(echo.status.success(), "{}", text(&echo));
         let top = sge(&["top", "--prefix", &prefix, "--snapshot", "3"]);
         assert!(top.status.success(), "{}", text(&top));
+        // After the rate measurements: a subscribed live view converts
+        // mocap frames to JSON in `sge run`, CPU the simulator would miss.
+        let foxglove =
+            foxglove_client::observe(port, &FOXGLOVE_SUBSCRIBED, Duration::from_secs(15));
         let status = g.wait("run", Duration::from_secs(SECONDS + 40));
         let exit_ok = status.is_some_and(|s| s.success());
         let log = g.log("run") + &sge_tests::tail_logs(&run_dir, 20);
@@ -219,6 +258,7 @@ fn observed() -> &'static Observed {
             missing_topic,
             replay_hz,
             replay_out: String::from_utf8_lossy(&out.stdout).into_owned(),
+            foxglove,
             _g: g,
         }
     })
@@ -374,4 +414,232 @@ fn a_replay_at_twice_the_speed_publishes_mocap_at_about_200_hz() {
     let samples = o.replay_hz["samples"].as_u64().unwrap();
     assert!(samples > 100, "{}", o.replay_hz);
     assert!(lost * 100 <= samples, "lost more than 1 %: {}", o.replay_hz);
+}
+
+#[test]
+fn the_foxglove_live_view_advertises_every_channel_and_sends_decodable_messages() {
+    let o = observed();
+    let f = &o.foxglove;
+    assert!(f.error.is_none(), "{:?}: {f:?}", f.error);
+    assert_eq!(
+        f.subprotocol.as_deref(),
+        Some(foxglove_client::SUBPROTOCOL),
+        "{f:?}"
+    );
+    assert!(f.server_name.is_some(), "no serverInfo: {f:?}");
+    // The protocol's older name is refused (docs/introspection.md).
+    assert!(
+        f.legacy_handshake
+            .as_deref()
+            .is_some_and(|e| e.contains("400")),
+        "{:?}",
+        f.legacy_handshake
+    );
+    let topics: Vec<&str> = f.channels.iter().map(|c| c.topic.as_str()).collect();
+    // Every topic's channels, as the recorder writes them, and the drives.
+    for t in sge_types::services::TOPICS {
+        for spec in sge_tools::introspect::mcap_schema::channels_of(t, true) {
+            let c = f
+                .channels
+                .iter()
+                .find(|c| c.topic == spec.topic)
+                .unwrap_or_else(|| panic!("{} not advertised in {topics:?}", spec.topic));
+            assert_eq!(c.encoding, spec.message_encoding, "{c:?}");
+            assert_eq!(c.schema_name, spec.schema_name, "{c:?}");
+            assert_eq!(c.schema_encoding, spec.schema_encoding, "{c:?}");
+            assert!(c.has_schema, "{c:?}");
+        }
+    }
+    for (topic, schema) in [
+        ("sge/mocap/frame/tf", "foxglove.FrameTransforms"),
+        ("sge/camera/frame/image", "foxglove.RawImage"),
+        ("sge/learner/drives", "sge.Drives"),
+    ] {
+        let c = f.channels.iter().find(|c| c.topic == topic);
+        assert_eq!(
+            c.map(|c| c.schema_name.as_str()),
+            Some(schema),
+            "{topics:?}"
+        );
+    }
+    assert_eq!(f.bad_frames, 0, "{f:?}");
+    // The drives: numbers a Plot panel draws, in range.
+    let drives = &f.messages["sge/learner/drives"];
+    let v: serde_json::Value = serde_json::from_slice(&drives.payload)
+        .unwrap_or_else(|e| panic!("{e}: {:?}", String::from_utf8_lossy(&drives.payload)));
+    for k in ["novelty", "mastery", "confidence"] {
+        let x = v[k].as_f64().unwrap_or_else(|| panic!("{k} in {v}"));
+        assert!((0.0..=1.0).contains(&x), "{k} in {v}");
+    }
+    assert!(v["task_count"].is_u64(), "{v}");
+    assert!(!v["behavior"].as_str().unwrap().is_empty(), "{v}");
+    // A mocap frame's JSON mirror, stamped on the wall clock of the run.
+    let mocap = &f.messages["sge/mocap/frame/json"];
+    let v: serde_json::Value = serde_json::from_slice(&mocap.payload)
+        .unwrap_or_else(|e| panic!("{e}: {:?}", String::from_utf8_lossy(&mocap.payload)));
+    assert!(v["header"]["sequence"].is_u64(), "{v}");
+    assert!(v["payload"].is_object(), "{v}");
+    let now_ns = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as u64;
+    let age_s = now_ns.abs_diff(mocap.log_time_ns) as f64 / 1e9;
+    assert!(
+        age_s < 120.0,
+        "log time {} is {age_s} s off",
+        mocap.log_time_ns
+    );
+}
+
+/// `sge replay FILE --learner ARGS… --json`: its exit code and report.
+fn learner_replay(file: &Path, args: &[&str]) -> (Option<i32>, serde_json::Value, Output) {
+    let f = file.to_str().unwrap();
+    let mut all = vec!["replay", f, "--learner"];
+    all.extend_from_slice(args);
+    all.push("--json");
+    let o = sge(&all);
+    let v = serde_json::from_slice(&o.stdout).unwrap_or(serde_json::Value::Null);
+    (o.status.code(), v, o)
+}
+
+/// The number of messages of raw channel `topic` in the MCAP file.
+fn raw_count(file: &Path, topic: &str) -> u64 {
+    let buf = std::fs::read(file).unwrap();
+    let summary = mcap::Summary::read(&buf).unwrap().expect("a summary");
+    let stats = summary.stats.expect("statistics");
+    summary
+        .channels
+        .values()
+        .find(|c| c.topic == topic && c.message_encoding == "sge-repr-c")
+        .and_then(|c| stats.channel_message_counts.get(&c.id).copied())
+        .unwrap_or(0)
+}
+
+#[test]
+fn the_learner_replay_of_the_recording_is_identical() {
+    let o = observed();
+    assert!(o.exit_ok, "{}", o.log);
+    let (code, v, out) = learner_replay(&o.mcap, &[]);
+    assert_eq!(code, Some(0), "{}", text(&out));
+    assert_eq!(v["identical"], true, "{v}");
+    // Every step the core published was replayed, and the run learned
+    // something to compare (SELF: the tasks of the events it caused).
+    let steps = raw_count(&o.mcap, "sge/core/step");
+    assert!(steps > 500, "{steps} steps recorded");
+    assert_eq!(v["steps"].as_u64(), Some(steps), "{v}");
+    assert_eq!(v["diverging_steps"], 0, "{v}");
+    assert_eq!(v["missing_inputs"], 0, "{v}");
+    assert_eq!(v["config_differs"], false, "{v}");
+    assert_eq!(v["diff"].as_array().map(Vec::len), Some(0), "{v}");
+    let tasks = v["recorded_tasks"].as_u64().unwrap();
+    assert!(tasks > 0, "the run created no task: {v}\n{}", o.log);
+    assert_eq!(v["replayed_tasks"].as_u64(), Some(tasks), "{v}");
+    // The run's own summary names the same number of tasks in its final set.
+    let final_set = o.summary["tasks"].as_array().map(|a| a.len() as u64);
+    assert_eq!(final_set, Some(tasks), "{}", o.summary);
+}
+
+#[test]
+fn a_changed_learner_shows_its_difference_task_by_task() {
+    let o = observed();
+    let dir = o.mcap.parent().unwrap();
+    let config = dir.join("initial_q.toml");
+    // A learning parameter: the initial Q value of a new initiation state.
+    std::fs::write(&config, "initial_q = 0.3\n").unwrap();
+    let (code, v, out) = learner_replay(&o.mcap, &["--config", config.to_str().unwrap()]);
+    assert_eq!(code, Some(3), "{}", text(&out));
+    assert_eq!(v["identical"], false, "{v}");
+    assert_eq!(v["config_differs"], true, "{v}");
+    assert!(v["diverging_steps"].as_u64().unwrap() > 0, "{v}");
+    let diff = v["diff"].as_array().expect("a diff");
+    assert!(!diff.is_empty(), "{v}");
+    for d in diff {
+        // Same goals, other Q values: each task differs, named by its goal.
+        assert_eq!(d["kind"], "differs", "{d}");
+        assert_eq!(d["recorded"]["goal"], d["replayed"]["goal"], "{d}");
+        let fields: Vec<&str> = d["fields"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(|f| f.as_str())
+            .collect();
+        assert!(fields.contains(&"q_sum"), "{d}");
+    }
+    // A changed seed: a different exploration, reported the same way.
+    let (code, v, out) = learner_replay(&o.mcap, &["--seed", "7"]);
+    assert_eq!(code, Some(3), "{}", text(&out));
+    assert_eq!(v["config_differs"], false, "{v}");
+    assert!(v["first_divergence"].as_u64().is_some(), "{v}");
+    // The text report lists the tasks that differ, one line each.
+    let o2 = sge(&[
+        "replay",
+        o.mcap.to_str().unwrap(),
+        "--learner",
+        "--config",
+        config.to_str().unwrap(),
+    ]);
+    assert_eq!(o2.status.code(), Some(3), "{}", text(&o2));
+    let t = String::from_utf8_lossy(&o2.stdout);
+    assert!(t.contains("DIFFERENT"), "{t}");
+    assert!(
+        t.contains("learner configuration differs from the recorded one"),
+        "{t}"
+    );
+    assert_eq!(
+        t.lines().filter(|l| l.starts_with("~ ")).count(),
+        diff.len(),
+        "{t}"
+    );
+}
+
+/// Copies the MCAP file `from` into `to` without the messages `drop`
+/// refuses (given the topic and the message's index on that topic).
+fn copy_mcap(from: &Path, to: &Path, drop: impl Fn(&str, usize) -> bool) {
+    let buf = std::fs::read(from).unwrap();
+    let out = std::io::BufWriter::new(std::fs::File::create(to).unwrap());
+    let mut w = mcap::Writer::new(out).unwrap();
+    let mut seen: BTreeMap<String, usize> = BTreeMap::new();
+    for m in mcap::MessageStream::new(&buf).unwrap() {
+        let m = m.unwrap();
+        let i = seen.entry(m.channel.topic.clone()).or_default();
+        let skip = drop(&m.channel.topic, *i);
+        *i += 1;
+        if !skip {
+            w.write(&m).unwrap();
+        }
+    }
+    w.finish().unwrap();
+}
+
+#[test]
+fn a_recording_without_the_cores_trace_is_refused_with_a_reason() {
+    let o = observed();
+    let dir = o.mcap.parent().unwrap();
+    // As `sge record --topics` without sge/core/step would write it.
+    let no_trace = dir.join("no_trace.mcap");
+    copy_mcap(&o.mcap, &no_trace, |t, _| t == "sge/core/step");
+    let (code, _, out) = learner_replay(&no_trace, &[]);
+    assert_eq!(code, Some(1), "{}", text(&out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("the recording has no sge/core/step"), "{err}");
+    // A recorder started after the core: its first steps are missing.
+    let late = dir.join("late.mcap");
+    copy_mcap(&o.mcap, &late, |t, i| t == "sge/core/step" && i < 100);
+    let (code, _, out) = learner_replay(&late, &[]);
+    assert_eq!(code, Some(1), "{}", text(&out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("starts at the core's step 101 (the recorder started late)"),
+        "{err}"
+    );
+    // A file that is not MCAP.
+    let junk = dir.join("junk.mcap");
+    std::fs::write(&junk, b"not an mcap file").unwrap();
+    let (code, _, out) = learner_replay(&junk, &[]);
+    assert_eq!(code, Some(1), "{}", text(&out));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("is not a readable MCAP file"),
+        "{}",
+        text(&out)
+    );
 }

@@ -193,6 +193,13 @@ fn a_guide_and_a_self_session_write_their_measures_and_the_report_compares_them(
     assert!(text.contains("| p1 | guide | yes |"), "{text}");
     assert!(text.contains("| p2 | self | yes |"), "{text}");
     assert!(text.contains("2 participants (1 SELF, 1 GUIDE)"), "{text}");
+    // p1 was taught by the simulated teacher: the report does not pass it
+    // off as a person.
+    assert_eq!(m["teacher"], "sim");
+    assert!(
+        text.contains("1 GUIDE session(s) taught by the simulated teacher"),
+        "{text}"
+    );
 }
 
 #[test]

@@ -327,8 +327,10 @@ fn eval(args: &EvalArgs) -> Result<()> {
     synth::available().map_err(anyhow::Error::msg)?;
     let grammar = Grammar::from_box(&BoxSpec::paper(), &args.robot_name)?;
     let model = SphinxModel::locate(args.model.as_deref())?;
+    // The n-best list too, so that the sweep covers the competitor gap.
     let options = SphinxOptions {
         rejection: args.reject.rejection(),
+        nbest: true,
         ..SphinxOptions::default()
     };
     let voices: Vec<Voice> = args
@@ -390,6 +392,13 @@ fn print_sweep(grammar: &Grammar, report: &sge_hal::speech::sphinx::eval::EvalRe
         100.0 * b.rate(),
         100.0 * c.rate()
     );
+    let f = |x: f64| {
+        if x >= 1e9 {
+            "off".to_string()
+        } else {
+            format!("{x}")
+        }
+    };
     for margin in [7.0, 9.0, 12.0, 1e9] {
         for hidden in [0.2, 0.3, 1.0] {
             for word_margin in [20.0, 25.0, 30.0, 35.0, 40.0, 50.0, 1e9] {
@@ -397,15 +406,10 @@ fn print_sweep(grammar: &Grammar, report: &sge_hal::speech::sphinx::eval::EvalRe
                     margin,
                     hidden_speech: hidden,
                     word_margin,
+                    word_posterior: 0.0,
+                    competitor_gap: 0.0,
                 };
                 let [a, b, c] = rejudge(grammar, report, Some(&r));
-                let f = |x: f64| {
-                    if x >= 1e9 {
-                        "off".to_string()
-                    } else {
-                        format!("{x}")
-                    }
-                };
                 println!(
                     "| {} | {} | {} | {:.1} % | {:.1} % | {:.1} % |",
                     f(margin),
@@ -415,6 +419,36 @@ fn print_sweep(grammar: &Grammar, report: &sge_hal::speech::sphinx::eval::EvalRe
                     100.0 * b.rate(),
                     100.0 * c.rate()
                 );
+            }
+        }
+    }
+    println!(
+        "\n| margin | hidden | word margin | word posterior | competitor gap | right acts | near misses rejected | noise without act |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    for margin in [9.0, 12.0, 1e9] {
+        for word_margin in [35.0, 50.0, 1e9] {
+            for word_posterior in [0.0, 0.1, 0.3, 0.5] {
+                for competitor_gap in [0.0, 0.25, 0.5, 1.0, 2.0] {
+                    let r = Rejection {
+                        margin,
+                        hidden_speech: 0.3,
+                        word_margin,
+                        word_posterior,
+                        competitor_gap,
+                    };
+                    let [a, b, c] = rejudge(grammar, report, Some(&r));
+                    println!(
+                        "| {} | 0.3 | {} | {} | {} | {:.1} % | {:.1} % | {:.1} % |",
+                        f(margin),
+                        f(word_margin),
+                        word_posterior,
+                        competitor_gap,
+                        100.0 * a.rate(),
+                        100.0 * b.rate(),
+                        100.0 * c.rate()
+                    );
+                }
             }
         }
     }

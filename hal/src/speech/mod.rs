@@ -44,5 +44,6 @@ pub use recognizer::{
     Alternative, Evidence, Hypothesis, Recognizer, TextRecognizer, NO_SPEECH_TEXT, REJECTED_TEXT,
 };
 pub use reject::{
-    RejectArgs, Rejection, DEFAULT_REJECT_HIDDEN, DEFAULT_REJECT_MARGIN, DEFAULT_REJECT_WORD_MARGIN,
+    RejectArgs, Rejection, DEFAULT_REJECT_COMPETITOR_GAP, DEFAULT_REJECT_HIDDEN,
+    DEFAULT_REJECT_MARGIN, DEFAULT_REJECT_WORD_MARGIN, DEFAULT_REJECT_WORD_POSTERIOR,
 };

@@ -104,10 +104,12 @@ pub struct Hypothesis {
     /// What the rejection measured (`None` without rejection, when the
     /// grammar search reached no final state, and for text).
     pub evidence: Option<Evidence>,
-    /// How far the utterance is from rejection: the smaller of
-    /// 1 − margin / (2 × [`Rejection::margin`]) and
-    /// 1 − hidden / (2 × [`Rejection::hidden_speech`]), clamped to 0..=1, so
-    /// 0.5 at a threshold; 1 without rejection (and for text), 0 without a
+    /// How far the utterance is from rejection: the smallest of
+    /// 1 − margin / (2 × [`Rejection::margin`]),
+    /// 1 − hidden / (2 × [`Rejection::hidden_speech`]), the same for the word
+    /// margin, and posterior / (2 × [`Rejection::word_posterior`]) and
+    /// gap / (2 × [`Rejection::competitor_gap`]) when those are on, clamped
+    /// to 0..=1, so 0.5 at a threshold; 1 without rejection (and for text), 0 without a
     /// grammar path.
     pub confidence: f32,
     /// Audio samples in the utterance (0 for text).
@@ -168,6 +170,11 @@ pub struct Evidence {
     /// (words of at least 8 frames; 1 without any): how sure the grammar
     /// search is of that word against the grammar's other words.
     pub min_word_posterior: f64,
+    /// The n-best competitor's gap: (the best path's score − the score of
+    /// the best n-best hypothesis that means another act) per frame
+    /// (infinite when the n-best list has none). Small when the search
+    /// hesitates between two sentences, e.g. "it's closed" / "it's blue".
+    pub competitor_gap: f64,
 }
 
 impl Evidence {
@@ -188,6 +195,8 @@ impl Evidence {
         self.margin() > rejection.margin
             || self.hidden_speech() > rejection.hidden_speech
             || self.worst_word_margin > rejection.word_margin
+            || self.min_word_posterior < rejection.word_posterior
+            || self.competitor_gap < rejection.competitor_gap
     }
 
     /// The confidence (see [`Hypothesis::confidence`]).
@@ -195,7 +204,22 @@ impl Evidence {
         let by_margin = 1.0 - self.margin() / (2.0 * rejection.margin);
         let by_hidden = 1.0 - self.hidden_speech() / (2.0 * rejection.hidden_speech);
         let by_word = 1.0 - self.worst_word_margin / (2.0 * rejection.word_margin);
-        by_margin.min(by_hidden).min(by_word).clamp(0.0, 1.0) as f32
+        // 0.5 at the threshold, 1 at twice it (or with the test off).
+        let by_ratio = |value: f64, threshold: f64| {
+            if threshold > 0.0 {
+                0.5 * value / threshold
+            } else {
+                1.0
+            }
+        };
+        let by_posterior = by_ratio(self.min_word_posterior, rejection.word_posterior);
+        let by_gap = by_ratio(self.competitor_gap, rejection.competitor_gap);
+        by_margin
+            .min(by_hidden)
+            .min(by_word)
+            .min(by_posterior)
+            .min(by_gap)
+            .clamp(0.0, 1.0) as f32
     }
 }
 

@@ -27,6 +27,14 @@ pub const DEFAULT_REJECT_HIDDEN: f64 = 0.3;
 /// espeak-ng speech with `sge speech eval`, docs/speech.md).
 pub const DEFAULT_REJECT_WORD_MARGIN: f64 = 35.0;
 
+/// The default smallest word posterior (`--reject-word-posterior`; 0: off;
+/// measured with `sge speech eval`, docs/speech.md).
+pub const DEFAULT_REJECT_WORD_POSTERIOR: f64 = 0.0;
+
+/// The default n-best competitor gap (`--reject-competitor-gap`; 0: off;
+/// measured with `sge speech eval`, docs/speech.md).
+pub const DEFAULT_REJECT_COMPETITOR_GAP: f64 = 0.0;
+
 /// The rejection thresholds (see [`Evidence`](super::Evidence) and the
 /// `sphinx` module's docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -41,6 +49,13 @@ pub struct Rejection {
     /// phone loop's acoustic score beats the word's by more than this per
     /// frame ([`Evidence::worst_word_margin`](super::Evidence::worst_word_margin)).
     pub word_margin: f64,
+    /// Reject when a word of the grammar's path has a lattice posterior
+    /// below this ([`Evidence::min_word_posterior`](super::Evidence::min_word_posterior); 0: off).
+    pub word_posterior: f64,
+    /// Reject when an n-best hypothesis that means another act scores
+    /// within this of the best, per frame
+    /// ([`Evidence::competitor_gap`](super::Evidence::competitor_gap); 0: off).
+    pub competitor_gap: f64,
 }
 
 impl Default for Rejection {
@@ -49,6 +64,8 @@ impl Default for Rejection {
             margin: DEFAULT_REJECT_MARGIN,
             hidden_speech: DEFAULT_REJECT_HIDDEN,
             word_margin: DEFAULT_REJECT_WORD_MARGIN,
+            word_posterior: DEFAULT_REJECT_WORD_POSTERIOR,
+            competitor_gap: DEFAULT_REJECT_COMPETITOR_GAP,
         }
     }
 }
@@ -90,6 +107,18 @@ pub struct RejectArgs {
     /// forced onto "press the button"; docs/speech.md).
     #[cfg_attr(feature = "clap", arg(long, default_value_t = DEFAULT_REJECT_WORD_MARGIN))]
     pub reject_word_margin: f64,
+    /// Sphinx rejection threshold: the smallest lattice posterior a word of
+    /// the heard sentence may have (0..=1; 0: off; docs/speech.md).
+    #[cfg_attr(
+        feature = "clap",
+        arg(long, default_value_t = DEFAULT_REJECT_WORD_POSTERIOR, value_parser = parse_fraction)
+    )]
+    pub reject_word_posterior: f64,
+    /// Sphinx rejection threshold: reject when an n-best hypothesis meaning
+    /// another act ("it's blue" for "it's closed") scores within this of
+    /// the best, per frame (0: off; docs/speech.md).
+    #[cfg_attr(feature = "clap", arg(long, default_value_t = DEFAULT_REJECT_COMPETITOR_GAP))]
+    pub reject_competitor_gap: f64,
     /// Sphinx: no rejection (every sound is forced onto a sentence).
     #[cfg_attr(feature = "clap", arg(long))]
     pub no_reject: bool,
@@ -102,6 +131,8 @@ impl Default for RejectArgs {
             reject_margin: DEFAULT_REJECT_MARGIN,
             reject_hidden: DEFAULT_REJECT_HIDDEN,
             reject_word_margin: DEFAULT_REJECT_WORD_MARGIN,
+            reject_word_posterior: DEFAULT_REJECT_WORD_POSTERIOR,
+            reject_competitor_gap: DEFAULT_REJECT_COMPETITOR_GAP,
             no_reject: false,
         }
     }
@@ -114,6 +145,8 @@ impl RejectArgs {
             margin: self.reject_margin,
             hidden_speech: self.reject_hidden,
             word_margin: self.reject_word_margin,
+            word_posterior: self.reject_word_posterior,
+            competitor_gap: self.reject_competitor_gap,
         })
     }
 }

@@ -226,7 +226,7 @@ impl Core {
             now_ns,
         };
         self.schedule.step(now_ns, &mut feed, &mut sink);
-        self.counters.absorb(self.schedule.counters());
+        self.counters.schedule = *self.schedule.counters();
         self.publish_events(now_ns);
         self.publish_belief_state(now_ns);
         if self.trace {

@@ -215,8 +215,11 @@ fn core_decides_acts_learns_tasks_and_restores_them() -> TestResult {
         rig.tasks_created
     );
     assert!(summary.tasks >= 1);
-    assert!(summary.counters.actions_completed >= 3, "{summary:?}");
-    assert_eq!(summary.counters.bad_statuses, 0);
+    assert!(
+        summary.counters.schedule.actions_completed >= 3,
+        "{summary:?}"
+    );
+    assert_eq!(summary.counters.schedule.bad_statuses, 0);
     assert!(summary.counters.checkpoints_saved >= 1);
     assert!(rig.belief_states >= 1 && rig.cues_seen >= 1 && rig.events_seen >= 1);
     // The belief state shows the six objects of the box with their percepts.
@@ -312,11 +315,11 @@ fn rejected_commands_and_garbage_samples_are_survived() -> TestResult {
     stop.request();
     let summary = core.join().map_err(|_| "core thread panicked")?;
     assert!(rejected >= 2, "{rejected} commands");
-    assert!(summary.counters.actions_failed >= 2, "{summary:?}");
-    assert_eq!(summary.counters.actions_completed, 0);
-    assert_eq!(summary.counters.bad_statuses, 1);
-    assert!(summary.counters.foreign_statuses >= 1);
-    assert_eq!(summary.counters.bad_utterances, 2);
+    assert!(summary.counters.schedule.actions_failed >= 2, "{summary:?}");
+    assert_eq!(summary.counters.schedule.actions_completed, 0);
+    assert_eq!(summary.counters.schedule.bad_statuses, 1);
+    assert!(summary.counters.schedule.foreign_statuses >= 1);
+    assert_eq!(summary.counters.schedule.bad_utterances, 2);
     assert!(summary.perception.invalid_sound >= 1);
     Ok(())
 }
@@ -350,7 +353,10 @@ fn spin_mode_runs_the_same_loop() -> TestResult {
     stop.request();
     let summary = core.join().map_err(|_| "core thread panicked")?;
     assert!(!rig.seen_commands.is_empty());
-    assert!(summary.counters.actions_completed >= 1, "{summary:?}");
+    assert!(
+        summary.counters.schedule.actions_completed >= 1,
+        "{summary:?}"
+    );
     assert!(!rig.beats.is_empty());
     Ok(())
 }

@@ -162,9 +162,12 @@ fn busy_refusals_back_off_and_are_not_failed_actions() -> TestResult {
     // 100, 200, 400, 800 ms: at most a handful of sends in 1.5 s (a storm
     // was thousands).
     assert!((2..=8).contains(&refused), "{refused} refused in 1.5 s");
-    assert_eq!(summary.counters.busy_refusals, refused);
-    assert_eq!(summary.counters.actions_failed, 0, "{summary:?}");
-    assert!(summary.counters.actions_completed >= 1, "{summary:?}");
+    assert_eq!(summary.counters.schedule.busy_refusals, refused);
+    assert_eq!(summary.counters.schedule.actions_failed, 0, "{summary:?}");
+    assert!(
+        summary.counters.schedule.actions_completed >= 1,
+        "{summary:?}"
+    );
     Ok(())
 }
 
@@ -208,8 +211,8 @@ fn a_restarted_core_waits_for_the_motors_current_command() -> TestResult {
         !after.is_empty(),
         "no command after the motor was free: {summary:?}"
     );
-    assert!(summary.counters.commands_held >= 1, "{summary:?}");
-    assert_eq!(summary.counters.actions_failed, 0, "{summary:?}");
+    assert!(summary.counters.schedule.commands_held >= 1, "{summary:?}");
+    assert_eq!(summary.counters.schedule.actions_failed, 0, "{summary:?}");
     Ok(())
 }
 

@@ -138,7 +138,7 @@ fn published(c: &sge_core::CoreCounters) -> u64 {
         + c.belief_states
         + c.events
         + c.cues
-        + c.commands_sent
+        + c.schedule.commands_sent
         + c.trace_steps
         + c.trace_tasks
 }
@@ -206,8 +206,8 @@ fn steady_state(polling: bool, trace: bool) -> Window {
         w.samples += sent;
     }
     let after = *core.counters();
-    w.perceptions = after.perceptions - before.perceptions;
-    w.frames = after.mocap_frames - before.mocap_frames;
+    w.perceptions = after.schedule.perceptions - before.schedule.perceptions;
+    w.frames = after.schedule.mocap_frames - before.schedule.mocap_frames;
     w
 }
 

@@ -4,7 +4,10 @@
 //!
 //! Two prefixes (A, B) joined by two `sge bridge` processes (this binary):
 //! A exports `sge/mocap/frame` and `sge/camera/frame`, listening on
-//! `tcp/127.0.0.1:PORT`; B imports them, connecting. The benchmark
+//! `tcp/127.0.0.1:PORT` (`--address`); B imports them, connecting. With
+//! `--netns NS_A NS_B` each bridge runs in its own network namespace
+//! (`ip netns exec`), so zenoh's TCP crosses a veth pair between them; the
+//! shared memory and the clock stay the host's. The benchmark
 //! publishes on A and subscribes on A (the iceoryx2 hop, event wake-up) and
 //! on B (through both bridges and zenoh TCP), both waking on the topic's
 //! event. The sample header crosses unchanged, so each receiver's latency
@@ -19,7 +22,13 @@
 //!
 //! ```no_run
 //! // Runs two bridges and publishes for a few seconds: see docs/hosts.md.
-//! let args = sge_tools::bridge::bench::BridgeBenchArgs { seconds: 2.0, json: None, port: None };
+//! let args = sge_tools::bridge::bench::BridgeBenchArgs {
+//!     seconds: 2.0,
+//!     json: None,
+//!     port: None,
+//!     address: [127, 0, 0, 1].into(),
+//!     netns: Vec::new(),
+//! };
 //! let report = sge_tools::bridge::bench::run(&args).unwrap();
 //! assert_eq!(report.latency.len(), 2);
 //! ```
@@ -51,9 +60,19 @@ pub struct BridgeBenchArgs {
     /// Write the report as JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
-    /// The zenoh TCP port on 127.0.0.1 (default: a free one).
+    /// The zenoh TCP port (default: a free one).
     #[arg(long)]
     pub port: Option<u16>,
+    /// The address the exporting bridge listens on and the importing one
+    /// connects to (an address of the exporter's network namespace with
+    /// `--netns`).
+    #[arg(long, default_value = "127.0.0.1")]
+    pub address: std::net::IpAddr,
+    /// Run the exporting and the importing bridge in these two network
+    /// namespaces (`--netns EXPORT_NS IMPORT_NS`, through `ip netns exec`;
+    /// root): zenoh TCP over a veth pair instead of loopback (docs/hosts.md).
+    #[arg(long, num_args = 2, value_names = ["EXPORT_NS", "IMPORT_NS"])]
+    pub netns: Vec<String>,
 }
 
 /// Latency of one topic at a steady rate.
@@ -107,6 +126,9 @@ pub struct BridgeBenchReport {
     pub latency: Vec<LatencyRow>,
     /// Per topic at full speed.
     pub throughput: Vec<ThroughputRow>,
+    /// The link between the bridges: `zenoh TCP 127.0.0.1 (loopback)` or
+    /// `zenoh TCP 10.0.0.1 (netns a → b)`.
+    pub link: String,
     /// The two bridges' own summaries (drops, losses, refusals).
     pub bridges: Vec<serde_json::Value>,
 }
@@ -117,13 +139,14 @@ impl BridgeBenchReport {
         let m = &self.machine;
         let mut s = format!(
             "sge bridge-bench: {} ({} cores, kernel {}), load {:.2} → {:.2}\n\
-             latency, µs: bridge = A → sge bridge → zenoh TCP loopback → sge bridge → B; iceoryx2 = the same samples on A\n\
+             latency, µs: bridge = A → sge bridge → {} → sge bridge → B; iceoryx2 = the same samples on A\n\
              {:<18} {:>7} {:>5} {:>6} {:>9} {:>9} {:>9} {:>9} {:>7} {:>7} {:>8} {:>8}\n",
             m.cpu,
             m.cores,
             m.kernel,
             m.load_start[0],
             m.load_end[0],
+            self.link,
             "topic",
             "bytes",
             "Hz",
@@ -243,9 +266,19 @@ struct BridgeProc {
 }
 
 impl BridgeProc {
-    fn spawn(args: &[String], json: PathBuf) -> Result<Self> {
+    /// `sge bridge ARGS`, in network namespace `netns` if given (`ip netns
+    /// exec` execs the command: the child's pid is the bridge's).
+    fn spawn(args: &[String], json: PathBuf, netns: Option<&str>) -> Result<Self> {
         let exe = std::env::current_exe().context("the sge binary")?;
-        let child = Command::new(exe)
+        let mut cmd = match netns {
+            Some(ns) => {
+                let mut c = Command::new("ip");
+                c.args(["netns", "exec", ns]).arg(exe);
+                c
+            }
+            None => Command::new(exe),
+        };
+        let child = cmd
             .arg("bridge")
             .args(args)
             .arg("--stats-every")
@@ -331,7 +364,19 @@ pub fn run(args: &BridgeBenchArgs) -> Result<BridgeBenchReport> {
         Some(p) => p,
         None => free_tcp_port()?,
     };
-    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let endpoint = match args.address {
+        std::net::IpAddr::V4(ip) => format!("tcp/{ip}:{port}"),
+        std::net::IpAddr::V6(ip) => format!("tcp/[{ip}]:{port}"),
+    };
+    let (ns_a, ns_b) = match args.netns.as_slice() {
+        [] => (None, None),
+        [a, b] => (Some(a.as_str()), Some(b.as_str())),
+        _ => bail!("--netns takes two namespaces: EXPORT_NS IMPORT_NS"),
+    };
+    let link = match (ns_a, ns_b) {
+        (Some(a), Some(b)) => format!("zenoh TCP {} (netns {a} → {b})", args.address),
+        _ => format!("zenoh TCP {} (loopback)", args.address),
+    };
     let topics = format!("{},{}", services::MOCAP_FRAME, services::CAMERA_FRAME);
     let node = sge_ipc::node(
         &format!("sge-bridge-bench-{pid}"),
@@ -348,10 +393,12 @@ pub fn run(args: &BridgeBenchArgs) -> Result<BridgeBenchReport> {
     let a = BridgeProc::spawn(
         &s(&["--prefix", &pa, "--export", &topics, "--listen", &endpoint]),
         dir.join("a.json"),
+        ns_a,
     )?;
     let b = BridgeProc::spawn(
         &s(&["--prefix", &pb, "--import", &topics, "--connect", &endpoint]),
         dir.join("b.json"),
+        ns_b,
     )?;
     let phase = Duration::from_secs_f64(args.seconds.max(0.5));
     let mut latency = Vec::new();
@@ -455,6 +502,7 @@ pub fn run(args: &BridgeBenchArgs) -> Result<BridgeBenchReport> {
         machine,
         latency,
         throughput,
+        link,
         bridges,
     };
     if let Some(path) = &args.json {

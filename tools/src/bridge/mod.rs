@@ -33,6 +33,11 @@
 //!   event service like every publisher of the graph (the ports of
 //!   `sge replay`); on a prefix where no graph runs they create the
 //!   services with that QoS.
+//! - An export whose (fixed-size) topic does not exist locally yet creates
+//!   it with that QoS and subscribes at once, so a publisher that comes
+//!   later and sends straight away (a console's first sentence, `sge speech
+//!   say`) loses nothing; a frame topic waits for its publisher (retried
+//!   every half second, `waiting` in the counts).
 //!
 //! # Examples
 //!

@@ -13,6 +13,8 @@ use serde::Serialize;
 use zenoh::qos::CongestionControl;
 use zenoh::Wait;
 
+use sge_types::services::{PayloadKind, TopicInfo};
+
 use super::{wire, BridgeError, Direction, Route};
 use crate::introspect::replay::{port, BadLength, Port};
 use crate::introspect::{watch, Observer, Tap, TapError};
@@ -684,18 +686,18 @@ fn export_loop(
     while stop.count() == 0 {
         missing.retain(|&i| {
             let t = &topics[i];
-            match obs.tap(t.route.info.service) {
+            match tap_or_create(&obs, t.route.info) {
                 Ok(tap) => {
                     t.counters.waiting.store(false, Ordering::Relaxed);
                     taps.push(tap);
                     index.push(i);
                     false
                 }
-                Err(TapError::NoSuchTopic { .. }) => {
+                Err(None) => {
                     t.counters.waiting.store(true, Ordering::Relaxed);
                     true
                 }
-                Err(e) => {
+                Err(Some(e)) => {
                     t.counters
                         .error(format!("cannot export {}: {e}", t.key), &t.counters.errors);
                     t.counters.waiting.store(true, Ordering::Relaxed);
@@ -732,6 +734,24 @@ fn export_loop(
         }
     }
     Ok(())
+}
+
+/// The tap on `info`'s topic. A fixed-size topic that does not exist yet is
+/// created with its `sge_ipc::topic` QoS (through a publisher port, held
+/// until the tap is open: the service lives while one of them does), so a
+/// publisher that appears later and sends at once (a console's first
+/// sentence, `sge speech say`) loses nothing. A frame topic is left to its
+/// publisher (its slice length is the camera's to choose). `Err(None)`: not
+/// there yet, retried; `Err(Some(_))`: another failure.
+fn tap_or_create(obs: &Observer, info: &TopicInfo) -> Result<Box<dyn Tap>, Option<TapError>> {
+    match obs.tap(info.service) {
+        Err(TapError::NoSuchTopic { .. }) if info.payload_kind == PayloadKind::Fixed => {
+            let _port = port(obs.node(), info.service).map_err(|_| None)?;
+            obs.tap(info.service).map_err(|_| None)
+        }
+        Err(TapError::NoSuchTopic { .. }) => Err(None),
+        r => r.map_err(Some),
+    }
 }
 
 fn forward(

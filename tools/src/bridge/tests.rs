@@ -219,6 +219,12 @@ fn foreign_samples_on_the_key_are_refused_counted_and_not_published() {
         published.iter().all(|&s| s < seq || s == 999),
         "a foreign sample was published: {published:?}"
     );
+    // The import thread counts a sample after publishing it: the last one
+    // may be here before its count.
+    let end = Instant::now() + Duration::from_secs(5);
+    while bridge.counts()[0].forwarded <= before.forwarded && Instant::now() < end {
+        std::thread::sleep(Duration::from_millis(5));
+    }
     let c = bridge.counts()[0].clone();
     assert_eq!(c.rejected, foreign.len() as u64, "{c:?}");
     assert!(

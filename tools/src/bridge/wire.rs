@@ -10,7 +10,7 @@
 //!
 //! ```text
 //! sge-bridge/1 <payload type> <payload size> <header type> <header size>
-//! sge-bridge/1 sge::BeliefState 1432 sge::SampleHeader 32
+//! sge-bridge/1 sge::BeliefState 8464 sge::SampleHeader 32
 //! ```
 //!
 //! The sizes are the registry's (`sge_types::services::TOPICS`: for a

@@ -30,9 +30,10 @@ use anyhow::{bail, Context, Result};
 use clap::ValueEnum;
 use iceoryx2::prelude::ZeroCopySend;
 use sge_ipc::topic::{self as t, Topic};
+use sge_types::trace::{input, ConsumedInput, MAX_TASK_LABELS};
 use sge_types::{
-    BeliefState, CameraDetections, FaceCue, FixedStr, Heartbeat, LearnerEvent, MocapFrame,
-    MotorCommand, MotorStatus, RigidBody, SoundLevel, TextLine, Utterance,
+    BeliefState, CameraDetections, CoreStep, FaceCue, FixedStr, Heartbeat, LearnerEvent,
+    MocapFrame, MotorCommand, MotorStatus, RigidBody, SoundLevel, TaskSummary, TextLine, Utterance,
 };
 
 /// What a topic mock does (see the module docs).
@@ -323,10 +324,73 @@ impl Mockable for TextLine {
     }
 }
 
+impl Mockable for CoreStep {
+    fn nominal(i: u64, now: u64) -> Self {
+        CoreStep {
+            step: i,
+            now_ns: now,
+            start_ns: now.saturating_sub(i * 10_000_000),
+            seed: 1,
+            inputs: [ConsumedInput::new(1, i, now); input::COUNT],
+            ..CoreStep::EMPTY
+        }
+    }
+    fn garbage(i: u64, now: u64) -> Self {
+        // Steps going backwards, a clock before the start, counts and
+        // sequence numbers out of any range.
+        CoreStep {
+            step: u64::MAX - i,
+            now_ns: if i.is_multiple_of(2) { 0 } else { now },
+            start_ns: now.saturating_add(1 << 40),
+            inputs: [ConsumedInput::new(u32::MAX, u64::MAX - i, 0); input::COUNT],
+            task_count: u32::MAX,
+            send_failures: 0xEE,
+            _pad: [0xEE; 7],
+            ..CoreStep::EMPTY
+        }
+    }
+}
+
+impl Mockable for TaskSummary {
+    fn nominal(i: u64, _now: u64) -> Self {
+        let mut labels = [FixedStr::EMPTY; MAX_TASK_LABELS];
+        labels[0] = text("blue");
+        TaskSummary {
+            step: i,
+            digest: i.wrapping_mul(0x9E37_79B9_7F4A_7C15),
+            q_sum: 1.5,
+            q_max: 0.9,
+            created_at_s: i as f64 * 0.01,
+            task_id: (i % 8) as u32 + 1,
+            patterns: 1,
+            q_entries: 3,
+            label_count: 1,
+            labels,
+            goal: text("{crit: toy=box, type=light; expt: color=blue}"),
+            ..TaskSummary::EMPTY
+        }
+    }
+    fn garbage(i: u64, now: u64) -> Self {
+        TaskSummary {
+            q_sum: bad_f64(i),
+            q_max: bad_f64(i + 1),
+            created_at_s: bad_f64(i + 2),
+            successes: u32::MAX,
+            label_count: 0xEE,
+            removed: 0xAB,
+            goal_truncated: 0xCD,
+            _pad: 0xEF,
+            labels: [bad_text(); MAX_TASK_LABELS],
+            goal: bad_text(),
+            ..Self::nominal(i, now)
+        }
+    }
+}
+
 /// The nominal rate of a topic's real publisher, Hz.
 pub fn nominal_rate_hz(topic: &str) -> f64 {
     match topic {
-        sge_types::services::MOCAP_FRAME => 100.0,
+        sge_types::services::MOCAP_FRAME | sge_types::services::CORE_STEP => 100.0,
         _ => 10.0,
     }
 }
@@ -356,6 +420,8 @@ pub fn with_topic<F: TopicFn>(service: &str, f: F) -> Option<F::Out> {
         s if s == t::SIM_ACTUATION_DONE.name => f.call(t::SIM_ACTUATION_DONE),
         s if s == t::SIM_SOUND.name => f.call(t::SIM_SOUND),
         s if s == t::SPEECH_TEXT.name => f.call(t::SPEECH_TEXT),
+        s if s == t::CORE_STEP.name => f.call(t::CORE_STEP),
+        s if s == t::CORE_TASK.name => f.call(t::CORE_TASK),
         _ => return None,
     })
 }

@@ -257,6 +257,10 @@ pub struct ParticipantMeasures {
     pub participant: String,
     /// "guide" or "self".
     pub condition: String,
+    /// Who taught: `none` (a person at the console) or `sim` (the simulated
+    /// teacher standing in); empty in files written before it was recorded.
+    #[serde(default)]
+    pub teacher: String,
     /// See [`SessionMeta::complete`].
     pub complete: bool,
     /// Table 2's measures (and the first goal's reachability), named.

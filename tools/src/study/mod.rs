@@ -96,6 +96,11 @@ pub struct SessionArgs {
     /// The console's address (started when --teacher none, or when given).
     #[arg(long)]
     pub listen: Option<String>,
+    /// Push-to-talk in the console: the Unix socket where the graph's
+    /// `sge-speech --backend sphinx --audio unix:PATH` reads audio (a graph
+    /// given with --graph; docs/console.md, "Push-to-talk").
+    #[arg(long, value_name = "PATH")]
+    pub audio_socket: Option<PathBuf>,
     /// The learner's seed (the core's --seed).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,

@@ -302,7 +302,15 @@ pub fn command(args: &ReportArgs) -> Result<(), StudyError> {
     )];
     let mut data = report_data(&ex, &human, tables, notes);
     data.title = "Study: SELF vs GUIDE with people".into();
-    data.teacher = "people (sge study)".into();
+    let stand_ins = participants
+        .iter()
+        .filter(|p| p.condition == "guide" && p.teacher == "sim")
+        .count();
+    data.teacher = if stand_ins == 0 {
+        "people (sge study)".into()
+    } else {
+        format!("people (sge study); {stand_ins} GUIDE session(s) taught by the simulated teacher (--teacher sim)")
+    };
     if let Some(t3) = data.tables.first_mut() {
         t3.title =
             "The teachers' scaffolding per robot action, human GUIDE (paper: Table 3)".into();

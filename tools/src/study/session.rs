@@ -149,6 +149,7 @@ pub fn participant_measures(
         format: files::META_VERSION,
         participant: participant.to_owned(),
         condition: result.condition.clone(),
+        teacher: String::new(),
         complete,
         measures,
         teacher_rates,
@@ -158,9 +159,14 @@ pub fn participant_measures(
     }
 }
 
-/// Starts `sge console --prefix P --listen ADDR` from this executable, its
-/// output into `log`.
-fn start_console(prefix: &str, listen: &str, log: &Path) -> Result<Child, StudyError> {
+/// Starts `sge console --prefix P --listen ADDR [--audio-socket PATH]` from
+/// this executable, its output into `log`.
+fn start_console(
+    prefix: &str,
+    listen: &str,
+    audio_socket: Option<&Path>,
+    log: &Path,
+) -> Result<Child, StudyError> {
     let exe = std::env::current_exe()
         .map_err(|e| StudyError::Console(format!("cannot find this executable: {e}")))?;
     let has_console = Command::new(&exe)
@@ -181,9 +187,12 @@ fn start_console(prefix: &str, listen: &str, log: &Path) -> Result<Child, StudyE
     let err = out
         .try_clone()
         .map_err(|e| StudyError::Console(format!("{}: {e}", log.display())))?;
-    Command::new(&exe)
-        .args(["console", "--prefix", prefix, "--listen", listen])
-        .stdout(out)
+    let mut cmd = Command::new(&exe);
+    cmd.args(["console", "--prefix", prefix, "--listen", listen]);
+    if let Some(p) = audio_socket {
+        cmd.arg("--audio-socket").arg(p);
+    }
+    cmd.stdout(out)
         .stderr(err)
         .spawn()
         .map_err(|e| StudyError::Console(format!("cannot start {} console: {e}", exe.display())))
@@ -263,7 +272,12 @@ pub fn run_session(args: &SessionArgs) -> Result<SessionOutcome, StudyError> {
         _ => None,
     };
     let mut console = match &listen {
-        Some(addr) => match start_console(&prefix, addr, &dir.join(names::CONSOLE_LOG)) {
+        Some(addr) => match start_console(
+            &prefix,
+            addr,
+            args.audio_socket.as_deref(),
+            &dir.join(names::CONSOLE_LOG),
+        ) {
             Ok(c) => Some(c),
             Err(e) => {
                 let _ = capture.finish();
@@ -338,7 +352,8 @@ pub fn run_session(args: &SessionArgs) -> Result<SessionOutcome, StudyError> {
     let result = evaluate(&spec, args.minutes, &mut log, ckpt, guided)?;
     files::write_atomic(&dir.join(names::LOG_BIN), &files::log_to_bytes(&log)?)?;
     files::write_json(&dir.join(names::LOG_JSON), &log)?;
-    let measures = participant_measures(&participant, complete, &goals, &result);
+    let mut measures = participant_measures(&participant, complete, &goals, &result);
+    measures.teacher = teacher_name(teacher).to_string();
     files::write_json(&dir.join(names::MEASURES), &measures)?;
     let meta = SessionMeta {
         format: files::META_VERSION,

@@ -9,7 +9,7 @@ use pocketsphinx::{CmdLn, PsDecoder, PsDecoderSearchExt};
 
 use super::ffi::{best_path, nbest};
 use super::jsgf::{dictionary_entries, garbage_jsgf, jsgf_words, GARBAGE_PREFIX, PHONES};
-use super::segments::{evidence, worst_word_margin, Segment};
+use super::segments::{competitor_gap, evidence, worst_word_margin, Segment};
 use super::{SphinxModel, SphinxOptions};
 use crate::speech::grammar::Grammar;
 use crate::speech::recognizer::{
@@ -110,7 +110,12 @@ const NBEST_KEEP: usize = 10;
 pub struct SphinxRecognizer {
     decoder: PsDecoder,
     grammar_search: String,
+    /// The grammar the JSGF came from: the n-best competitor is the best
+    /// hypothesis that parses to another act.
+    grammar: Grammar,
     rejection: Option<Rejection>,
+    /// Whether the n-best list is read ([`SphinxOptions::nbest`]).
+    nbest: bool,
     _files: TempFiles,
     /// The stream's voice-activity detector: only its segments are decoded.
     vad: Vad,
@@ -256,7 +261,9 @@ impl SphinxRecognizer {
         Ok(SphinxRecognizer {
             decoder,
             grammar_search,
+            grammar: grammar.clone(),
             rejection: options.rejection,
+            nbest: options.nbest || options.rejection.is_some_and(|r| r.competitor_gap > 0.0),
             _files: files,
             vad: Vad::new(options.vad),
             vad_config: options.vad,
@@ -288,7 +295,10 @@ impl SphinxRecognizer {
             best_path(&self.decoder)
         };
         let mut alternatives: Vec<super::ffi::Alternative> = Vec::new();
-        if !path.is_empty() && self.decoder.get_search() == Some(self.grammar_search.as_str()) {
+        if self.nbest
+            && !path.is_empty()
+            && self.decoder.get_search() == Some(self.grammar_search.as_str())
+        {
             for a in nbest(&self.decoder, NBEST_READ) {
                 let w = a.words.split_whitespace().collect::<Vec<_>>().join(" ");
                 if alternatives.len() < NBEST_KEEP && !alternatives.iter().any(|b| b.words == w) {
@@ -336,11 +346,18 @@ impl SphinxRecognizer {
             h.confidence = 0.0;
         } else if let Some(rejection) = self.rejection {
             let garbage = self.garbage(samples)?;
-            let e = evidence(
+            let mut e = evidence(
                 (grammar.score, &grammar.path),
                 (garbage.score, &garbage.path),
                 grammar.frames,
             );
+            let act = self.grammar.parse(&h.words).ok();
+            let same_act: Vec<(i32, bool)> = grammar
+                .alternatives
+                .iter()
+                .map(|a| (a.score, self.grammar.parse(&a.words).ok() == act))
+                .collect();
+            e.competitor_gap = competitor_gap(grammar.score, &same_act, grammar.frames);
             h.evidence = Some(e);
             h.alternatives = grammar
                 .alternatives

@@ -84,6 +84,9 @@ pub struct Heard {
     pub word_margin: Option<f64>,
     /// The smallest lattice word posterior of the best path.
     pub word_posterior: Option<f64>,
+    /// The n-best competitor's gap per frame (`None` without rejection or
+    /// without a competitor).
+    pub competitor_gap: Option<f64>,
     /// Utterance frames.
     pub frames: Option<u32>,
     /// The act the words parse to, rejected or not (`Debug` form).
@@ -470,6 +473,10 @@ fn judge(
                 hidden_speech: h.evidence.map(|e| e.hidden_speech()),
                 word_margin: h.evidence.map(|e| e.worst_word_margin),
                 word_posterior: h.evidence.map(|e| e.min_word_posterior),
+                competitor_gap: h
+                    .evidence
+                    .map(|e| e.competitor_gap)
+                    .filter(|g| g.is_finite()),
                 frames: h.evidence.map(|e| e.frames),
                 alternatives: h
                     .alternatives
@@ -622,6 +629,8 @@ pub fn rejudge(
                         h.margin.is_none_or(|m| m <= r.margin)
                             && h.hidden_speech.is_none_or(|x| x <= r.hidden_speech)
                             && h.word_margin.is_none_or(|w| w <= r.word_margin)
+                            && h.word_posterior.is_none_or(|p| p >= r.word_posterior)
+                            && h.competitor_gap.is_none_or(|g| g >= r.competitor_gap)
                     })
             })
             .filter_map(|h| grammar.parse(&h.words).ok())

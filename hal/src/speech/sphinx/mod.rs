@@ -45,6 +45,14 @@
 //!   one. A phrase one word away from a sentence ("press the lever") is
 //!   close to it over the whole utterance but far on that word.
 //!
+//! Two word confidences are measured too, with thresholds off by default
+//! (on the tuning voices neither beat the three above, docs/speech.md):
+//! the smallest lattice word posterior of the best path (`ps_seg_prob`;
+//! it reads 1 for every word of this JSGF search), and the n-best
+//! competitor gap, how close the best n-best hypothesis meaning another
+//! act comes to the best path (the grammar's confusable pairs: "it's
+//! closed" / "it's blue").
+//!
 //! The hypothesis is [`Hypothesis::rejected`](super::Hypothesis::rejected) (published as `DidNotParse`)
 //! when the grammar search reaches no final state, or any measure passes
 //! its [`Rejection`](super::Rejection) threshold. The thresholds were tuned on espeak-ng
@@ -164,6 +172,14 @@ pub struct SphinxOptions {
     /// first decoder created without it silences the log of every decoder
     /// of the process (module docs).
     pub decoder_log: bool,
+    /// Read PocketSphinx's n-best list after each grammar search
+    /// ([`Hypothesis::alternatives`](crate::speech::recognizer::Hypothesis::alternatives),
+    /// [`Evidence::competitor_gap`](crate::speech::recognizer::Evidence::competitor_gap)).
+    /// Off by default: it did not improve rejection (docs/speech.md), it
+    /// triples the decoding time, and with several decoders in one process
+    /// its results were seen to vary from run to run. On whenever the
+    /// rejection's `competitor_gap` is set, and in `sge speech eval`.
+    pub nbest: bool,
 }
 
 impl Default for SphinxOptions {
@@ -174,6 +190,7 @@ impl Default for SphinxOptions {
             keep_files: false,
             vad: crate::speech::vad::VadConfig::default(),
             decoder_log: false,
+            nbest: false,
         }
     }
 }

@@ -70,7 +70,27 @@ pub(super) fn evidence(
             .filter(|s| is_speech_word(&s.word) && s.end - s.start + 1 >= MIN_WORD_FRAMES)
             .map(|s| s.posterior)
             .fold(1.0, f64::min),
+        // Set from the n-best list by the decoder (`competitor_gap`).
+        competitor_gap: f64::INFINITY,
     }
+}
+
+/// The n-best competitor's gap per frame ([`Evidence::competitor_gap`]):
+/// `alternatives` are the n-best hypotheses (best first) as (score, means
+/// the same act as the best path); the best path's score is the first
+/// one's when it means that act, else `best`. Infinite without a
+/// competitor.
+pub(super) fn competitor_gap(best: i32, alternatives: &[(i32, bool)], frames: u32) -> f64 {
+    let reference = match alternatives.first() {
+        Some(&(score, true)) => score,
+        _ => best,
+    };
+    alternatives
+        .iter()
+        .find(|(_, same)| !same)
+        .map_or(f64::INFINITY, |&(score, _)| {
+            (f64::from(reference) - f64::from(score)).max(0.0) / f64::from(frames.max(1))
+        })
 }
 
 /// Words shorter than this (frames) are not judged alone (their per-frame

@@ -4,7 +4,7 @@ use std::collections::BTreeSet;
 use std::path::Path;
 
 use super::jsgf::PHONES;
-use super::segments::{evidence, Segment};
+use super::segments::{competitor_gap, evidence, Segment};
 use super::*;
 use crate::speech::grammar::Grammar;
 
@@ -72,6 +72,8 @@ fn hidden_speech_is_phone_loop_speech_the_grammar_calls_silence() {
         margin: 12.0,
         hidden_speech: 0.6,
         word_margin: 1000.0,
+        word_posterior: 0.0,
+        competitor_gap: 0.0,
     };
     assert!(!e.rejects(&r));
     assert!(e.rejects(&Rejection { margin: 9.0, ..r }));
@@ -141,5 +143,86 @@ fn the_worst_word_margin_is_the_phone_loops_advantage_on_one_word() {
         word_margin: 41.0,
         margin: 1e9,
         hidden_speech: 1.0,
+        ..r
+    }));
+}
+
+#[test]
+fn the_competitor_gap_is_to_the_best_hypothesis_meaning_another_act() {
+    // n-best: the best path (same act), another segmentation of it (same
+    // act), then "it's blue" for "it's closed" 300 below the best over 100
+    // frames, then a worse one.
+    let alternatives = [(-5000, true), (-5100, true), (-5300, false), (-9000, false)];
+    assert!((competitor_gap(-4990, &alternatives, 100) - 3.0).abs() < 1e-9);
+    // When the n-best list does not start with the best path's act, the
+    // best path's own score is the reference.
+    assert!((competitor_gap(-4900, &alternatives[2..], 100) - 4.0).abs() < 1e-9);
+    // No competitor: infinite (never rejects); a competitor scoring above
+    // the reference counts as a gap of 0.
+    assert_eq!(
+        competitor_gap(-5000, &alternatives[..2], 100),
+        f64::INFINITY
+    );
+    assert_eq!(competitor_gap(-5000, &[(-4000, false)], 100), 0.0);
+    assert_eq!(competitor_gap(-5000, &[], 0), f64::INFINITY);
+}
+
+#[test]
+fn word_posterior_and_competitor_gap_reject_and_lower_the_confidence() {
+    let s = |word: &str, start, end, posterior| Segment {
+        word: word.into(),
+        start,
+        end,
+        ascr: -1000,
+        posterior,
+    };
+    // "closed" has a posterior of 0.2; the 5-frame "it's" (0.01) is too
+    // short to count, silence does not count.
+    let grammar = [
+        s("<sil>", 0, 9, 0.001),
+        s("it's", 10, 14, 0.01),
+        s("closed", 15, 44, 0.2),
+    ];
+    let garbage = [s("sge_k", 10, 44, 1.0)];
+    let mut e = evidence((-3000, &grammar), (-3000, &garbage), 45);
+    assert!((e.min_word_posterior - 0.2).abs() < 1e-9, "{e:?}");
+    e.competitor_gap = 1.5;
+    let off = Rejection {
+        margin: 1e9,
+        hidden_speech: 1.0,
+        word_margin: 1e9,
+        word_posterior: 0.0,
+        competitor_gap: 0.0,
+    };
+    assert!(!e.rejects(&off));
+    assert_eq!(e.confidence(&off), 1.0);
+    assert!(e.rejects(&Rejection {
+        word_posterior: 0.3,
+        ..off
+    }));
+    assert!(!e.rejects(&Rejection {
+        word_posterior: 0.1,
+        ..off
+    }));
+    assert!(e.rejects(&Rejection {
+        competitor_gap: 2.0,
+        ..off
+    }));
+    let r = Rejection {
+        competitor_gap: 1.0,
+        ..off
+    };
+    assert!(!e.rejects(&r));
+    // 1.5 / (2 × 1): 0.75.
+    assert!(
+        (e.confidence(&r) - 0.75).abs() < 1e-6,
+        "{}",
+        e.confidence(&r)
+    );
+    // Without a competitor the gap never rejects.
+    e.competitor_gap = f64::INFINITY;
+    assert!(!e.rejects(&Rejection {
+        competitor_gap: 1e6,
+        ..off
     }));
 }

@@ -15,6 +15,7 @@ use crate::console::{info, live, say};
 struct Server {
     addr: SocketAddr,
     counters: Arc<Counters>,
+    shared: Arc<live::Shared>,
     stop: Option<tokio::sync::oneshot::Sender<()>>,
     thread: Option<std::thread::JoinHandle<()>>,
 }
@@ -25,7 +26,8 @@ impl Server {
             .unwrap()
             .with_audio(audio.is_some());
         let sayer = say::spawn(prefix, audio).unwrap();
-        let app = App::new(info, live::Shared::new(), sayer);
+        let shared = live::Shared::new();
+        let app = App::new(info, Arc::clone(&shared), sayer);
         let counters = Arc::clone(&app.counters);
         let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
         let (addr_tx, addr_rx) = std::sync::mpsc::channel();
@@ -48,6 +50,7 @@ impl Server {
         Server {
             addr: addr_rx.recv_timeout(Duration::from_secs(10)).unwrap(),
             counters,
+            shared,
             stop: Some(stop),
             thread: Some(thread),
         }
@@ -323,6 +326,75 @@ fn the_page_and_the_box_are_served() {
     let (got, body) = server.request("GET", "/api/state", "text/plain", b"");
     assert_eq!(got, 200);
     assert!(body.contains("\"type\":\"snapshot\""), "{body}");
+}
+
+/// Reads `s` until `text` holds `want` (10 s at most); returns the text.
+fn read_until(s: &mut TcpStream, text: &mut String, want: &str) -> bool {
+    let end = std::time::Instant::now() + Duration::from_secs(10);
+    let mut buf = [0u8; 4096];
+    while !text.contains(want) && std::time::Instant::now() < end {
+        match s.read(&mut buf) {
+            Ok(0) => return false,
+            Ok(n) => text.push_str(&String::from_utf8_lossy(&buf[..n])),
+            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {}
+            Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {}
+            Err(_) => return false,
+        }
+    }
+    text.contains(want)
+}
+
+#[test]
+fn the_event_stream_starts_with_a_snapshot_then_sends_each_change() {
+    let t = TestPrefix::new();
+    let server = Server::start(t.prefix().as_str(), None);
+    server.shared.apply(
+        "sge/face/cue",
+        1,
+        json!({"cue": "Surprise", "target_object": "", "duration_ms": 2500}),
+        &[],
+    );
+    let mut s = TcpStream::connect(server.addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_millis(200)))
+        .unwrap();
+    s.write_all(b"GET /api/events HTTP/1.1\r\nHost: x\r\n\r\n")
+        .unwrap();
+    let mut text = String::new();
+    assert!(
+        read_until(&mut s, &mut text, "\"type\":\"snapshot\""),
+        "no snapshot: {text}"
+    );
+    assert!(text.contains("text/event-stream"), "{text}");
+    // The snapshot holds the state from before the page connected.
+    assert!(text.contains("\"cue\":\"Surprise\""), "{text}");
+    // Subscribed before the snapshot was taken: every later change comes.
+    server.shared.apply(
+        "sge/speech/utterance",
+        4,
+        json!({"text": "Leo, dance", "confidence": 1.0, "spoken_at_ns": 1,
+               "act": {"kind": "DidNotParse", "action": "", "labels": [], "point_target": ""}}),
+        &[],
+    );
+    assert!(
+        read_until(&mut s, &mut text, "\"type\":\"transcript\""),
+        "no transcript event: {text}"
+    );
+    assert!(text.contains("\"who\":\"robot\""), "{text}");
+    assert!(text.contains("DidNotParse"), "{text}");
+    // A sample that does not decode is a problem event, not drawn.
+    server
+        .shared
+        .apply("sge/face/cue", 5, Value::Null, &["unknown cue 99".into()]);
+    assert!(
+        read_until(&mut s, &mut text, "\"type\":\"problem\""),
+        "no problem event: {text}"
+    );
+    drop(s);
+    let (_, state) = server.request("GET", "/api/state", "text/plain", b"");
+    let v: Value = serde_json::from_str(&state).unwrap();
+    assert_eq!(v["cue"]["cue"], "Surprise", "a bad sample replaced the cue");
+    assert_eq!(v["topics"]["sge/face/cue"]["bad"], 1, "{v}");
+    assert_eq!(v["transcript"][0]["payload"]["act"]["kind"], "DidNotParse");
 }
 
 /// Waits up to 5 s for `cond`, checking every 10 ms.
