@@ -528,6 +528,45 @@ pub fn sphinx_model(dir: Option<&Path>) -> Check {
     }
 }
 
+/// The push-to-talk socket of the speech service (`--audio unix:PATH`) can
+/// be created: its folder exists, and the path is free or a socket (a stale
+/// one is replaced by the service).
+pub fn audio_socket(path: &Path) -> Check {
+    use std::os::unix::fs::FileTypeExt;
+    let name = "speech audio";
+    let fix = "give --audio unix:PATH a path in an existing folder that is not a file                (the speech service creates the socket; `sge console --audio-socket PATH`)";
+    let folder = match path.parent() {
+        Some(p) if p.as_os_str().is_empty() => Path::new("."),
+        Some(p) => p,
+        None => return Check::fail(name, format!("unix:{}: no folder", path.display()), fix),
+    };
+    if !folder.is_dir() {
+        return Check::fail(
+            name,
+            format!(
+                "unix:{}: the folder {} does not exist",
+                path.display(),
+                folder.display()
+            ),
+            fix,
+        );
+    }
+    match std::fs::symlink_metadata(path) {
+        Ok(m) if !m.file_type().is_socket() => Check::fail(
+            name,
+            format!("unix:{}: exists and is not a socket", path.display()),
+            fix,
+        ),
+        _ => Check::pass(
+            name,
+            format!(
+                "unix:{}: push-to-talk socket (the service listens)",
+                path.display()
+            ),
+        ),
+    }
+}
+
 /// The microphone gives audio: one second recorded, its level measured.
 pub fn microphone(seconds: f64) -> Check {
     use sge_hal::speech::audio::{AudioSource, AudioStream};
@@ -634,6 +673,30 @@ mod tests {
         assert_eq!(open_files(u64::MAX, u64::MAX).status, Status::Fail);
         assert_eq!(open_files(1, u64::MAX).status, Status::Warn);
         assert_eq!(open_files(1, 1).status, Status::Pass);
+    }
+
+    #[test]
+    fn a_push_to_talk_socket_needs_its_folder_and_no_other_file_there() {
+        let dir = std::env::temp_dir().join(format!("sge-ptt-check-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let sock = dir.join("ptt.sock");
+        assert_eq!(audio_socket(&sock).status, Status::Pass);
+        let listener = std::os::unix::net::UnixListener::bind(&sock).unwrap();
+        assert_eq!(
+            audio_socket(&sock).status,
+            Status::Pass,
+            "a stale socket is fine"
+        );
+        drop(listener);
+        let file = dir.join("not-a-socket");
+        std::fs::write(&file, b"x").unwrap();
+        let c = audio_socket(&file);
+        assert_eq!(c.status, Status::Fail, "{c:?}");
+        assert!(c.detail.contains("not a socket"), "{c:?}");
+        let c = audio_socket(&dir.join("missing/ptt.sock"));
+        assert_eq!(c.status, Status::Fail, "{c:?}");
+        assert!(c.detail.contains("does not exist"), "{c:?}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -313,6 +313,19 @@ fn plan(graph: &Graph, opts: &DoctorOptions) -> Result<Vec<Planned>, String> {
                             Box::new(|| checks::microphone(1.0)),
                         ),
                         "-" | "stdin" => {}
+                        // Push-to-talk (`sge console --audio-socket`): the
+                        // speech service creates and listens on the socket;
+                        // its folder must exist and the path must not be a
+                        // file of another kind.
+                        socket if socket.starts_with("unix:") => {
+                            let path = PathBuf::from(&socket["unix:".len()..]);
+                            add(
+                                "speech audio",
+                                Duration::ZERO,
+                                true,
+                                Box::new(move || checks::audio_socket(&path)),
+                            );
+                        }
                         file => {
                             let file = file.to_string();
                             add(
