@@ -250,6 +250,27 @@ fn out_of_grammar_speech_is_rejected() {
     );
 }
 
+// The same sentence and the same noise give the same samples every time
+// (sox without dither, with repeatable random numbers): an evaluation, and
+// every test here, replays exactly.
+#[test]
+fn synthesis_is_repeatable() {
+    if prerequisites("synthesis_is_repeatable").is_none() {
+        return;
+    }
+    let v = Voice::default();
+    let a = synth::say("good job", &v).unwrap();
+    assert!(!a.is_empty());
+    for _ in 0..3 {
+        assert!(
+            synth::say("good job", &v).unwrap() == a,
+            "espeak-ng + sox differ between runs"
+        );
+    }
+    let n = synth::noise(synth::Noise::White, 0.5, 0.1).unwrap();
+    assert!(synth::noise(synth::Noise::White, 0.5, 0.1).unwrap() == n);
+}
+
 // The stream path: the VAD cuts a recording of two sentences into two
 // utterances.
 #[test]

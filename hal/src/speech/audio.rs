@@ -182,7 +182,13 @@ pub fn have_program(program: &str) -> bool {
 /// # Errors
 /// [`AudioReadError::Sox`] when `sox` is missing or fails.
 pub fn convert_with_sox(path: &Path) -> Result<Vec<i16>, AudioReadError> {
+    // `-R`: sox's repeatable random numbers. sox dithers when it resamples
+    // or cuts the sample size, with fresh random numbers each run unless
+    // `-R`; so the same file always gives the same samples. The dither
+    // stays: without it espeak-ng's digital silence gives the recognizer
+    // zero-energy frames (54 % right acts instead of 94 %, docs/speech.md).
     let out = Command::new("sox")
+        .arg("-R")
         .arg(path)
         .args(SOX_RAW_OUT)
         .stdin(Stdio::null())

@@ -140,7 +140,10 @@ impl std::str::FromStr for Noise {
 /// # Errors
 /// [`SynthError::Convert`] when sox is missing or fails.
 pub fn noise(kind: Noise, seconds: f64, gain: f64) -> Result<Vec<i16>, SynthError> {
+    // `-R`: sox's repeatable random numbers, so the same call gives the
+    // same samples (an evaluation replays exactly).
     let mut args: Vec<String> = [
+        "-R",
         "-n",
         "-r",
         "16000",

@@ -175,10 +175,9 @@ pub struct SphinxOptions {
     /// Read PocketSphinx's n-best list after each grammar search
     /// ([`Hypothesis::alternatives`](crate::speech::recognizer::Hypothesis::alternatives),
     /// [`Evidence::competitor_gap`](crate::speech::recognizer::Evidence::competitor_gap)).
-    /// Off by default: it did not improve rejection (docs/speech.md), it
-    /// triples the decoding time, and with several decoders in one process
-    /// its results were seen to vary from run to run. On whenever the
-    /// rejection's `competitor_gap` is set, and in `sge speech eval`.
+    /// Off by default: it did not improve rejection (docs/speech.md) and it
+    /// triples the decoding time. On whenever the rejection's
+    /// `competitor_gap` is set, and in `sge speech eval`.
     pub nbest: bool,
 }
 
