@@ -292,11 +292,16 @@ pub fn run(opts: &RunOptions, stop: &StopSignal) -> Result<RunSummary, RunError>
     if !monitor_failed {
         let _ = monitor.drain(&mut progress);
     }
+    // `--record` ends here, while every publisher is alive: iceoryx2 drops
+    // the samples of a publisher that is gone which a subscriber has not
+    // taken yet, so a recorder still behind (a loaded machine) would lose the
+    // run's last samples if it were stopped after the processes. Its last
+    // drain follows the monitor's, so it keeps what the summary counts.
+    drop(recorder.map(crate::introspect::record::finish_for_run));
     reporter.event(&format!("stopping ({stopped_by})"));
     // One more signal than the one that stopped us skips the grace period.
     let signals_at_stop = stop.count().min(1);
     let shutdown = sup.shutdown_unless(opts.grace, || stop.count() > signals_at_stop);
-    drop(recorder.map(crate::introspect::record::finish_for_run));
     drop(live.map(crate::introspect::live::finish_for_run));
     let samples: BTreeMap<String, u64> = monitor
         .samples()
