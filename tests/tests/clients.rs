@@ -526,9 +526,24 @@ fn the_python_examples_work_against_sge_run() {
     assert!(w > 0 && h > 0, "{info}");
     check_png(&png, w, h);
 
-    // The run's recording, read by the Python mcap package: the run is
-    // stopped (SIGINT) so that the recorder closes the file and the summary
-    // is written.
+    // The run's recording, read by the Python mcap package. The counts are
+    // compared within 1 % (the bound on a 60 s run), so the run
+    // first reaches 1,000 mocap frames (10 s at 100 Hz): on a run of a few
+    // seconds a recorder subscribing a few frames after the Vicon service's
+    // first sample (seen once in ten runs on a loaded machine) is more than
+    // 1 %. Then it is stopped (SIGINT) so that the recorder closes the file
+    // and the summary is written.
+    let mocap = sge_ipc::Subscriber::create(&node, &sge_ipc::topic::MOCAP_FRAME)
+        .expect("sge/mocap/frame exists once the run speaks");
+    let mut frames = 0u64;
+    assert!(
+        sge_tests::procs::wait_until(Duration::from_secs(120), || {
+            let _ = mocap.drain(|_, _| frames += 1);
+            frames >= 1_000
+        }),
+        "only {frames} mocap frames: {}",
+        sge_tests::tail_logs(&files.run_dir, 20)
+    );
     g.signal("run", libc::SIGINT);
     let status = g.wait("run", Duration::from_secs(60));
     assert!(
