@@ -220,23 +220,19 @@ fn foreign_samples_on_the_key_are_refused_counted_and_not_published() {
         "a foreign sample was published: {published:?}"
     );
     // The import thread counts a sample after publishing it: the last one
-    // may be here before its count.
-    let end = Instant::now() + Duration::from_secs(5);
-    while bridge.counts()[0].forwarded <= before.forwarded && Instant::now() < end {
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    let c = bridge.counts()[0].clone();
+    // may be here before its count. The summary's counts are final (the
+    // threads are joined).
+    let summary = bridge.finish().unwrap();
+    let c = &summary.topics[0];
     assert_eq!(c.rejected, foreign.len() as u64, "{c:?}");
     assert!(
         c.forwarded > before.forwarded && c.forwarded <= seq + 1,
         "{c:?}"
     );
-    let last = c.last_error.unwrap_or_default();
+    let last = c.last_error.clone().unwrap_or_default();
     assert!(
         last.contains("refused a sample on sge/belief/state"),
         "{last}"
     );
-    let summary = bridge.finish().unwrap();
-    assert_eq!(summary.topics[0].rejected, foreign.len() as u64);
     let _ = z.close().wait();
 }

@@ -232,13 +232,19 @@ fn accepted_requests_publish_sentences_points_and_feedback() {
     assert_eq!(got, 200, "{body}");
     let mut lines = Vec::new();
     let mut sources = Vec::new();
-    assert!(sge_tests_wait(|| {
+    // Woken by the topic's event, not polled.
+    let end = std::time::Instant::now() + Duration::from_secs(5);
+    loop {
         let _ = text.drain(|h, l| {
             lines.push(l.text.as_str().to_string());
             sources.push(h.source_id);
         });
-        lines.len() >= 3
-    }));
+        let now = std::time::Instant::now();
+        if lines.len() >= 3 || now >= end {
+            break;
+        }
+        let _ = text.wait(end - now);
+    }
     assert_eq!(
         lines,
         ["Leo, try to press the button", "Good job", "Leo, dance! ☺"]
@@ -395,16 +401,4 @@ fn the_event_stream_starts_with_a_snapshot_then_sends_each_change() {
     assert_eq!(v["cue"]["cue"], "Surprise", "a bad sample replaced the cue");
     assert_eq!(v["topics"]["sge/face/cue"]["bad"], 1, "{v}");
     assert_eq!(v["transcript"][0]["payload"]["act"]["kind"], "DidNotParse");
-}
-
-/// Waits up to 5 s for `cond`, checking every 10 ms.
-fn sge_tests_wait(mut cond: impl FnMut() -> bool) -> bool {
-    let end = std::time::Instant::now() + Duration::from_secs(5);
-    while std::time::Instant::now() < end {
-        if cond() {
-            return true;
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    cond()
 }
