@@ -13,6 +13,11 @@
 //!   voice × speed (noise mixed at `--snr`), through one long-lived
 //!   recognizer, plus silence and noise alone: the right-act and rejection
 //!   tables, the worst confusions, the real-time factor.
+//! - `sge speech prompts [--sentences N]`: the enrolment sentences to record,
+//!   one `ID<TAB>TEXT` line each (record `ID.wav` for each).
+//! - `sge speech enroll --out DIR (--voice V --speed S | --recordings DIR)`:
+//!   MLLR speaker adaptation ([`sge_hal::speech::adapt`]); `DIR` is a model
+//!   folder for `--model DIR` of every recognizing command and `sge-speech`.
 //!
 //! # Examples
 //!
@@ -78,6 +83,10 @@ pub struct RecognizeOptions {
 pub enum SpeechCommand {
     /// Evaluate the recognizer on synthesized speech (docs/speech.md).
     Eval(EvalArgs),
+    /// Adapt the acoustic model to a speaker (MLLR, docs/speech.md).
+    Enroll(EnrollArgs),
+    /// Print the enrolment sentences to record (`ID<TAB>TEXT`).
+    Prompts(PromptArgs),
     /// Recognize a WAV file (16 kHz mono 16-bit; other formats through sox).
     Recognize {
         /// The recording.
@@ -148,6 +157,154 @@ pub struct EvalArgs {
     pub reject: sge_hal::speech::RejectArgs,
 }
 
+/// Which grammar the enrolment sentences come from.
+#[derive(Debug, Clone, clap::Args)]
+pub struct PromptArgs {
+    /// How many sentences (the grammar's odd-numbered ones, spread over it).
+    #[arg(long, default_value_t = 20)]
+    pub sentences: usize,
+    /// Box file whose grammar to use; default: the paper box.
+    #[arg(long = "box", value_name = "FILE")]
+    pub box_file: Option<PathBuf>,
+    /// The robot's name in the grammar.
+    #[arg(long, default_value = "Leo")]
+    pub robot_name: String,
+}
+
+/// `sge speech enroll`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct EnrollArgs {
+    /// The adapted model folder to write (new or empty).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Synthesize the sentences with this espeak-ng voice.
+    #[arg(
+        long,
+        conflicts_with = "recordings",
+        required_unless_present = "recordings"
+    )]
+    pub voice: Option<String>,
+    /// Words per minute of --voice.
+    #[arg(long, default_value_t = 160)]
+    pub speed: u32,
+    /// A folder with one recording per prompt, `ID.wav` (`sge speech prompts`).
+    #[arg(long, value_name = "DIR")]
+    pub recordings: Option<PathBuf>,
+    /// The model to adapt (default env SGE_SPHINX_MODEL, else Debian's).
+    #[arg(long, value_name = "DIR")]
+    pub model: Option<PathBuf>,
+    /// The sentences.
+    #[command(flatten)]
+    pub prompts: PromptArgs,
+    /// Print the result as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn enrolment_prompts(args: &PromptArgs) -> Result<Vec<sge_hal::speech::adapt::Prompt>> {
+    let spec = match &args.box_file {
+        Some(p) => BoxSpec::load(p)?,
+        None => BoxSpec::paper(),
+    };
+    let grammar = Grammar::from_box(&spec, &args.robot_name)?;
+    Ok(sge_hal::speech::adapt::prompts(&grammar, args.sentences))
+}
+
+fn enroll(args: &EnrollArgs) -> Result<()> {
+    use sge_hal::speech::adapt::{self, EnrollRequest, EnrollSource};
+    let source = match (&args.voice, &args.recordings) {
+        (Some(v), None) => EnrollSource::Synth(Voice {
+            name: v.clone(),
+            speed: args.speed,
+        }),
+        (None, Some(d)) => EnrollSource::Recordings(d.clone()),
+        _ => anyhow::bail!("give either --voice or --recordings"),
+    };
+    let base_model = match &args.model {
+        Some(d) => d.clone(),
+        None => std::env::var_os("SGE_SPHINX_MODEL")
+            .map_or_else(|| PathBuf::from(adapt::DEBIAN_MODEL_DIR), PathBuf::from),
+    };
+    let request = EnrollRequest {
+        base_model,
+        out: args.out.clone(),
+        prompts: enrolment_prompts(&args.prompts)?,
+        source,
+    };
+    adapt::preflight(&request)?;
+    let audio = adapt::enrolment_audio(&request.prompts, &request.source)?;
+    if let EnrollSource::Recordings(dir) = &request.source {
+        check_recordings(args, &request, dir, &audio)?;
+    }
+    let report = adapt::enroll_audio(&request, &audio)?;
+    let m = &report.manifest;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "model": request.out,
+                "source": m.source,
+                "sentences": m.sentences,
+                "aligned": m.aligned,
+                "audio_s": m.audio_s,
+                "base_loglik_per_frame": m.base_loglik_per_frame,
+                "seconds": report.seconds,
+            })
+        );
+    } else {
+        println!(
+            "enrolled {} sentences ({:.1} s of audio from {}), all aligned, mean log-likelihood \
+             {:.1}/frame under the base model; {:.1} s",
+            m.sentences, m.audio_s, m.source, m.base_loglik_per_frame, report.seconds
+        );
+        println!(
+            "adapted model: {} (use it with --model {0}; work files in {0}/enroll)",
+            request.out.display()
+        );
+    }
+    Ok(())
+}
+
+/// Recordings whose words are mostly not their prompt's are refused
+/// (`sge_hal::speech::adapt::check`); without the `sphinx` feature they
+/// are taken as they are, with a warning.
+#[cfg(feature = "sphinx")]
+fn check_recordings(
+    args: &EnrollArgs,
+    request: &sge_hal::speech::adapt::EnrollRequest,
+    dir: &Path,
+    audio: &[Vec<i16>],
+) -> Result<()> {
+    let spec = match &args.prompts.box_file {
+        Some(p) => BoxSpec::load(p)?,
+        None => BoxSpec::paper(),
+    };
+    let grammar = Grammar::from_box(&spec, &args.prompts.robot_name)?;
+    let model = sge_hal::speech::sphinx::SphinxModel::locate(Some(&request.base_model))?;
+    sge_hal::speech::adapt::check::check_recordings(
+        &grammar,
+        &model,
+        dir,
+        &request.prompts,
+        audio,
+    )?;
+    Ok(())
+}
+
+#[cfg(not(feature = "sphinx"))]
+fn check_recordings(
+    _args: &EnrollArgs,
+    _request: &sge_hal::speech::adapt::EnrollRequest,
+    _dir: &Path,
+    _audio: &[Vec<i16>],
+) -> Result<()> {
+    eprintln!(
+        "warning: this sge was built without CMU Sphinx, so the recordings are not checked \
+         against their prompts (a recording of another sentence would be enrolled as that prompt)"
+    );
+    Ok(())
+}
+
 /// Runs `sge speech …`.
 ///
 /// # Errors
@@ -155,6 +312,13 @@ pub struct EvalArgs {
 pub fn command(args: &SpeechDiagArgs) -> Result<()> {
     match &args.command {
         SpeechCommand::Eval(e) => eval(e),
+        SpeechCommand::Enroll(e) => enroll(e),
+        SpeechCommand::Prompts(p) => {
+            for prompt in enrolment_prompts(p)? {
+                println!("{}\t{}", prompt.id, prompt.text);
+            }
+            Ok(())
+        }
         SpeechCommand::Recognize { file, options } => {
             let samples = audio::read_wav(file)?;
             recognize(&file.display().to_string(), &samples, options)
@@ -350,6 +514,7 @@ fn eval(args: &EvalArgs) -> Result<()> {
         noise: args.noise.parse().map_err(anyhow::Error::msg)?,
         stride: args.stride.max(1),
         noise_trials: !args.no_noise_trials,
+        exclude: enrolled_sentences(args.model.as_deref())?,
     };
     let started = std::time::Instant::now();
     let report = evaluate(&grammar, &model, &options, &config, &mut |done, total| {
@@ -379,6 +544,25 @@ fn eval(args: &EvalArgs) -> Result<()> {
     Ok(())
 }
 
+/// The enrolment sentences of an adapted model folder (left out of an
+/// evaluation), or none.
+#[cfg_attr(not(feature = "sphinx"), allow(dead_code))]
+fn enrolled_sentences(model: Option<&Path>) -> Result<std::collections::BTreeSet<String>> {
+    let Some(dir) = model else {
+        return Ok(Default::default());
+    };
+    let manifest = sge_hal::speech::adapt::Manifest::read(dir).map_err(anyhow::Error::msg)?;
+    Ok(manifest.map_or_else(Default::default, |m| {
+        eprintln!(
+            "  {} is adapted ({}): its {} enrolment sentences are left out",
+            dir.display(),
+            m.source,
+            m.prompts.len()
+        );
+        m.prompts.into_iter().map(|p| p.text).collect()
+    }))
+}
+
 #[cfg(feature = "sphinx")]
 fn print_sweep(grammar: &Grammar, report: &sge_hal::speech::sphinx::eval::EvalReport) {
     use sge_hal::speech::sphinx::eval::rejudge;
@@ -399,9 +583,9 @@ fn print_sweep(grammar: &Grammar, report: &sge_hal::speech::sphinx::eval::EvalRe
             format!("{x}")
         }
     };
-    for margin in [7.0, 9.0, 12.0, 1e9] {
+    for margin in [5.0, 6.0, 7.0, 9.0, 12.0, 1e9] {
         for hidden in [0.2, 0.3, 1.0] {
-            for word_margin in [20.0, 25.0, 30.0, 35.0, 40.0, 50.0, 1e9] {
+            for word_margin in [15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 50.0, 1e9] {
                 let r = Rejection {
                     margin,
                     hidden_speech: hidden,

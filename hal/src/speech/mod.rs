@@ -27,9 +27,12 @@
 //! - [`synth`]: text spoken by espeak-ng (the mock teacher's voice).
 //! - [`vad`]: the voice-activity detector and endpointer in front of the
 //!   recognizer (silence and steady noise never reach the grammar search).
+//! - [`adapt`]: MLLR speaker adaptation of the Sphinx model from enrolment
+//!   sentences (`sge speech enroll`; runs Debian's SphinxTrain tools).
 //! - `sphinx` (feature `sphinx`): the PocketSphinx recognizer.
 
 pub mod act;
+pub mod adapt;
 pub mod audio;
 pub mod grammar;
 pub mod recognizer;

@@ -85,7 +85,7 @@ use crate::puzzle_box::BoxSpec;
 mod generate;
 mod parse;
 mod types;
-mod words;
+pub(crate) mod words;
 
 pub use types::{
     ActionPhrase, Feedback, GrammarBuildError, LabelPhrases, ParseError, Sentence, Utterance,

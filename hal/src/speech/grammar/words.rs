@@ -5,7 +5,7 @@ use super::MAX_ERROR_TEXT_CHARS;
 
 /// Lowercase words of `text`: letters and digits; apostrophes inside a word
 /// are kept (JSGF form, `it's`); everything else separates words.
-pub(super) fn words(text: &str) -> Vec<String> {
+pub(crate) fn words(text: &str) -> Vec<String> {
     let mut out = Vec::new();
     let mut current = String::new();
     let mut flush = |current: &mut String| {

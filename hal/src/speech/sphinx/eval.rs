@@ -41,6 +41,10 @@ pub struct EvalConfig {
     pub stride: usize,
     /// Also run the silence and steady-noise trials (0 acts expected).
     pub noise_trials: bool,
+    /// Grammar sentences left out (the enrolment sentences of an adapted
+    /// model, [`crate::speech::adapt::Manifest`]: evaluation stays on
+    /// sentences the model was not adapted on).
+    pub exclude: std::collections::BTreeSet<String>,
 }
 
 impl Default for EvalConfig {
@@ -51,6 +55,7 @@ impl Default for EvalConfig {
             noise: Noise::White,
             stride: 1,
             noise_trials: true,
+            exclude: std::collections::BTreeSet::new(),
         }
     }
 }
@@ -298,6 +303,7 @@ pub fn evaluate(
         .sentences()
         .into_iter()
         .step_by(config.stride.max(1))
+        .filter(|s| !config.exclude.contains(&s.text))
         .collect();
     let misses = near_misses();
     let mut jobs: Vec<(TrialSet, String, Option<Utterance>, Voice)> = Vec::new();

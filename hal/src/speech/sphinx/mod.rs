@@ -104,8 +104,7 @@ pub use spoken::{recognize_spoken, SpokenError};
 
 use super::reject::Rejection;
 
-/// Where Debian's `pocketsphinx-en-us` puts the model.
-pub const DEBIAN_MODEL_DIR: &str = "/usr/share/pocketsphinx/model/en-us";
+pub use super::adapt::DEBIAN_MODEL_DIR;
 
 /// The acoustic model and pronunciation dictionary.
 #[derive(Debug, Clone, PartialEq, Eq)]

@@ -1,0 +1,171 @@
+//! MLLR speaker adaptation (`sge speech enroll`, issue 14): enrolment on a
+//! voice the stock model hears badly makes that voice's *other* sentences
+//! recognized, measured side by side with the stock model in one run; and
+//! a recording of the wrong sentence is refused by name.
+//!
+//! Needs `--features sphinx`, the model (apt-get install
+//! pocketsphinx-en-us), espeak-ng + sox, and the adaptation tools
+//! (apt-get install sphinxtrain pocketsphinx sphinxbase-utils). Without them
+//! each test prints why and skips; `SGE_REQUIRE_SPHINX=1` (CI) makes a
+//! missing prerequisite a failure.
+#![cfg(feature = "sphinx")]
+
+use std::path::PathBuf;
+
+use sge_hal::speech::adapt::{self, EnrollError, EnrollRequest, EnrollSource, Manifest};
+use sge_hal::speech::grammar::Grammar;
+use sge_hal::speech::sphinx::{recognize_spoken, SphinxModel, SphinxOptions, DEBIAN_MODEL_DIR};
+use sge_hal::speech::synth::{self, Voice};
+
+fn prerequisites(test: &str) -> Option<SphinxModel> {
+    let missing = match (
+        SphinxModel::locate(None),
+        synth::available(),
+        adapt::tools(),
+    ) {
+        (Ok(m), Ok(()), Ok(_)) => return Some(m),
+        (Err(e), _, _) => e.to_string(),
+        (_, Err(e), _) => e,
+        (_, _, Err(e)) => e.to_string(),
+    };
+    if std::env::var_os("SGE_REQUIRE_SPHINX").is_some_and(|v| v == "1") {
+        panic!("{test}: SGE_REQUIRE_SPHINX=1 but {missing}");
+    }
+    eprintln!("SKIPPED {test}: {missing}");
+    None
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sge-enroll-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn base_dir() -> PathBuf {
+    std::env::var_os("SGE_SPHINX_MODEL")
+        .map_or_else(|| PathBuf::from(DEBIAN_MODEL_DIR), PathBuf::from)
+}
+
+/// Right acts of `voice` on the grammar's even-numbered sentences (never
+/// enrolment sentences), every 4th: 41 sentences.
+fn right_acts(model: &SphinxModel, voice: &Voice) -> (usize, usize) {
+    let grammar = Grammar::paper();
+    let sentences: Vec<_> = grammar.sentences().into_iter().step_by(4).collect();
+    let jobs: Vec<(String, Voice)> = sentences
+        .iter()
+        .map(|s| (s.text.clone(), voice.clone()))
+        .collect();
+    let threads = std::thread::available_parallelism()
+        .map_or(2, |n| n.get())
+        .clamp(1, 4);
+    let hyps = recognize_spoken(&grammar, model, &SphinxOptions::default(), &jobs, threads)
+        .expect("speak and decode");
+    let right = sentences
+        .iter()
+        .zip(&hyps)
+        .filter(|(s, h)| !h.rejected && grammar.parse(&h.text).ok().as_ref() == Some(&s.utterance))
+        .count();
+    (right, sentences.len())
+}
+
+#[test]
+fn enrolment_makes_a_badly_heard_voice_recognized() {
+    let Some(stock) = prerequisites("enrolment_makes_a_badly_heard_voice_recognized") else {
+        return;
+    };
+    // en-029 at 130 wpm: a voice the stock model gets wrong most of the time
+    // (docs/speech.md: 24 % right acts), never used to tune anything.
+    let voice = Voice {
+        name: "en-029".into(),
+        speed: 130,
+    };
+    let out = temp_dir("adapted");
+    let grammar = Grammar::paper();
+    let request = EnrollRequest {
+        base_model: base_dir(),
+        out: out.clone(),
+        prompts: adapt::prompts(&grammar, 20),
+        source: EnrollSource::Synth(voice.clone()),
+    };
+    let report = adapt::enroll(&request).expect("enroll");
+    assert_eq!(report.manifest.aligned, 20);
+    assert!(report
+        .utterances
+        .iter()
+        .all(|u| u.loglik_per_frame.is_some()));
+    let manifest = Manifest::read(&out).unwrap().expect("a manifest");
+    assert_eq!(manifest, report.manifest);
+    assert!(manifest.prompts.iter().all(|p| p.sentence % 2 == 1));
+    // A second enrolment into the same folder is refused, the model kept.
+    let again = adapt::enroll(&request).unwrap_err();
+    assert!(matches!(again, EnrollError::OutExists(_)), "{again}");
+
+    let adapted = SphinxModel::locate(Some(&out)).expect("the folder is a model");
+    let (stock_right, n) = right_acts(&stock, &voice);
+    let (adapted_right, _) = right_acts(&adapted, &voice);
+    eprintln!("en-029 130 wpm, {n} held-out sentences: stock {stock_right} right, adapted {adapted_right}");
+    // Measured 10/41 → 41/41 (docs/speech.md); the floors leave room for
+    // other machines' espeak-ng builds.
+    assert!(adapted_right * 100 >= n * 80, "adapted {adapted_right}/{n}");
+    assert!(
+        adapted_right >= stock_right + n / 4,
+        "stock {stock_right}, adapted {adapted_right} of {n}"
+    );
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+#[test]
+fn a_recording_of_another_sentence_is_refused_by_name() {
+    let Some(stock) = prerequisites("a_recording_of_another_sentence_is_refused_by_name") else {
+        return;
+    };
+    let grammar = Grammar::paper();
+    let prompts = adapt::prompts(&grammar, 4);
+    let voice = Voice {
+        name: "en-gb-x-rp".into(),
+        speed: 150,
+    };
+    let recordings = temp_dir("recordings");
+    std::fs::create_dir_all(&recordings).unwrap();
+    for (i, p) in prompts.iter().enumerate() {
+        // enroll02 says "No" instead of its prompt.
+        let text = if i == 2 { "No" } else { p.text.as_str() };
+        let samples = synth::say(text, &voice).unwrap();
+        sge_hal::speech::audio::write_wav(
+            &recordings.join(format!("{}.wav", p.id)),
+            &samples,
+            16_000,
+        )
+        .unwrap();
+    }
+    let audio = adapt::enrolment_audio(&prompts, &EnrollSource::Recordings(recordings.clone()))
+        .expect("the files themselves are fine");
+    let err = adapt::check::check_recordings(&grammar, &stock, &recordings, &prompts, &audio)
+        .unwrap_err();
+    let EnrollError::Recordings { problems, .. } = &err else {
+        panic!("{err}");
+    };
+    assert_eq!(problems.len(), 1, "{problems:#?}");
+    assert!(
+        problems[0].contains("enroll02") && problems[0].contains("heard"),
+        "{err}"
+    );
+    // The right recordings pass.
+    let right: Vec<_> = prompts
+        .iter()
+        .cloned()
+        .enumerate()
+        .filter(|(i, _)| *i != 2)
+        .map(|(_, p)| p)
+        .collect();
+    let right_audio: Vec<_> = audio
+        .iter()
+        .cloned()
+        .enumerate()
+        .filter(|(i, _)| *i != 2)
+        .map(|(_, a)| a)
+        .collect();
+    adapt::check::check_recordings(&grammar, &stock, &recordings, &right, &right_audio)
+        .expect("right sentences pass");
+    std::fs::remove_dir_all(&recordings).unwrap();
+}
