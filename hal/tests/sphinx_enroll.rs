@@ -16,6 +16,7 @@ use sge_hal::speech::adapt::{self, EnrollError, EnrollRequest, EnrollSource, Man
 use sge_hal::speech::grammar::Grammar;
 use sge_hal::speech::sphinx::{recognize_spoken, SphinxModel, SphinxOptions, DEBIAN_MODEL_DIR};
 use sge_hal::speech::synth::{self, Voice};
+use sge_hal::speech::Rejection;
 
 fn prerequisites(test: &str) -> Option<SphinxModel> {
     let missing = match (
@@ -58,8 +59,13 @@ fn right_acts(model: &SphinxModel, voice: &Voice) -> (usize, usize) {
     let threads = std::thread::available_parallelism()
         .map_or(2, |n| n.get())
         .clamp(1, 4);
-    let hyps = recognize_spoken(&grammar, model, &SphinxOptions::default(), &jobs, threads)
-        .expect("speak and decode");
+    // Each model with its own thresholds (an adapted model's are tighter).
+    let options = SphinxOptions {
+        rejection: Some(model.rejection().expect("a readable manifest")),
+        ..SphinxOptions::default()
+    };
+    let hyps =
+        recognize_spoken(&grammar, model, &options, &jobs, threads).expect("speak and decode");
     let right = sentences
         .iter()
         .zip(&hyps)
@@ -86,6 +92,11 @@ fn enrolment_makes_a_badly_heard_voice_recognized() {
         out: out.clone(),
         prompts: adapt::prompts(&grammar, 20),
         source: EnrollSource::Synth(voice.clone()),
+        // Thresholds stored with the model are the ones its recognizers use.
+        rejection: Rejection {
+            margin: 8.5,
+            ..Rejection::default()
+        },
     };
     let report = adapt::enroll(&request).expect("enroll");
     assert_eq!(report.manifest.aligned, 20);
@@ -101,6 +112,8 @@ fn enrolment_makes_a_badly_heard_voice_recognized() {
     assert!(matches!(again, EnrollError::OutExists(_)), "{again}");
 
     let adapted = SphinxModel::locate(Some(&out)).expect("the folder is a model");
+    assert_eq!(adapted.rejection(), Ok(request.rejection));
+    assert_eq!(stock.rejection(), Ok(Rejection::default()));
     let (stock_right, n) = right_acts(&stock, &voice);
     let (adapted_right, _) = right_acts(&adapted, &voice);
     eprintln!("en-029 130 wpm, {n} held-out sentences: stock {stock_right} right, adapted {adapted_right}");

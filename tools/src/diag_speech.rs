@@ -155,6 +155,18 @@ pub struct EvalArgs {
     /// Rejection of out-of-grammar speech.
     #[command(flatten)]
     pub reject: sge_hal::speech::RejectArgs,
+    /// Adapt the model to each speaker first (`sge speech enroll` on
+    /// synthesized sentences), then evaluate each speaker with its own
+    /// model on the sentences it was not enrolled on.
+    #[arg(long)]
+    pub enroll: bool,
+    /// Enrolment sentences per speaker, with --enroll.
+    #[arg(long, default_value_t = 20, requires = "enroll")]
+    pub enroll_sentences: usize,
+    /// Keep the adapted models in this folder (one sub-folder per speaker),
+    /// with --enroll; default: a temporary folder, removed afterwards.
+    #[arg(long, value_name = "DIR", requires = "enroll")]
+    pub enroll_dir: Option<PathBuf>,
 }
 
 /// Which grammar the enrolment sentences come from.
@@ -196,6 +208,10 @@ pub struct EnrollArgs {
     /// The sentences.
     #[command(flatten)]
     pub prompts: PromptArgs,
+    /// Rejection thresholds to store with the model (its recognizers use
+    /// them where they are given none); default: the defaults.
+    #[command(flatten)]
+    pub reject: sge_hal::speech::RejectArgs,
     /// Print the result as one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -220,6 +236,10 @@ fn enroll(args: &EnrollArgs) -> Result<()> {
         (None, Some(d)) => EnrollSource::Recordings(d.clone()),
         _ => anyhow::bail!("give either --voice or --recordings"),
     };
+    anyhow::ensure!(
+        !args.reject.no_reject,
+        "--no-reject is not stored with a model: give it to the recognizer (sge-speech, sge speech recognize)"
+    );
     let base_model = match &args.model {
         Some(d) => d.clone(),
         None => std::env::var_os("SGE_SPHINX_MODEL")
@@ -230,6 +250,7 @@ fn enroll(args: &EnrollArgs) -> Result<()> {
         out: args.out.clone(),
         prompts: enrolment_prompts(&args.prompts)?,
         source,
+        rejection: args.reject.rejection().unwrap_or_default(),
     };
     adapt::preflight(&request)?;
     let audio = adapt::enrolment_audio(&request.prompts, &request.source)?;
@@ -429,8 +450,9 @@ fn recognize(source: &str, samples: &[i16], options: &RecognizeOptions) -> Resul
     use sge_hal::speech::Recognizer;
     let (spec, grammar) = grammar_of(options)?;
     let model = SphinxModel::locate(options.model.as_deref())?;
+    let own = model.rejection().map_err(anyhow::Error::msg)?;
     let sphinx_options = SphinxOptions {
-        rejection: options.reject.rejection(),
+        rejection: options.reject.rejection_over(own),
         ..SphinxOptions::default()
     };
     let mut recognizer = SphinxRecognizer::new(&grammar, &model, &sphinx_options)?;
@@ -491,12 +513,18 @@ fn eval(args: &EvalArgs) -> Result<()> {
     synth::available().map_err(anyhow::Error::msg)?;
     let grammar = Grammar::from_box(&BoxSpec::paper(), &args.robot_name)?;
     let model = SphinxModel::locate(args.model.as_deref())?;
-    // The n-best list too, so that the sweep covers the competitor gap.
-    let options = SphinxOptions {
-        rejection: args.reject.rejection(),
-        nbest: true,
-        ..SphinxOptions::default()
+    // The n-best list too, so that the sweep covers the competitor gap; the
+    // thresholds not given are the model's own (an adapted model's).
+    let options_for = |model: &SphinxModel| -> Result<SphinxOptions> {
+        Ok(SphinxOptions {
+            rejection: args
+                .reject
+                .rejection_over(model.rejection().map_err(anyhow::Error::msg)?),
+            nbest: true,
+            ..SphinxOptions::default()
+        })
     };
+    let options = options_for(&model)?;
     let voices: Vec<Voice> = args
         .voices
         .iter()
@@ -517,14 +545,66 @@ fn eval(args: &EvalArgs) -> Result<()> {
         exclude: enrolled_sentences(args.model.as_deref())?,
     };
     let started = std::time::Instant::now();
-    let report = evaluate(&grammar, &model, &options, &config, &mut |done, total| {
+    let mut progress = |done: usize, total: usize| {
         if done.is_multiple_of(50) || done == total {
             eprintln!(
                 "  {done}/{total} trials ({:.0} s)",
                 started.elapsed().as_secs_f64()
             );
         }
-    })?;
+    };
+    let report = if args.enroll {
+        use sge_hal::speech::adapt::{self, EnrollRequest, EnrollSource};
+        let temp = std::env::temp_dir().join(format!("sge-eval-enroll-{}", std::process::id()));
+        let root = args.enroll_dir.clone().unwrap_or_else(|| temp.clone());
+        let base = args.model.clone().unwrap_or_else(|| {
+            model
+                .hmm
+                .parent()
+                .map_or_else(|| PathBuf::from(adapt::DEBIAN_MODEL_DIR), Path::to_path_buf)
+        });
+        let mut parts = Vec::new();
+        for voice in &config.voices {
+            let out = root.join(format!("{}-{}", voice.name, voice.speed));
+            let enrolled = adapt::enroll(&EnrollRequest {
+                base_model: base.clone(),
+                out: out.clone(),
+                prompts: adapt::prompts(&grammar, args.enroll_sentences),
+                source: EnrollSource::Synth(voice.clone()),
+                rejection: Default::default(),
+            })?;
+            eprintln!(
+                "  {} {}: enrolled {} sentences in {:.1} s",
+                voice.name, voice.speed, enrolled.manifest.sentences, enrolled.seconds
+            );
+            let one = EvalConfig {
+                voices: vec![voice.clone()],
+                exclude: enrolled
+                    .manifest
+                    .prompts
+                    .iter()
+                    .map(|p| p.text.clone())
+                    .collect(),
+                ..config.clone()
+            };
+            let adapted = SphinxModel::locate(Some(&out))?;
+            let adapted_options = options_for(&adapted)?;
+            eprintln!("  rejection: {:?}", adapted_options.rejection);
+            parts.push(evaluate(
+                &grammar,
+                &adapted,
+                &adapted_options,
+                &one,
+                &mut progress,
+            )?);
+        }
+        if args.enroll_dir.is_none() {
+            let _ = std::fs::remove_dir_all(&temp);
+        }
+        sge_hal::speech::sphinx::eval::EvalReport::combine(&config, parts)
+    } else {
+        evaluate(&grammar, &model, &options, &config, &mut progress)?
+    };
     for t in report
         .trials
         .iter()

@@ -37,7 +37,7 @@ pub const DEFAULT_REJECT_COMPETITOR_GAP: f64 = 0.0;
 
 /// The rejection thresholds (see [`Evidence`](super::Evidence) and the
 /// `sphinx` module's docs).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Rejection {
     /// Reject when the phone loop's score beats the grammar's by more than
     /// this per frame (PocketSphinx's scaled log units).
@@ -83,70 +83,64 @@ pub fn parse_fraction(s: &str) -> Result<f64, String> {
     }
 }
 
-/// The Sphinx rejection options (`sge-speech`, `sge speech recognize|say`).
-#[derive(Debug, Clone, PartialEq)]
+/// The Sphinx rejection options (`sge-speech`, `sge speech recognize|say|eval`).
+/// Each threshold not given is the model's: the ones an adapted model's
+/// manifest holds ([`crate::speech::adapt::Manifest::rejection`]: what
+/// `sge speech enroll --reject-…` stored with it), else the defaults
+/// ([`Rejection::default`]).
+#[derive(Debug, Clone, PartialEq, Default)]
 #[cfg_attr(feature = "clap", derive(clap::Args))]
 pub struct RejectArgs {
     /// Sphinx rejection threshold: per-frame score advantage of the free
     /// phone search over the grammar above which speech is "did not parse".
     /// Lower rejects more out-of-grammar speech and more real sentences
-    /// (docs/speech.md has the measured trade-off).
-    #[cfg_attr(feature = "clap", arg(long, default_value_t = DEFAULT_REJECT_MARGIN))]
-    pub reject_margin: f64,
+    /// (default 9, or the model's own; docs/speech.md has the measured
+    /// trade-off).
+    #[cfg_attr(feature = "clap", arg(long))]
+    pub reject_margin: Option<f64>,
     /// Sphinx rejection threshold: the fraction of the phone search's speech
     /// that the grammar search explains as silence above which speech is
-    /// "did not parse" (0..=1; docs/speech.md).
-    #[cfg_attr(
-        feature = "clap",
-        arg(long, default_value_t = DEFAULT_REJECT_HIDDEN, value_parser = parse_fraction)
-    )]
-    pub reject_hidden: f64,
+    /// "did not parse" (0..=1; default 0.3, or the model's own; docs/speech.md).
+    #[cfg_attr(feature = "clap", arg(long, value_parser = parse_fraction))]
+    pub reject_hidden: Option<f64>,
     /// Sphinx rejection threshold: the per-frame acoustic advantage of the
     /// free phone search over the grammar on its worst word above which
     /// speech is "did not parse" (catches one wrong word: "press the lever"
-    /// forced onto "press the button"; docs/speech.md).
-    #[cfg_attr(feature = "clap", arg(long, default_value_t = DEFAULT_REJECT_WORD_MARGIN))]
-    pub reject_word_margin: f64,
+    /// forced onto "press the button"; default 35, or the model's own;
+    /// docs/speech.md).
+    #[cfg_attr(feature = "clap", arg(long))]
+    pub reject_word_margin: Option<f64>,
     /// Sphinx rejection threshold: the smallest lattice posterior a word of
-    /// the heard sentence may have (0..=1; 0: off; docs/speech.md).
-    #[cfg_attr(
-        feature = "clap",
-        arg(long, default_value_t = DEFAULT_REJECT_WORD_POSTERIOR, value_parser = parse_fraction)
-    )]
-    pub reject_word_posterior: f64,
+    /// the heard sentence may have (0..=1; default 0: off; docs/speech.md).
+    #[cfg_attr(feature = "clap", arg(long, value_parser = parse_fraction))]
+    pub reject_word_posterior: Option<f64>,
     /// Sphinx rejection threshold: reject when an n-best hypothesis meaning
     /// another act ("it's blue" for "it's closed") scores within this of
-    /// the best, per frame (0: off; docs/speech.md).
-    #[cfg_attr(feature = "clap", arg(long, default_value_t = DEFAULT_REJECT_COMPETITOR_GAP))]
-    pub reject_competitor_gap: f64,
+    /// the best, per frame (default 0: off; docs/speech.md).
+    #[cfg_attr(feature = "clap", arg(long))]
+    pub reject_competitor_gap: Option<f64>,
     /// Sphinx: no rejection (every sound is forced onto a sentence).
     #[cfg_attr(feature = "clap", arg(long))]
     pub no_reject: bool,
 }
 
-impl Default for RejectArgs {
-    /// The command line's defaults: rejection on, default thresholds.
-    fn default() -> Self {
-        RejectArgs {
-            reject_margin: DEFAULT_REJECT_MARGIN,
-            reject_hidden: DEFAULT_REJECT_HIDDEN,
-            reject_word_margin: DEFAULT_REJECT_WORD_MARGIN,
-            reject_word_posterior: DEFAULT_REJECT_WORD_POSTERIOR,
-            reject_competitor_gap: DEFAULT_REJECT_COMPETITOR_GAP,
-            no_reject: false,
-        }
-    }
-}
-
 impl RejectArgs {
-    /// The recognizer's rejection (`None` with `--no-reject`).
+    /// The recognizer's rejection over the default thresholds (`None`
+    /// with `--no-reject`).
     pub fn rejection(&self) -> Option<Rejection> {
+        self.rejection_over(Rejection::default())
+    }
+
+    /// The recognizer's rejection: the thresholds given, the others from
+    /// `model` (the model's own, [`crate::speech::adapt::Manifest::rejection`]);
+    /// `None` with `--no-reject`.
+    pub fn rejection_over(&self, model: Rejection) -> Option<Rejection> {
         (!self.no_reject).then_some(Rejection {
-            margin: self.reject_margin,
-            hidden_speech: self.reject_hidden,
-            word_margin: self.reject_word_margin,
-            word_posterior: self.reject_word_posterior,
-            competitor_gap: self.reject_competitor_gap,
+            margin: self.reject_margin.unwrap_or(model.margin),
+            hidden_speech: self.reject_hidden.unwrap_or(model.hidden_speech),
+            word_margin: self.reject_word_margin.unwrap_or(model.word_margin),
+            word_posterior: self.reject_word_posterior.unwrap_or(model.word_posterior),
+            competitor_gap: self.reject_competitor_gap.unwrap_or(model.competitor_gap),
         })
     }
 }
@@ -154,6 +148,36 @@ impl RejectArgs {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn thresholds_not_given_are_the_models() {
+        let given = RejectArgs {
+            reject_margin: Some(7.0),
+            ..RejectArgs::default()
+        };
+        let own = Rejection {
+            margin: 5.0,
+            hidden_speech: 0.2,
+            word_margin: 20.0,
+            word_posterior: 0.1,
+            competitor_gap: 0.0,
+        };
+        let r = given.rejection_over(own).unwrap();
+        assert_eq!(r.margin, 7.0);
+        assert_eq!(
+            (r.hidden_speech, r.word_margin, r.word_posterior),
+            (0.2, 20.0, 0.1)
+        );
+        assert_eq!(
+            given.rejection().unwrap().word_margin,
+            DEFAULT_REJECT_WORD_MARGIN
+        );
+        let off = RejectArgs {
+            no_reject: true,
+            ..given
+        };
+        assert_eq!(off.rejection_over(own), None);
+    }
 
     #[test]
     fn fractions_outside_0_1_are_refused() {

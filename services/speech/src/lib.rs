@@ -604,10 +604,13 @@ pub fn start_recognizer(args: &SpeechArgs) -> Result<mpsc::Receiver<RecognizerEv
         None => BoxSpec::paper(),
     };
     let grammar = Grammar::from_box(&spec, &args.robot_name)?;
+    // The thresholds not given are the model's own (an adapted model's).
+    let own = model.rejection().map_err(SpeechError::SphinxInit)?;
     let options = sphinx::SphinxOptions {
-        rejection: args.reject.rejection(),
+        rejection: args.reject.rejection_over(own),
         ..sphinx::SphinxOptions::default()
     };
+    tracing::info!(model = %model.dir().display(), rejection = ?options.rejection, "sphinx model");
     let mut stream = audio::AudioStream::open(&args.audio)?;
     let (tx, rx) = mpsc::channel();
     let (ready_tx, ready_rx) = mpsc::channel::<Result<(), String>>();

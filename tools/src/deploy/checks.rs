@@ -524,7 +524,23 @@ pub fn sphinx_model(dir: Option<&Path>) -> Check {
             "apt-get install pocketsphinx-en-us, or set --model in the graph's speech process \
              to a folder with en-us/ and cmudict-en-us.dict",
         ),
-        None => Check::pass(name, format!("CMU Sphinx model in {}", dir.display())),
+        None => match sge_hal::speech::adapt::Manifest::read(&dir) {
+            Ok(None) => Check::pass(name, format!("CMU Sphinx model in {}", dir.display())),
+            Ok(Some(m)) => Check::pass(
+                name,
+                format!(
+                    "CMU Sphinx model in {}, adapted to {} ({} sentences)",
+                    dir.display(),
+                    m.source,
+                    m.sentences
+                ),
+            ),
+            Err(why) => Check::fail(
+                name,
+                format!("the adapted model's manifest is unreadable: {why}"),
+                "enroll again with `sge speech enroll --out NEW_DIR`",
+            ),
+        },
     }
 }
 
@@ -534,7 +550,8 @@ pub fn sphinx_model(dir: Option<&Path>) -> Check {
 pub fn audio_socket(path: &Path) -> Check {
     use std::os::unix::fs::FileTypeExt;
     let name = "speech audio";
-    let fix = "give --audio unix:PATH a path in an existing folder that is not a file                (the speech service creates the socket; `sge console --audio-socket PATH`)";
+    let fix = "give --audio unix:PATH a path in an existing folder that is not a file \
+               (the speech service creates the socket; `sge console --audio-socket PATH`)";
     let folder = match path.parent() {
         Some(p) if p.as_os_str().is_empty() => Path::new("."),
         Some(p) => p,
@@ -661,111 +678,5 @@ pub fn motor_driver(host_port: &str, timeout: Duration) -> Check {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn limits_below_the_minimum_fail_with_a_fix() {
-        let c = shm(Path::new("/dev/shm"), u64::MAX);
-        assert_eq!(c.status, Status::Fail, "{c:?}");
-        assert!(c.fix.as_deref().unwrap().contains("shm-size"));
-        assert_eq!(shm(Path::new("/dev/shm"), 0).status, Status::Pass);
-        assert_eq!(open_files(u64::MAX, u64::MAX).status, Status::Fail);
-        assert_eq!(open_files(1, u64::MAX).status, Status::Warn);
-        assert_eq!(open_files(1, 1).status, Status::Pass);
-    }
-
-    #[test]
-    fn a_push_to_talk_socket_needs_its_folder_and_no_other_file_there() {
-        let dir = std::env::temp_dir().join(format!("sge-ptt-check-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let sock = dir.join("ptt.sock");
-        assert_eq!(audio_socket(&sock).status, Status::Pass);
-        let listener = std::os::unix::net::UnixListener::bind(&sock).unwrap();
-        assert_eq!(
-            audio_socket(&sock).status,
-            Status::Pass,
-            "a stale socket is fine"
-        );
-        drop(listener);
-        let file = dir.join("not-a-socket");
-        std::fs::write(&file, b"x").unwrap();
-        let c = audio_socket(&file);
-        assert_eq!(c.status, Status::Fail, "{c:?}");
-        assert!(c.detail.contains("not a socket"), "{c:?}");
-        let c = audio_socket(&dir.join("missing/ptt.sock"));
-        assert_eq!(c.status, Status::Fail, "{c:?}");
-        assert!(c.detail.contains("does not exist"), "{c:?}");
-        std::fs::remove_dir_all(&dir).unwrap();
-    }
-
-    #[test]
-    fn the_checkpoint_folder_must_be_writable_with_room() {
-        let dir = std::env::temp_dir().join(format!("sge-cp-check-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let ok = checkpoint_dir(&dir.join("a/b/cp.bin"), 1);
-        assert_eq!(ok.status, Status::Pass, "{ok:?}");
-        assert!(ok.detail.contains("created at the start"));
-        assert_eq!(
-            checkpoint_dir(&dir.join("cp.bin"), u64::MAX).status,
-            Status::Fail
-        );
-        std::fs::remove_dir_all(&dir).unwrap();
-        // /proc refuses new files, even to root.
-        let c = checkpoint_dir(Path::new("/proc/sge/cp.bin"), 1);
-        assert_eq!(c.status, Status::Fail, "{c:?}");
-    }
-
-    #[test]
-    fn a_held_vicon_port_and_missing_devices_fail_naming_them() {
-        let held = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
-        let addr = held.local_addr().unwrap().to_string();
-        let c = vicon_bindable(&addr);
-        assert_eq!(c.status, Status::Fail);
-        assert!(c.detail.contains(&addr));
-        let c = vicon_stream(&addr, Duration::from_millis(10), &[]);
-        assert_eq!(c.status, Status::Fail);
-        let free = {
-            let s = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
-            s.local_addr().unwrap().to_string()
-        };
-        let c = vicon_stream(&free, Duration::from_millis(100), &[]);
-        assert_eq!(c.status, Status::Fail);
-        assert!(c.detail.contains("no Vicon frames"), "{c:?}");
-        let c = camera(&CameraPlan {
-            device: "/nonexistent/video7".into(),
-            width: 640,
-            height: 480,
-            pixel_format: "yuyv".into(),
-            led_region: None,
-        });
-        assert_eq!(c.status, Status::Fail);
-        assert!(c.detail.contains("/nonexistent/video7"));
-        let c = sphinx_model(Some(Path::new("/nonexistent/model")));
-        assert_eq!(c.status, Status::Fail);
-        assert!(c.fix.unwrap().contains("pocketsphinx-en-us"));
-        let port = std::net::TcpListener::bind("127.0.0.1:0")
-            .unwrap()
-            .local_addr()
-            .unwrap()
-            .port();
-        let c = motor_driver(&format!("127.0.0.1:{port}"), Duration::from_millis(500));
-        assert_eq!(c.status, Status::Fail);
-        assert!(c.detail.contains(&port.to_string()), "{c:?}");
-    }
-
-    #[test]
-    fn a_held_prefix_fails() {
-        let prefix = format!("dchk{}_", std::process::id());
-        assert_eq!(prefix_free(&prefix).status, Status::Pass);
-        let lock = crate::run::lock::PrefixLock::acquire(&prefix).unwrap();
-        // flock is per open file: a second open in this process conflicts too.
-        let c = prefix_free(&prefix);
-        assert_eq!(c.status, Status::Fail, "{c:?}");
-        assert!(c.detail.contains(&std::process::id().to_string()));
-        let path = lock.path().to_path_buf();
-        drop(lock);
-        let _ = std::fs::remove_file(path);
-        assert_eq!(prefix_free("bad prefix!").status, Status::Fail);
-    }
-}
+#[path = "checks_tests.rs"]
+mod tests;

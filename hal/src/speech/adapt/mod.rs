@@ -39,6 +39,7 @@
 //!     out: "leo-voice".into(),
 //!     prompts: prompts(&grammar, 20),
 //!     source: EnrollSource::Synth(Voice { name: "en-029".into(), speed: 130 }),
+//!     rejection: Default::default(),
 //! };
 //! let report = enroll(&request)?;
 //! println!("{} sentences aligned, model in {}", report.manifest.aligned, request.out.display());
@@ -130,7 +131,7 @@ pub enum EnrollSource {
 }
 
 /// What to enroll.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct EnrollRequest {
     /// The model to adapt: a folder with `en-us/` and `cmudict-en-us.dict`.
     pub base_model: PathBuf,
@@ -140,6 +141,9 @@ pub struct EnrollRequest {
     pub prompts: Vec<Prompt>,
     /// Their audio.
     pub source: EnrollSource,
+    /// The rejection thresholds to store with the model
+    /// ([`Manifest::rejection`]).
+    pub rejection: crate::speech::Rejection,
 }
 
 /// What an enrolled model folder says about itself ([`MANIFEST`]).
@@ -158,6 +162,12 @@ pub struct Manifest {
     /// Mean log-likelihood per frame of the enrolment audio under the base
     /// model (from `bw`).
     pub base_loglik_per_frame: f64,
+    /// The rejection thresholds stored with this model, used for every
+    /// threshold a recognizer is not given (`sge speech enroll
+    /// --reject-…`, e.g. thresholds tuned on the teacher's own recordings;
+    /// the defaults otherwise; absent: the defaults).
+    #[serde(default)]
+    pub rejection: Option<crate::speech::Rejection>,
     /// The prompts, in order.
     pub prompts: Vec<Prompt>,
 }
@@ -177,6 +187,17 @@ impl Manifest {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
             Err(e) => Err(format!("{}: {e}", path.display())),
         }
+    }
+
+    /// The rejection thresholds of the model folder `dir`: its manifest's,
+    /// else (a folder without one, e.g. Debian's) the defaults.
+    ///
+    /// # Errors
+    /// A malformed manifest.
+    pub fn rejection_of(dir: &Path) -> Result<crate::speech::Rejection, String> {
+        Ok(Manifest::read(dir)?
+            .and_then(|m| m.rejection)
+            .unwrap_or_default())
     }
 
     /// The indices in [`Grammar::sentences`] of the enrolled sentences.

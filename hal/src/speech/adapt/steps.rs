@@ -404,6 +404,7 @@ pub(super) fn run(
         aligned: request.prompts.len(),
         audio_s,
         base_loglik_per_frame,
+        rejection: Some(request.rejection),
         prompts: request.prompts.clone(),
     };
     let manifest_text = toml::to_string(&manifest).map_err(|e| EnrollError::Io {

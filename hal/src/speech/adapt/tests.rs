@@ -126,6 +126,7 @@ fn an_existing_model_folder_is_never_overwritten() {
         out: dir.clone(),
         prompts: prompts(&Grammar::paper(), 2),
         source: EnrollSource::Recordings(dir.clone()),
+        rejection: Default::default(),
     };
     match enroll(&request) {
         // On a machine with the tools and model: refused for the folder.
@@ -149,6 +150,7 @@ fn a_manifest_round_trips_and_its_absence_is_not_an_error() {
         aligned: 2,
         audio_s: 3.5,
         base_loglik_per_frame: -180.5,
+        rejection: Some(crate::speech::Rejection::default()),
         prompts: prompts(&Grammar::paper(), 2),
     };
     std::fs::write(dir.join(MANIFEST), toml::to_string(&m).unwrap()).unwrap();

@@ -169,6 +169,18 @@ pub struct EvalReport {
 }
 
 impl EvalReport {
+    /// Several reports as one (their trials together, the tables
+    /// recomputed): e.g. one per speaker, each with the model adapted to it.
+    pub fn combine(config: &EvalConfig, parts: Vec<EvalReport>) -> EvalReport {
+        let (mut trials, mut audio_s, mut decode_s) = (Vec::new(), 0.0, 0.0);
+        for p in parts {
+            trials.extend(p.trials);
+            audio_s += p.audio_seconds;
+            decode_s += p.decode_seconds;
+        }
+        report(config, trials, audio_s, decode_s)
+    }
+
     /// Real-time factor: decode time / audio time (one core).
     pub fn rtf(&self) -> f64 {
         self.decode_seconds / self.audio_seconds.max(1e-9)

@@ -155,6 +155,22 @@ impl SphinxModel {
         }
         Ok(SphinxModel { hmm, dict })
     }
+
+    /// The model folder (the acoustic model's parent).
+    pub fn dir(&self) -> &Path {
+        self.hmm.parent().unwrap_or(Path::new("."))
+    }
+
+    /// The model's own rejection thresholds: an adapted model's (its
+    /// manifest, [`crate::speech::adapt::Manifest::rejection`]), else the
+    /// defaults. A recognizer's `--reject-*` options override them
+    /// ([`crate::speech::RejectArgs::rejection_over`]).
+    ///
+    /// # Errors
+    /// A malformed manifest, naming it.
+    pub fn rejection(&self) -> Result<Rejection, String> {
+        crate::speech::adapt::Manifest::rejection_of(self.dir())
+    }
 }
 
 /// Decoder options.
