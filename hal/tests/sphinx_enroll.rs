@@ -182,3 +182,33 @@ fn a_recording_of_another_sentence_is_refused_by_name() {
         .expect("right sentences pass");
     std::fs::remove_dir_all(&recordings).unwrap();
 }
+
+#[test]
+fn enrolment_noise_is_mixed_at_the_asked_snr() {
+    if prerequisites("enrolment_noise_is_mixed_at_the_asked_snr").is_none() {
+        return;
+    }
+    use sge_hal::speech::sphinx::eval::with_noise;
+    use sge_hal::speech::synth::Noise;
+    let tone: Vec<i16> = (0..32_000)
+        .map(|i| (8000.0 * (i as f64 * 0.07).sin()) as i16)
+        .collect();
+    let power = |s: &[f64]| s.iter().map(|x| x * x).sum::<f64>() / s.len() as f64;
+    for (kind, snr) in [(Noise::White, 15.0), (Noise::Pink, 5.0)] {
+        let mixed = with_noise(std::slice::from_ref(&tone), kind, snr).unwrap();
+        let noise: Vec<f64> = mixed[0]
+            .iter()
+            .zip(&tone)
+            .map(|(&m, &t)| f64::from(m) - f64::from(t))
+            .collect();
+        let speech: Vec<f64> = tone.iter().map(|&t| f64::from(t)).collect();
+        let got = 10.0 * (power(&speech) / power(&noise)).log10();
+        assert!(
+            (got - snr).abs() < 0.5,
+            "{kind:?}: {got:.2} dB, asked {snr}"
+        );
+    }
+    // Two utterances get different stretches of the noise.
+    let two = with_noise(&[tone.clone(), tone.clone()], Noise::White, 15.0).unwrap();
+    assert_ne!(two[0], two[1]);
+}

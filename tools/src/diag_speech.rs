@@ -163,6 +163,10 @@ pub struct EvalArgs {
     /// Enrolment sentences per speaker, with --enroll.
     #[arg(long, default_value_t = 20, requires = "enroll")]
     pub enroll_sentences: usize,
+    /// With --enroll: mix the --noise into the enrolment sentences at this
+    /// SNR (dB): enrolment in the noise of use. Default: clean enrolment.
+    #[arg(long, value_name = "DB", requires = "enroll")]
+    pub enroll_snr: Option<f64>,
     /// Keep the adapted models in this folder (one sub-folder per speaker),
     /// with --enroll; default: a temporary folder, removed afterwards.
     #[arg(long, value_name = "DIR", requires = "enroll")]
@@ -233,7 +237,8 @@ fn enroll(args: &EnrollArgs) -> Result<()> {
             name: v.clone(),
             speed: args.speed,
         }),
-        (None, Some(d)) => EnrollSource::Recordings(d.clone()),
+        // Absolute in the manifest: it says where the recordings were.
+        (None, Some(d)) => EnrollSource::Recordings(d.canonicalize().unwrap_or_else(|_| d.clone())),
         _ => anyhow::bail!("give either --voice or --recordings"),
     };
     anyhow::ensure!(
@@ -525,6 +530,13 @@ fn eval(args: &EvalArgs) -> Result<()> {
         })
     };
     let options = options_for(&model)?;
+    if !args.enroll {
+        eprintln!(
+            "  {}: rejection {:?}",
+            model.dir().display(),
+            options.rejection
+        );
+    }
     let voices: Vec<Voice> = args
         .voices
         .iter()
@@ -566,13 +578,25 @@ fn eval(args: &EvalArgs) -> Result<()> {
         let mut parts = Vec::new();
         for voice in &config.voices {
             let out = root.join(format!("{}-{}", voice.name, voice.speed));
-            let enrolled = adapt::enroll(&EnrollRequest {
+            let mut request = EnrollRequest {
                 base_model: base.clone(),
                 out: out.clone(),
                 prompts: adapt::prompts(&grammar, args.enroll_sentences),
                 source: EnrollSource::Synth(voice.clone()),
                 rejection: Default::default(),
-            })?;
+            };
+            adapt::preflight(&request)?;
+            let mut audio = adapt::enrolment_audio(&request.prompts, &request.source)?;
+            if let Some(snr) = args.enroll_snr {
+                audio = sge_hal::speech::sphinx::eval::with_noise(&audio, config.noise, snr)?;
+                request.source = EnrollSource::Prepared(format!(
+                    "synth:{}@{} + {} noise at {snr} dB SNR",
+                    voice.name,
+                    voice.speed,
+                    config.noise.name()
+                ));
+            }
+            let enrolled = adapt::enroll_audio(&request, &audio)?;
             eprintln!(
                 "  {} {}: enrolled {} sentences in {:.1} s",
                 voice.name, voice.speed, enrolled.manifest.sentences, enrolled.seconds

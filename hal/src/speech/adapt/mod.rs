@@ -128,6 +128,10 @@ pub enum EnrollSource {
     /// `DIR/<id>.wav` for every prompt, recorded by the teacher (any
     /// format sox reads; 16 kHz or more).
     Recordings(PathBuf),
+    /// Audio the caller prepared and passes to [`enroll_audio`] (e.g.
+    /// synthesized and mixed with noise), with what it is, for the
+    /// manifest.
+    Prepared(String),
 }
 
 /// What to enroll.
@@ -330,6 +334,10 @@ pub fn enrolment_audio(
                 .map(|p| synth::say(&p.text, voice).map_err(EnrollError::from))
                 .collect()
         }
+        EnrollSource::Prepared(what) => Err(EnrollError::Recordings {
+            dir: PathBuf::from("."),
+            problems: vec![format!("{what}: prepared audio is passed to enroll_audio")],
+        }),
         EnrollSource::Recordings(dir) => {
             let mut problems = Vec::new();
             let mut out = Vec::new();
@@ -459,5 +467,6 @@ pub fn source_name(source: &EnrollSource) -> String {
     match source {
         EnrollSource::Synth(v) => format!("synth:{}@{}", v.name, v.speed),
         EnrollSource::Recordings(d) => format!("recordings:{}", d.display()),
+        EnrollSource::Prepared(what) => what.clone(),
     }
 }

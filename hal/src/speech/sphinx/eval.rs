@@ -271,6 +271,41 @@ fn speech_power(s: &[i16]) -> f64 {
     loud.iter().sum::<f64>() / loud.len().max(1) as f64
 }
 
+/// `speeches` each with `kind` noise mixed over it at `snr_db` (speech
+/// power over its loud frames, as in [`evaluate`]), for enrolment in the
+/// noise of use (`sge speech eval --enroll --enroll-snr`). The noise is
+/// from the second half of a 60 s sox recording, which the evaluation's
+/// own 30 s tape never plays.
+///
+/// # Errors
+/// sox missing or failing.
+pub fn with_noise(
+    speeches: &[Vec<i16>],
+    kind: Noise,
+    snr_db: f64,
+) -> Result<Vec<Vec<i16>>, SpokenError> {
+    let mut long = synth::noise(kind, 60.0, 1.0)?;
+    let half = long.split_off(long.len() / 2);
+    let mut tape = NoiseTape {
+        samples: half,
+        at: 0,
+        gain: 1.0,
+    };
+    Ok(speeches
+        .iter()
+        .map(|speech| {
+            tape.gain = 1.0;
+            let p = tape.power();
+            tape.gain = (speech_power(speech) / p.max(1e-9) / 10f64.powf(snr_db / 10.0)).sqrt();
+            speech
+                .iter()
+                .zip(tape.take(speech.len()))
+                .map(|(&x, n)| (f64::from(x) + n).clamp(-32768.0, 32767.0) as i16)
+                .collect()
+        })
+        .collect())
+}
+
 /// A loop over a noise recording.
 struct NoiseTape {
     samples: Vec<i16>,
