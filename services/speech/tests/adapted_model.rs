@@ -117,8 +117,7 @@ fn a_models_own_thresholds_apply_unless_the_command_line_gives_one() {
         "--audio",
         wav.to_str().unwrap(),
     ]))
-    .err()
-    .expect("refused");
+    .expect_err("refused");
     assert!(err.to_string().contains("enroll.toml"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
