@@ -17,15 +17,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 N=${1:-10}
 S=${2:-30}
-if [ -z "${SGE:-}" ]; then
-  cargo build --release -q -p sge-tools --bin sge
-  SGE=target/release/sge
-fi
-# The graph's binaries beside $SGE, if built, else `sge run` builds them.
-NOBUILD=()
-if [ -x "$(dirname "$SGE")/sge-core" ] && [ -x "$(dirname "$SGE")/sge-world" ]; then
-  NOBUILD=(--no-build --bin-dir "$(dirname "$SGE")")
-fi
+# $SGE (built when unset) and $NOBUILD (the graph's binaries beside it).
+. tools/lib/sge-bin.sh
 if [ -n "${KEEP:-}" ]; then
   D=$KEEP
   mkdir -p "$D"
