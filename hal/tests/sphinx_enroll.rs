@@ -10,41 +10,20 @@
 //! missing prerequisite a failure.
 #![cfg(feature = "sphinx")]
 
+mod common;
+
 use std::path::PathBuf;
 
 use sge_hal::speech::adapt::{self, EnrollError, EnrollRequest, EnrollSource, Manifest};
 use sge_hal::speech::grammar::Grammar;
-use sge_hal::speech::sphinx::{recognize_spoken, SphinxModel, SphinxOptions, DEBIAN_MODEL_DIR};
+use sge_hal::speech::sphinx::{recognize_spoken, SphinxModel, SphinxOptions};
 use sge_hal::speech::synth::{self, Voice};
 use sge_hal::speech::Rejection;
-
-fn prerequisites(test: &str) -> Option<SphinxModel> {
-    let missing = match (
-        SphinxModel::locate(None),
-        synth::available(),
-        adapt::tools(),
-    ) {
-        (Ok(m), Ok(()), Ok(_)) => return Some(m),
-        (Err(e), _, _) => e.to_string(),
-        (_, Err(e), _) => e,
-        (_, _, Err(e)) => e.to_string(),
-    };
-    if std::env::var_os("SGE_REQUIRE_SPHINX").is_some_and(|v| v == "1") {
-        panic!("{test}: SGE_REQUIRE_SPHINX=1 but {missing}");
-    }
-    eprintln!("SKIPPED {test}: {missing}");
-    None
-}
 
 fn temp_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("sge-enroll-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     d
-}
-
-fn base_dir() -> PathBuf {
-    std::env::var_os("SGE_SPHINX_MODEL")
-        .map_or_else(|| PathBuf::from(DEBIAN_MODEL_DIR), PathBuf::from)
 }
 
 /// Right acts of `voice` on the grammar's even-numbered sentences (never
@@ -76,7 +55,8 @@ fn right_acts(model: &SphinxModel, voice: &Voice) -> (usize, usize) {
 
 #[test]
 fn enrolment_makes_a_badly_heard_voice_recognized() {
-    let Some(stock) = prerequisites("enrolment_makes_a_badly_heard_voice_recognized") else {
+    let Some(stock) = common::prerequisites("enrolment_makes_a_badly_heard_voice_recognized", true)
+    else {
         return;
     };
     // en-029 at 130 wpm: a voice the stock model gets wrong most of the time
@@ -88,10 +68,13 @@ fn enrolment_makes_a_badly_heard_voice_recognized() {
     let out = temp_dir("adapted");
     let grammar = Grammar::paper();
     let request = EnrollRequest {
-        base_model: base_dir(),
+        base_model: sge_hal::speech::model::model_dir(None),
         out: out.clone(),
         prompts: adapt::prompts(&grammar, 20),
-        source: EnrollSource::Synth(voice.clone()),
+        source: EnrollSource::Synth {
+            voice: voice.clone(),
+            noise: None,
+        },
         // Thresholds stored with the model are the ones its recognizers use.
         rejection: Rejection {
             margin: 8.5,
@@ -129,7 +112,9 @@ fn enrolment_makes_a_badly_heard_voice_recognized() {
 
 #[test]
 fn a_recording_of_another_sentence_is_refused_by_name() {
-    let Some(stock) = prerequisites("a_recording_of_another_sentence_is_refused_by_name") else {
+    let Some(stock) =
+        common::prerequisites("a_recording_of_another_sentence_is_refused_by_name", true)
+    else {
         return;
     };
     let grammar = Grammar::paper();
@@ -185,17 +170,20 @@ fn a_recording_of_another_sentence_is_refused_by_name() {
 
 #[test]
 fn enrolment_noise_is_mixed_at_the_asked_snr() {
-    if prerequisites("enrolment_noise_is_mixed_at_the_asked_snr").is_none() {
+    if common::prerequisites("enrolment_noise_is_mixed_at_the_asked_snr", true).is_none() {
         return;
     }
-    use sge_hal::speech::sphinx::eval::with_noise;
-    use sge_hal::speech::synth::Noise;
+    use sge_hal::speech::synth::{with_noise, Mix, Noise};
     let tone: Vec<i16> = (0..32_000)
         .map(|i| (8000.0 * (i as f64 * 0.07).sin()) as i16)
         .collect();
     let power = |s: &[f64]| s.iter().map(|x| x * x).sum::<f64>() / s.len() as f64;
     for (kind, snr) in [(Noise::White, 15.0), (Noise::Pink, 5.0)] {
-        let mixed = with_noise(std::slice::from_ref(&tone), kind, snr).unwrap();
+        let mix = Mix {
+            noise: kind,
+            snr_db: snr,
+        };
+        let mixed = with_noise(std::slice::from_ref(&tone), mix).unwrap();
         let noise: Vec<f64> = mixed[0]
             .iter()
             .zip(&tone)
@@ -209,6 +197,10 @@ fn enrolment_noise_is_mixed_at_the_asked_snr() {
         );
     }
     // Two utterances get different stretches of the noise.
-    let two = with_noise(&[tone.clone(), tone.clone()], Noise::White, 15.0).unwrap();
+    let white = Mix {
+        noise: Noise::White,
+        snr_db: 15.0,
+    };
+    let two = with_noise(&[tone.clone(), tone.clone()], white).unwrap();
     assert_ne!(two[0], two[1]);
 }

@@ -13,6 +13,8 @@
 //! `SGE_REQUIRE_SPHINX=1` (CI) a missing prerequisite fails instead.
 #![cfg(feature = "sphinx")]
 
+mod common;
+
 use sge_hal::speech::grammar::{Grammar, Utterance as Parsed};
 use sge_hal::speech::sphinx::{recognize_spoken, SphinxModel, SphinxOptions, SphinxRecognizer};
 use sge_hal::speech::synth::{self, Voice};
@@ -86,20 +88,6 @@ fn append_report(text: &str) {
     }
 }
 
-/// The model, or `None` (after printing why) when a prerequisite is missing.
-fn prerequisites(test: &str) -> Option<SphinxModel> {
-    let missing = match (SphinxModel::locate(None), synth::available()) {
-        (Ok(m), Ok(())) => return Some(m),
-        (Err(e), _) => e.to_string(),
-        (_, Err(e)) => e,
-    };
-    if std::env::var_os("SGE_REQUIRE_SPHINX").is_some_and(|v| v == "1") {
-        panic!("{test}: SGE_REQUIRE_SPHINX=1 but {missing}");
-    }
-    eprintln!("SKIPPED {test}: {missing}");
-    None
-}
-
 fn threads() -> usize {
     std::thread::available_parallelism()
         .map_or(2, |n| n.get())
@@ -133,7 +121,9 @@ fn voices() -> Vec<Voice> {
 // R9: spoken sentences become the right scaffolding acts.
 #[test]
 fn every_sentence_spoken_is_recognized_to_its_act() {
-    let Some(model) = prerequisites("every_sentence_spoken_is_recognized_to_its_act") else {
+    let Some(model) =
+        common::prerequisites("every_sentence_spoken_is_recognized_to_its_act", false)
+    else {
         return;
     };
     let grammar = Grammar::paper();
@@ -205,7 +195,7 @@ fn every_sentence_spoken_is_recognized_to_its_act() {
 // R9.1: speech outside the grammar is "did not parse", never a wrong act.
 #[test]
 fn out_of_grammar_speech_is_rejected() {
-    let Some(model) = prerequisites("out_of_grammar_speech_is_rejected") else {
+    let Some(model) = common::prerequisites("out_of_grammar_speech_is_rejected", false) else {
         return;
     };
     let grammar = Grammar::paper();
@@ -255,7 +245,7 @@ fn out_of_grammar_speech_is_rejected() {
 // every test here, replays exactly.
 #[test]
 fn synthesis_is_repeatable() {
-    if prerequisites("synthesis_is_repeatable").is_none() {
+    if common::prerequisites("synthesis_is_repeatable", false).is_none() {
         return;
     }
     let v = Voice::default();
@@ -275,7 +265,7 @@ fn synthesis_is_repeatable() {
 // utterances.
 #[test]
 fn a_stream_is_cut_into_utterances() {
-    let Some(model) = prerequisites("a_stream_is_cut_into_utterances") else {
+    let Some(model) = common::prerequisites("a_stream_is_cut_into_utterances", false) else {
         return;
     };
     let grammar = Grammar::paper();
@@ -330,8 +320,10 @@ fn stream_acts(
 // Now the detector cuts the stream and every utterance is decoded whole.
 #[test]
 fn speech_after_long_leading_silence_or_noise_is_recognized() {
-    let Some(model) = prerequisites("speech_after_long_leading_silence_or_noise_is_recognized")
-    else {
+    let Some(model) = common::prerequisites(
+        "speech_after_long_leading_silence_or_noise_is_recognized",
+        false,
+    ) else {
         return;
     };
     let grammar = Grammar::paper();
@@ -373,7 +365,8 @@ fn speech_after_long_leading_silence_or_noise_is_recognized() {
 // on at all, and a whole recording is "no speech".
 #[test]
 fn silence_and_steady_noise_are_never_acts() {
-    let Some(model) = prerequisites("silence_and_steady_noise_are_never_acts") else {
+    let Some(model) = common::prerequisites("silence_and_steady_noise_are_never_acts", false)
+    else {
         return;
     };
     let grammar = Grammar::paper();
@@ -403,8 +396,10 @@ fn silence_and_steady_noise_are_never_acts() {
 // the same evidence as recognizing that utterance alone.
 #[test]
 fn hidden_speech_is_measured_for_every_utterance_of_a_stream() {
-    let Some(model) = prerequisites("hidden_speech_is_measured_for_every_utterance_of_a_stream")
-    else {
+    let Some(model) = common::prerequisites(
+        "hidden_speech_is_measured_for_every_utterance_of_a_stream",
+        false,
+    ) else {
         return;
     };
     let grammar = Grammar::paper();

@@ -47,6 +47,7 @@ use anyhow::{Context, Result};
 use sge_hal::puzzle_box::BoxSpec;
 use sge_hal::speech::audio;
 use sge_hal::speech::grammar::Grammar;
+use sge_hal::speech::model::model_dir;
 use sge_hal::speech::synth::{self, Voice};
 
 /// `sge speech …`.
@@ -221,22 +222,23 @@ pub struct EnrollArgs {
     pub json: bool,
 }
 
-fn enrolment_prompts(args: &PromptArgs) -> Result<Vec<sge_hal::speech::adapt::Prompt>> {
-    let spec = match &args.box_file {
-        Some(p) => BoxSpec::load(p)?,
-        None => BoxSpec::paper(),
-    };
-    let grammar = Grammar::from_box(&spec, &args.robot_name)?;
-    Ok(sge_hal::speech::adapt::prompts(&grammar, args.sentences))
+impl PromptArgs {
+    /// The grammar the prompts come from.
+    fn grammar(&self) -> Result<Grammar> {
+        Ok(box_grammar(self.box_file.as_deref(), &self.robot_name)?.1)
+    }
 }
 
 fn enroll(args: &EnrollArgs) -> Result<()> {
     use sge_hal::speech::adapt::{self, EnrollRequest, EnrollSource};
     let source = match (&args.voice, &args.recordings) {
-        (Some(v), None) => EnrollSource::Synth(Voice {
-            name: v.clone(),
-            speed: args.speed,
-        }),
+        (Some(v), None) => EnrollSource::Synth {
+            voice: Voice {
+                name: v.clone(),
+                speed: args.speed,
+            },
+            noise: None,
+        },
         // Absolute in the manifest: it says where the recordings were.
         (None, Some(d)) => EnrollSource::Recordings(d.canonicalize().unwrap_or_else(|_| d.clone())),
         _ => anyhow::bail!("give either --voice or --recordings"),
@@ -245,24 +247,20 @@ fn enroll(args: &EnrollArgs) -> Result<()> {
         !args.reject.no_reject,
         "--no-reject is not stored with a model: give it to the recognizer (sge-speech, sge speech recognize)"
     );
-    let base_model = match &args.model {
-        Some(d) => d.clone(),
-        None => std::env::var_os("SGE_SPHINX_MODEL")
-            .map_or_else(|| PathBuf::from(adapt::DEBIAN_MODEL_DIR), PathBuf::from),
-    };
+    let grammar = args.prompts.grammar()?;
     let request = EnrollRequest {
-        base_model,
+        base_model: model_dir(args.model.as_deref()),
         out: args.out.clone(),
-        prompts: enrolment_prompts(&args.prompts)?,
+        prompts: adapt::prompts(&grammar, args.prompts.sentences),
         source,
         rejection: args.reject.rejection().unwrap_or_default(),
     };
-    adapt::preflight(&request)?;
+    let ready = adapt::preflight(&request)?;
     let audio = adapt::enrolment_audio(&request.prompts, &request.source)?;
     if let EnrollSource::Recordings(dir) = &request.source {
-        check_recordings(args, &request, dir, &audio)?;
+        check_recordings(&grammar, &request, dir, &audio)?;
     }
-    let report = adapt::enroll_audio(&request, &audio)?;
+    let report = adapt::enroll_audio(&request, ready, &audio)?;
     let m = &report.manifest;
     if args.json {
         println!(
@@ -296,30 +294,19 @@ fn enroll(args: &EnrollArgs) -> Result<()> {
 /// are taken as they are, with a warning.
 #[cfg(feature = "sphinx")]
 fn check_recordings(
-    args: &EnrollArgs,
+    grammar: &Grammar,
     request: &sge_hal::speech::adapt::EnrollRequest,
     dir: &Path,
     audio: &[Vec<i16>],
 ) -> Result<()> {
-    let spec = match &args.prompts.box_file {
-        Some(p) => BoxSpec::load(p)?,
-        None => BoxSpec::paper(),
-    };
-    let grammar = Grammar::from_box(&spec, &args.prompts.robot_name)?;
     let model = sge_hal::speech::sphinx::SphinxModel::locate(Some(&request.base_model))?;
-    sge_hal::speech::adapt::check::check_recordings(
-        &grammar,
-        &model,
-        dir,
-        &request.prompts,
-        audio,
-    )?;
+    sge_hal::speech::adapt::check::check_recordings(grammar, &model, dir, &request.prompts, audio)?;
     Ok(())
 }
 
 #[cfg(not(feature = "sphinx"))]
 fn check_recordings(
-    _args: &EnrollArgs,
+    _grammar: &Grammar,
     _request: &sge_hal::speech::adapt::EnrollRequest,
     _dir: &Path,
     _audio: &[Vec<i16>],
@@ -340,7 +327,7 @@ pub fn command(args: &SpeechDiagArgs) -> Result<()> {
         SpeechCommand::Eval(e) => eval(e),
         SpeechCommand::Enroll(e) => enroll(e),
         SpeechCommand::Prompts(p) => {
-            for prompt in enrolment_prompts(p)? {
+            for prompt in sge_hal::speech::adapt::prompts(&p.grammar()?, p.sentences) {
                 println!("{}\t{}", prompt.id, prompt.text);
             }
             Ok(())
@@ -385,14 +372,14 @@ pub fn command(args: &SpeechDiagArgs) -> Result<()> {
     }
 }
 
-// Used only with the `sphinx` feature.
-#[cfg_attr(not(feature = "sphinx"), allow(dead_code))]
-fn grammar_of(options: &RecognizeOptions) -> Result<(BoxSpec, Grammar)> {
-    let spec = match &options.box_file {
+/// The box of `--box FILE` (default: the paper box) and its grammar for
+/// the robot `robot_name`.
+fn box_grammar(box_file: Option<&Path>, robot_name: &str) -> Result<(BoxSpec, Grammar)> {
+    let spec = match box_file {
         Some(p) => BoxSpec::load(p)?,
         None => BoxSpec::paper(),
     };
-    let grammar = Grammar::from_box(&spec, &options.robot_name)?;
+    let grammar = Grammar::from_box(&spec, robot_name)?;
     Ok((spec, grammar))
 }
 
@@ -453,7 +440,7 @@ fn print_report(r: &Report<'_>, json: bool) -> Result<()> {
 fn recognize(source: &str, samples: &[i16], options: &RecognizeOptions) -> Result<()> {
     use sge_hal::speech::sphinx::{SphinxModel, SphinxOptions, SphinxRecognizer};
     use sge_hal::speech::Recognizer;
-    let (spec, grammar) = grammar_of(options)?;
+    let (spec, grammar) = box_grammar(options.box_file.as_deref(), &options.robot_name)?;
     let model = SphinxModel::locate(options.model.as_deref())?;
     let own = model.rejection().map_err(anyhow::Error::msg)?;
     let sphinx_options = SphinxOptions {
@@ -569,34 +556,23 @@ fn eval(args: &EvalArgs) -> Result<()> {
         use sge_hal::speech::adapt::{self, EnrollRequest, EnrollSource};
         let temp = std::env::temp_dir().join(format!("sge-eval-enroll-{}", std::process::id()));
         let root = args.enroll_dir.clone().unwrap_or_else(|| temp.clone());
-        let base = args.model.clone().unwrap_or_else(|| {
-            model
-                .hmm
-                .parent()
-                .map_or_else(|| PathBuf::from(adapt::DEBIAN_MODEL_DIR), Path::to_path_buf)
-        });
+        let base = model.dir().to_path_buf();
         let mut parts = Vec::new();
         for voice in &config.voices {
             let out = root.join(format!("{}-{}", voice.name, voice.speed));
-            let mut request = EnrollRequest {
+            let enrolled = adapt::enroll(&EnrollRequest {
                 base_model: base.clone(),
                 out: out.clone(),
                 prompts: adapt::prompts(&grammar, args.enroll_sentences),
-                source: EnrollSource::Synth(voice.clone()),
+                source: EnrollSource::Synth {
+                    voice: voice.clone(),
+                    noise: args.enroll_snr.map(|snr_db| synth::Mix {
+                        noise: config.noise,
+                        snr_db,
+                    }),
+                },
                 rejection: Default::default(),
-            };
-            adapt::preflight(&request)?;
-            let mut audio = adapt::enrolment_audio(&request.prompts, &request.source)?;
-            if let Some(snr) = args.enroll_snr {
-                audio = sge_hal::speech::sphinx::eval::with_noise(&audio, config.noise, snr)?;
-                request.source = EnrollSource::Prepared(format!(
-                    "synth:{}@{} + {} noise at {snr} dB SNR",
-                    voice.name,
-                    voice.speed,
-                    config.noise.name()
-                ));
-            }
-            let enrolled = adapt::enroll_audio(&request, &audio)?;
+            })?;
             eprintln!(
                 "  {} {}: enrolled {} sentences in {:.1} s",
                 voice.name, voice.speed, enrolled.manifest.sentences, enrolled.seconds

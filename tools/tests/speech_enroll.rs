@@ -2,7 +2,7 @@
 //! prompts a teacher records, and every refusal with its reason. (The
 //! adaptation itself is tested in `hal/tests/sphinx_enroll.rs`.)
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use sge_hal::speech::grammar::Grammar;
@@ -20,10 +20,19 @@ fn temp_dir(name: &str) -> PathBuf {
     d
 }
 
+/// `sge speech enroll --out OUT ARGS…`, which must fail: its stderr.
+fn enroll_fails(out: &Path, args: &[&str]) -> String {
+    let mut all = vec!["speech", "enroll", "--out", out.to_str().unwrap()];
+    all.extend_from_slice(args);
+    let o = sge(&all);
+    assert!(!o.status.success(), "{all:?} succeeded: {o:?}");
+    String::from_utf8_lossy(&o.stderr).to_string()
+}
+
 /// Whether this machine can enroll at all (SphinxTrain, the model).
 fn can_enroll() -> bool {
     sge_hal::speech::adapt::tools().is_ok()
-        && std::path::Path::new(sge_hal::speech::adapt::DEBIAN_MODEL_DIR)
+        && sge_hal::speech::model::model_dir(None)
             .join("en-us/sendump")
             .is_file()
 }
@@ -57,41 +66,15 @@ fn prompts_are_grammar_sentences_with_file_ids() {
 fn enroll_needs_exactly_one_source() {
     let dir = temp_dir("source");
     let out_dir = dir.join("model");
-    let both = sge(&[
-        "speech",
-        "enroll",
-        "--out",
-        out_dir.to_str().unwrap(),
-        "--voice",
-        "en",
-        "--recordings",
-        dir.to_str().unwrap(),
-    ]);
-    assert!(!both.status.success());
-    assert!(
-        String::from_utf8_lossy(&both.stderr).contains("cannot be used with"),
-        "{both:?}"
+    let both = enroll_fails(
+        &out_dir,
+        &["--voice", "en", "--recordings", dir.to_str().unwrap()],
     );
-    let neither = sge(&["speech", "enroll", "--out", out_dir.to_str().unwrap()]);
-    assert!(!neither.status.success());
-    assert!(
-        String::from_utf8_lossy(&neither.stderr).contains("--voice"),
-        "{neither:?}"
-    );
-    let no_reject = sge(&[
-        "speech",
-        "enroll",
-        "--out",
-        out_dir.to_str().unwrap(),
-        "--voice",
-        "en",
-        "--no-reject",
-    ]);
-    assert!(!no_reject.status.success());
-    assert!(
-        String::from_utf8_lossy(&no_reject.stderr).contains("not stored"),
-        "{no_reject:?}"
-    );
+    assert!(both.contains("cannot be used with"), "{both}");
+    let neither = enroll_fails(&out_dir, &[]);
+    assert!(neither.contains("--voice"), "{neither}");
+    let no_reject = enroll_fails(&out_dir, &["--voice", "en", "--no-reject"]);
+    assert!(no_reject.contains("not stored"), "{no_reject}");
     assert!(!out_dir.exists(), "nothing written");
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -102,16 +85,7 @@ fn enroll_refuses_an_existing_model_and_names_missing_recordings() {
     let model = dir.join("model");
     std::fs::create_dir_all(&model).unwrap();
     std::fs::write(model.join("keep.txt"), b"mine").unwrap();
-    let out = sge(&[
-        "speech",
-        "enroll",
-        "--out",
-        model.to_str().unwrap(),
-        "--voice",
-        "en",
-    ]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    let err = enroll_fails(&model, &["--voice", "en"]);
     if !can_enroll() {
         assert!(err.contains("apt-get install"), "{err}");
         eprintln!("SKIPPED the rest: no SphinxTrain or model here ({err})");
@@ -131,18 +105,15 @@ fn enroll_refuses_an_existing_model_and_names_missing_recordings() {
             .unwrap();
     }
     let fresh = dir.join("fresh");
-    let out = sge(&[
-        "speech",
-        "enroll",
-        "--out",
-        fresh.to_str().unwrap(),
-        "--recordings",
-        recordings.to_str().unwrap(),
-        "--sentences",
-        "3",
-    ]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    let err = enroll_fails(
+        &fresh,
+        &[
+            "--recordings",
+            recordings.to_str().unwrap(),
+            "--sentences",
+            "3",
+        ],
+    );
     assert!(err.contains("enroll01.wav: missing"), "{err}");
     assert!(
         !fresh.join("en-us").exists(),

@@ -29,12 +29,14 @@
 //!   recognizer (silence and steady noise never reach the grammar search).
 //! - [`adapt`]: MLLR speaker adaptation of the Sphinx model from enrolment
 //!   sentences (`sge speech enroll`; runs Debian's SphinxTrain tools).
+//! - [`model`]: where the Sphinx model folder is, its dictionary.
 //! - `sphinx` (feature `sphinx`): the PocketSphinx recognizer.
 
 pub mod act;
 pub mod adapt;
 pub mod audio;
 pub mod grammar;
+pub mod model;
 pub mod recognizer;
 pub mod reject;
 #[cfg(feature = "sphinx")]

@@ -180,3 +180,108 @@ pub fn noise(kind: Noise, seconds: f64, gain: f64) -> Result<Vec<i16>, SynthErro
     }
     Ok(audio::samples_from_le_bytes(&out.stdout))
 }
+
+/// Noise mixed into speech at a signal-to-noise ratio.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Mix {
+    /// The noise.
+    pub noise: Noise,
+    /// Speech power (over its loud frames, [`speech_power`]) over the
+    /// noise's, dB.
+    pub snr_db: f64,
+}
+
+/// The speech power of `s` over its frames within 40 dB of the loudest
+/// (espeak-ng's leading and trailing silence left out).
+pub fn speech_power(s: &[i16]) -> f64 {
+    let frames: Vec<f64> = s
+        .chunks(160)
+        .map(|c| c.iter().map(|&x| f64::from(x).powi(2)).sum::<f64>() / c.len() as f64)
+        .collect();
+    let max = frames.iter().copied().fold(0.0, f64::max);
+    let loud: Vec<f64> = frames.into_iter().filter(|&p| p > max * 1e-4).collect();
+    loud.iter().sum::<f64>() / loud.len().max(1) as f64
+}
+
+/// A loop over a noise recording, mixed into speech at an SNR.
+#[derive(Debug, Clone)]
+pub struct NoiseTape {
+    samples: Vec<i16>,
+    /// [`speech_power`] of `samples`.
+    power: f64,
+    at: usize,
+}
+
+impl NoiseTape {
+    /// A tape of `samples`, played from the start and looped.
+    pub fn new(samples: Vec<i16>) -> NoiseTape {
+        NoiseTape {
+            power: speech_power(&samples),
+            samples,
+            at: 0,
+        }
+    }
+
+    /// Adds the tape's next `out.len()` samples to `out`, scaled so that
+    /// `speech` is `snr_db` above them.
+    pub fn mix_into(&mut self, out: &mut [f64], speech: &[i16], snr_db: f64) {
+        if self.samples.is_empty() {
+            return;
+        }
+        let gain = (speech_power(speech) / self.power.max(1e-9) / 10f64.powf(snr_db / 10.0)).sqrt();
+        for o in out.iter_mut() {
+            *o += f64::from(self.samples[self.at]) * gain;
+            self.at = (self.at + 1) % self.samples.len();
+        }
+    }
+}
+
+/// `speeches` each with `mix` noise over it, for enrolment in the noise of
+/// use (`sge speech eval --enroll --enroll-snr`). The noise is the second
+/// half of a 60 s sox recording, which an evaluation's 30 s tape (the
+/// same sox call, shorter) never plays.
+///
+/// # Errors
+/// sox missing or failing.
+pub fn with_noise(speeches: &[Vec<i16>], mix: Mix) -> Result<Vec<Vec<i16>>, SynthError> {
+    let mut long = noise(mix.noise, 60.0, 1.0)?;
+    let mut tape = NoiseTape::new(long.split_off(long.len() / 2));
+    Ok(speeches
+        .iter()
+        .map(|speech| {
+            let mut out: Vec<f64> = speech.iter().map(|&x| f64::from(x)).collect();
+            tape.mix_into(&mut out, speech, mix.snr_db);
+            out.iter()
+                .map(|&x| x.clamp(-32768.0, 32767.0) as i16)
+                .collect()
+        })
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn speech_power_ignores_silence() {
+        let mut s = vec![0i16; 16_000];
+        s.extend(std::iter::repeat_n(1000i16, 1600));
+        assert!((speech_power(&s) - 1e6).abs() < 1.0);
+    }
+
+    #[test]
+    fn the_tape_loops_and_is_scaled_to_the_snr() {
+        let mut tape = NoiseTape::new(vec![100, -100, 100, -100]);
+        let speech = vec![1000i16; 160];
+        let mut out = vec![0.0; 6];
+        // Speech power 1e6, noise power 1e4: 20 dB apart; at 20 dB, gain 1.
+        tape.mix_into(&mut out, &speech, 20.0);
+        assert_eq!(out, [100.0, -100.0, 100.0, -100.0, 100.0, -100.0]);
+        let mut out = vec![0.0; 2];
+        tape.mix_into(&mut out, &speech, 40.0);
+        assert!(
+            (out[0] - 10.0).abs() < 1e-9 && (out[1] + 10.0).abs() < 1e-9,
+            "{out:?}"
+        );
+    }
+}

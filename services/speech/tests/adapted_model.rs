@@ -6,33 +6,20 @@
 //! `SGE_REQUIRE_SPHINX=1` (CI) makes that a failure.
 #![cfg(feature = "sphinx")]
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use clap::Parser;
 use sge_hal::speech::grammar::Grammar;
-use sge_hal::speech::sphinx::{SphinxModel, DEBIAN_MODEL_DIR};
 use sge_hal::speech::synth::{self, Voice};
 use sge_speech::{start_recognizer, SpeechArgs};
-
-fn prerequisites() -> bool {
-    let missing = match (SphinxModel::locate(None), synth::available()) {
-        (Ok(_), Ok(())) => return true,
-        (Err(e), _) => e.to_string(),
-        (_, Err(e)) => e,
-    };
-    if std::env::var_os("SGE_REQUIRE_SPHINX").is_some_and(|v| v == "1") {
-        panic!("adapted-model test: SGE_REQUIRE_SPHINX=1 but {missing}");
-    }
-    eprintln!("adapted-model test SKIPPED: {missing}");
-    false
-}
 
 /// A model folder with Debian's files (linked) and `manifest` as its
 /// `enroll.toml`.
 fn model_folder(dir: &Path, manifest: &str) -> PathBuf {
-    let base = std::env::var_os("SGE_SPHINX_MODEL")
-        .map_or_else(|| PathBuf::from(DEBIAN_MODEL_DIR), PathBuf::from);
+    let base = sge_hal::speech::model::model_dir(None);
     let _ = std::fs::remove_dir_all(dir);
     std::fs::create_dir_all(dir).unwrap();
     std::os::unix::fs::symlink(base.join("en-us"), dir.join("en-us")).unwrap();
@@ -77,7 +64,7 @@ fn hear(model: &Path, wav: &Path, args: &[&str]) -> String {
 
 #[test]
 fn a_models_own_thresholds_apply_unless_the_command_line_gives_one() {
-    if !prerequisites() {
+    if !common::prerequisites("a_models_own_thresholds_apply_unless_the_command_line_gives_one") {
         return;
     }
     let dir = std::env::temp_dir().join(format!("sge-adapted-model-{}", std::process::id()));

@@ -4,28 +4,16 @@
 //! model or espeak-ng/sox; `SGE_REQUIRE_SPHINX=1` (CI) makes that a failure.
 #![cfg(feature = "sphinx")]
 
+mod common;
+
 use std::io::Write;
 use std::os::unix::net::UnixStream;
 use std::time::Duration;
 
 use clap::Parser;
 use sge_hal::speech::grammar::Grammar;
-use sge_hal::speech::sphinx::SphinxModel;
 use sge_hal::speech::synth::{self, Voice};
 use sge_speech::{start_recognizer, SpeechArgs};
-
-fn prerequisites() -> bool {
-    let missing = match (SphinxModel::locate(None), synth::available()) {
-        (Ok(_), Ok(())) => return true,
-        (Err(e), _) => e.to_string(),
-        (_, Err(e)) => e,
-    };
-    if std::env::var_os("SGE_REQUIRE_SPHINX").is_some_and(|v| v == "1") {
-        panic!("push-to-talk test: SGE_REQUIRE_SPHINX=1 but {missing}");
-    }
-    eprintln!("push-to-talk test SKIPPED: {missing}");
-    false
-}
 
 /// Sends one recording as the console does: 16 kHz mono s16le PCM, then
 /// silence so the endpointer closes the utterance, then hangs up.
@@ -38,7 +26,7 @@ fn send(path: &std::path::Path, samples: &[i16]) {
 
 #[test]
 fn recordings_sent_to_the_socket_one_after_another_become_utterances() {
-    if !prerequisites() {
+    if !common::prerequisites("recordings_sent_to_the_socket_one_after_another_become_utterances") {
         return;
     }
     let dir = std::env::temp_dir().join(format!("sge-ptt-test-{}", std::process::id()));

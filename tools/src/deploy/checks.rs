@@ -506,12 +506,7 @@ pub fn camera(plan: &CameraPlan) -> Check {
 /// The Sphinx model files are there.
 pub fn sphinx_model(dir: Option<&Path>) -> Check {
     let name = "speech model";
-    let dir: PathBuf = match dir {
-        Some(d) => d.to_path_buf(),
-        None => std::env::var_os("SGE_SPHINX_MODEL")
-            .map(PathBuf::from)
-            .unwrap_or_else(|| PathBuf::from("/usr/share/pocketsphinx/model/en-us")),
-    };
+    let dir = sge_hal::speech::model::model_dir(dir);
     let files = [
         dir.join("en-us/mdef"),
         dir.join("en-us/means"),

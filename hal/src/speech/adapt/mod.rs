@@ -38,7 +38,10 @@
 //!     base_model: "/usr/share/pocketsphinx/model/en-us".into(),
 //!     out: "leo-voice".into(),
 //!     prompts: prompts(&grammar, 20),
-//!     source: EnrollSource::Synth(Voice { name: "en-029".into(), speed: 130 }),
+//!     source: EnrollSource::Synth {
+//!         voice: Voice { name: "en-029".into(), speed: 130 },
+//!         noise: None,
+//!     },
 //!     rejection: Default::default(),
 //! };
 //! let report = enroll(&request)?;
@@ -61,9 +64,6 @@ mod steps;
 mod tests;
 
 pub use steps::{parse_bw_log, tools, BwUtterance, Tools};
-
-/// Where Debian's `pocketsphinx-en-us` puts the model.
-pub const DEBIAN_MODEL_DIR: &str = "/usr/share/pocketsphinx/model/en-us";
 
 /// The manifest file an enrolled model folder holds.
 pub const MANIFEST: &str = "enroll.toml";
@@ -121,17 +121,19 @@ pub fn prompts(grammar: &Grammar, n: usize) -> Vec<Prompt> {
 }
 
 /// Where the enrolment audio comes from.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum EnrollSource {
-    /// espeak-ng speaks every prompt (for measurement and tests).
-    Synth(Voice),
+    /// espeak-ng speaks every prompt (for measurement and tests), with
+    /// `noise` mixed in when given (enrolment in the noise of use).
+    Synth {
+        /// The voice.
+        voice: Voice,
+        /// Noise over each sentence.
+        noise: Option<synth::Mix>,
+    },
     /// `DIR/<id>.wav` for every prompt, recorded by the teacher (any
     /// format sox reads; 16 kHz or more).
     Recordings(PathBuf),
-    /// Audio the caller prepared and passes to [`enroll_audio`] (e.g.
-    /// synthesized and mixed with noise), with what it is, for the
-    /// manifest.
-    Prepared(String),
 }
 
 /// What to enroll.
@@ -155,7 +157,8 @@ pub struct EnrollRequest {
 pub struct Manifest {
     /// The model that was adapted.
     pub base_model: PathBuf,
-    /// `synth:VOICE@SPEED` or `recordings:DIR`.
+    /// [`source_name`]: `synth:VOICE@SPEED` (with its noise) or
+    /// `recordings:DIR`.
     pub source: String,
     /// Sentences enrolled.
     pub sentences: usize,
@@ -324,20 +327,20 @@ pub fn enrolment_audio(
     source: &EnrollSource,
 ) -> Result<Vec<Vec<i16>>, EnrollError> {
     match source {
-        EnrollSource::Synth(voice) => {
+        EnrollSource::Synth { voice, noise } => {
             synth::available().map_err(|why| EnrollError::MissingTool {
                 program: why,
                 package: "espeak-ng sox",
             })?;
-            prompts
+            let clean = prompts
                 .iter()
-                .map(|p| synth::say(&p.text, voice).map_err(EnrollError::from))
-                .collect()
+                .map(|p| synth::say(&p.text, voice))
+                .collect::<Result<Vec<_>, _>>()?;
+            match noise {
+                Some(mix) => Ok(synth::with_noise(&clean, *mix)?),
+                None => Ok(clean),
+            }
         }
-        EnrollSource::Prepared(what) => Err(EnrollError::Recordings {
-            dir: PathBuf::from("."),
-            problems: vec![format!("{what}: prepared audio is passed to enroll_audio")],
-        }),
         EnrollSource::Recordings(dir) => {
             let mut problems = Vec::new();
             let mut out = Vec::new();
@@ -403,10 +406,17 @@ fn check_recording(path: &Path) -> Result<Vec<i16>, String> {
 /// [`EnrollError`]; a failed enrolment leaves no model folder behind
 /// (`out/en-us/means` is written last, and removed on failure).
 pub fn enroll(request: &EnrollRequest) -> Result<EnrollReport, EnrollError> {
-    preflight(request)?;
+    let ready = preflight(request)?;
     // The audio first: a bad recording is reported before anything is written.
     let audio = enrolment_audio(&request.prompts, &request.source)?;
-    enroll_audio(request, &audio)
+    enroll_audio(request, ready, &audio)
+}
+
+/// What [`preflight`] found (the tools, the base model), for [`enroll_audio`].
+#[derive(Debug)]
+pub struct Preflight {
+    tools: Tools,
+    base: steps::BaseModel,
 }
 
 /// What [`enroll`] checks before it reads any audio: the tools, the base
@@ -414,16 +424,16 @@ pub fn enroll(request: &EnrollRequest) -> Result<EnrollReport, EnrollError> {
 ///
 /// # Errors
 /// [`EnrollError`].
-pub fn preflight(request: &EnrollRequest) -> Result<(), EnrollError> {
-    tools()?;
-    steps::BaseModel::open(&request.base_model)?;
+pub fn preflight(request: &EnrollRequest) -> Result<Preflight, EnrollError> {
+    let tools = tools()?;
+    let base = steps::BaseModel::open(&request.base_model)?;
     if request.prompts.is_empty() {
         return Err(EnrollError::NoPrompts);
     }
     if std::fs::read_dir(&request.out).is_ok_and(|mut d| d.next().is_some()) {
         return Err(EnrollError::OutExists(request.out.clone()));
     }
-    Ok(())
+    Ok(Preflight { tools, base })
 }
 
 /// [`enroll`] with the audio already read ([`enrolment_audio`]; one
@@ -433,12 +443,10 @@ pub fn preflight(request: &EnrollRequest) -> Result<(), EnrollError> {
 /// [`EnrollError`].
 pub fn enroll_audio(
     request: &EnrollRequest,
+    ready: Preflight,
     audio: &[Vec<i16>],
 ) -> Result<EnrollReport, EnrollError> {
     let started = std::time::Instant::now();
-    let tools = tools()?;
-    let base = steps::BaseModel::open(&request.base_model)?;
-    preflight(request)?;
     if audio.len() != request.prompts.len() {
         return Err(EnrollError::Recordings {
             dir: request.out.clone(),
@@ -449,7 +457,7 @@ pub fn enroll_audio(
             )],
         });
     }
-    let result = steps::run(&tools, &base, request, audio);
+    let result = steps::run(&ready.tools, &ready.base, request, audio);
     if result.is_err() {
         let _ = std::fs::remove_dir_all(request.out.join("en-us"));
         let _ = std::fs::remove_file(request.out.join(MANIFEST));
@@ -462,11 +470,16 @@ pub fn enroll_audio(
     })
 }
 
-/// `synth:VOICE@SPEED` or `recordings:DIR`.
+/// `synth:VOICE@SPEED[ + NOISE noise at SNR dB SNR]` or `recordings:DIR`.
 pub fn source_name(source: &EnrollSource) -> String {
     match source {
-        EnrollSource::Synth(v) => format!("synth:{}@{}", v.name, v.speed),
+        EnrollSource::Synth { voice, noise } => {
+            let mut s = format!("synth:{}@{}", voice.name, voice.speed);
+            if let Some(m) = noise {
+                s += &format!(" + {} noise at {} dB SNR", m.noise.name(), m.snr_db);
+            }
+            s
+        }
         EnrollSource::Recordings(d) => format!("recordings:{}", d.display()),
-        EnrollSource::Prepared(what) => what.clone(),
     }
 }

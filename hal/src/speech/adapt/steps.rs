@@ -70,6 +70,7 @@ pub fn tools() -> Result<Tools, EnrollError> {
 }
 
 /// The model being adapted.
+#[derive(Debug)]
 pub(super) struct BaseModel {
     dir: PathBuf,
     hmm: PathBuf,
@@ -118,11 +119,12 @@ impl BaseModel {
         })
     }
 
-    fn param(&self, key: &str, default: &str) -> String {
+    /// A `feat.params` option's value.
+    fn param(&self, key: &str) -> Option<&str> {
         self.params
             .iter()
             .find(|(k, _)| k == key)
-            .map_or_else(|| default.to_string(), |(_, v)| v.clone())
+            .map(|(_, v)| v.as_str())
     }
 }
 
@@ -246,8 +248,8 @@ pub(super) fn run(
     // 1. Features, with the model's front end.
     let mut fe: Vec<String> = Vec::new();
     for key in ["lowerf", "upperf", "nfilt", "transform", "lifter"] {
-        if let Some((_, v)) = base.params.iter().find(|(k, _)| k == key) {
-            fe.extend([format!("-{key}"), v.clone()]);
+        if let Some(v) = base.param(key) {
+            fe.extend([format!("-{key}"), v.to_string()]);
         }
     }
     fe.extend(
@@ -290,25 +292,15 @@ pub(super) fn run(
     }
 
     // The dictionary of the prompts' words (bw loads it whole).
-    let dict_text = std::fs::read_to_string(&base.dict).map_err(io_err(&base.dict))?;
-    let mut found = BTreeSet::new();
-    let mut dict = String::new();
-    for line in dict_text.lines() {
-        let head = line.split_whitespace().next().unwrap_or("");
-        let word = head.split('(').next().unwrap_or(head);
-        if words.contains(word) {
-            found.insert(word.to_string());
-            dict.push_str(line);
-            dict.push('\n');
-        }
-    }
-    let missing: Vec<String> = words.difference(&found).cloned().collect();
+    let (lines, missing) =
+        crate::speech::model::dictionary_entries(&base.dict, &words).map_err(io_err(&base.dict))?;
     if !missing.is_empty() {
         return Err(EnrollError::Words {
             dict: base.dict.clone(),
             words: missing,
         });
     }
+    let dict: String = lines.iter().map(|l| format!("{l}\n")).collect();
     write(&work.join("enroll.dict"), &dict)?;
 
     // 3. Baum-Welch counts, one pass, the model unchanged.
@@ -347,7 +339,10 @@ pub(super) fn run(
         ("cmn", "batch"),
         ("agc", "none"),
     ] {
-        bw.extend([format!("-{key}"), base.param(key, default)]);
+        bw.extend([
+            format!("-{key}"),
+            base.param(key).unwrap_or(default).to_string(),
+        ]);
     }
     run_tool(&tools.bw, &bw, &work, &bw_log)?;
     let log = std::fs::read_to_string(&bw_log).map_err(io_err(&bw_log))?;

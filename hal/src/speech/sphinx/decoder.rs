@@ -8,10 +8,11 @@ use std::sync::{Mutex, PoisonError};
 use pocketsphinx::{CmdLn, PsDecoder, PsDecoderSearchExt};
 
 use super::ffi::{best_path, nbest};
-use super::jsgf::{dictionary_entries, garbage_jsgf, jsgf_words, GARBAGE_PREFIX, PHONES};
+use super::jsgf::{garbage_jsgf, jsgf_words, GARBAGE_PREFIX, PHONES};
 use super::segments::{competitor_gap, evidence, worst_word_margin, Segment};
 use super::{SphinxModel, SphinxOptions};
 use crate::speech::grammar::Grammar;
+use crate::speech::model::dictionary_entries;
 use crate::speech::recognizer::{
     Alternative, Hypothesis, Recognizer, NO_SPEECH_TEXT, REJECTED_TEXT,
 };

@@ -12,7 +12,7 @@ use super::{SphinxModel, SphinxOptions, SphinxRecognizer, SpokenError};
 use crate::speech::grammar::{Grammar, Utterance};
 use crate::speech::recognizer::{Hypothesis, Recognizer};
 use crate::speech::reject::Rejection;
-use crate::speech::synth::{self, Noise, Voice};
+use crate::speech::synth::{self, Noise, NoiseTape, Voice};
 
 /// The shipped near-miss list (`near_misses.txt`: wrong name, unknown
 /// object or colour, partial sentences), one phrase a line, `#` comments.
@@ -259,76 +259,6 @@ fn fmt_tally(t: &Tally) -> String {
     format!("{}/{} = {:.1} %", t.right, t.total, 100.0 * t.rate())
 }
 
-/// The speech power of `s` over its frames within 40 dB of the loudest
-/// (espeak-ng's leading and trailing silence left out).
-fn speech_power(s: &[i16]) -> f64 {
-    let frames: Vec<f64> = s
-        .chunks(160)
-        .map(|c| c.iter().map(|&x| f64::from(x).powi(2)).sum::<f64>() / c.len() as f64)
-        .collect();
-    let max = frames.iter().copied().fold(0.0, f64::max);
-    let loud: Vec<f64> = frames.into_iter().filter(|&p| p > max * 1e-4).collect();
-    loud.iter().sum::<f64>() / loud.len().max(1) as f64
-}
-
-/// `speeches` each with `kind` noise mixed over it at `snr_db` (speech
-/// power over its loud frames, as in [`evaluate`]), for enrolment in the
-/// noise of use (`sge speech eval --enroll --enroll-snr`). The noise is
-/// from the second half of a 60 s sox recording, which the evaluation's
-/// own 30 s tape never plays.
-///
-/// # Errors
-/// sox missing or failing.
-pub fn with_noise(
-    speeches: &[Vec<i16>],
-    kind: Noise,
-    snr_db: f64,
-) -> Result<Vec<Vec<i16>>, SpokenError> {
-    let mut long = synth::noise(kind, 60.0, 1.0)?;
-    let half = long.split_off(long.len() / 2);
-    let mut tape = NoiseTape {
-        samples: half,
-        at: 0,
-        gain: 1.0,
-    };
-    Ok(speeches
-        .iter()
-        .map(|speech| {
-            tape.gain = 1.0;
-            let p = tape.power();
-            tape.gain = (speech_power(speech) / p.max(1e-9) / 10f64.powf(snr_db / 10.0)).sqrt();
-            speech
-                .iter()
-                .zip(tape.take(speech.len()))
-                .map(|(&x, n)| (f64::from(x) + n).clamp(-32768.0, 32767.0) as i16)
-                .collect()
-        })
-        .collect())
-}
-
-/// A loop over a noise recording.
-struct NoiseTape {
-    samples: Vec<i16>,
-    at: usize,
-    gain: f64,
-}
-
-impl NoiseTape {
-    fn take(&mut self, n: usize) -> Vec<f64> {
-        let mut out = Vec::with_capacity(n);
-        while out.len() < n && !self.samples.is_empty() {
-            out.push(f64::from(self.samples[self.at]) * self.gain);
-            self.at = (self.at + 1) % self.samples.len();
-        }
-        out.resize(n, 0.0);
-        out
-    }
-
-    fn power(&self) -> f64 {
-        speech_power(&self.samples) * self.gain * self.gain
-    }
-}
-
 /// Lead and tail around each utterance (s): longer than the detector's
 /// hangover, so each utterance ends within its trial.
 const LEAD_S: f64 = 0.6;
@@ -367,13 +297,9 @@ pub fn evaluate(
             jobs.push((TrialSet::NearMiss, m.to_string(), None, v.clone()));
         }
     }
-    let mut tape = NoiseTape {
-        samples: match config.snr_db {
-            Some(_) => synth::noise(config.noise, 30.0, 1.0)?,
-            None => Vec::new(),
-        },
-        at: 0,
-        gain: 1.0,
+    let mut tape = match config.snr_db {
+        Some(_) => Some(NoiseTape::new(synth::noise(config.noise, 30.0, 1.0)?)),
+        None => None,
     };
     let mut rec = SphinxRecognizer::new(grammar, model, options)?;
     let (mut audio_s, mut decode_s) = (0.0, 0.0);
@@ -404,13 +330,8 @@ pub fn evaluate(
             let mut mixed: Vec<f64> = vec![0.0; lead];
             mixed.extend(speech.iter().map(|&x| f64::from(x)));
             mixed.resize(lead + speech.len() + tail, 0.0);
-            if let Some(snr) = config.snr_db {
-                tape.gain = 1.0;
-                let p = tape.power();
-                tape.gain = (speech_power(&speech) / p.max(1e-9) / 10f64.powf(snr / 10.0)).sqrt();
-                for (m, n) in mixed.iter_mut().zip(tape.take(lead + speech.len() + tail)) {
-                    *m += n;
-                }
+            if let (Some(tape), Some(snr)) = (tape.as_mut(), config.snr_db) {
+                tape.mix_into(&mut mixed, &speech, snr);
             }
             let samples: Vec<i16> = mixed
                 .iter()
@@ -729,12 +650,5 @@ mod tests {
         let s = substitutions(&w("Leo, let's make it red"), &w("leo is it red"));
         assert_eq!(s.len(), 2, "{s:?}"); // let's -> is, make deleted
         assert!(substitutions(&w("good job"), &w("good job")).is_empty());
-    }
-
-    #[test]
-    fn speech_power_ignores_silence() {
-        let mut s = vec![0i16; 16_000];
-        s.extend(std::iter::repeat_n(1000i16, 1600));
-        assert!((speech_power(&s) - 1e6).abs() < 1.0);
     }
 }

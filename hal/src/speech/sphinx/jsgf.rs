@@ -1,8 +1,8 @@
-//! The grammar files of a decoder: the words of the generated JSGF, the
-//! garbage search's phone loop, and the dictionary lines of just those words.
+//! The grammar files of a decoder: the words of the generated JSGF and the
+//! garbage search's phone loop (the dictionary lines of just those words:
+//! [`crate::speech::model::dictionary_entries`]).
 
-use std::collections::{BTreeMap, BTreeSet};
-use std::path::Path;
+use std::collections::BTreeSet;
 
 /// Prefix of the garbage pseudo-words.
 pub(super) const GARBAGE_PREFIX: &str = "sge_";
@@ -50,34 +50,4 @@ pub fn garbage_jsgf() -> String {
          <sge_phone> = {};\n",
         phones.join(" | ")
     )
-}
-
-/// Reads the pronunciations of `words` from a CMUdict-format dictionary
-/// (`word PH ON ES`, variants `word(2) …`). Returns the dictionary lines for
-/// the words and the words it lacks.
-///
-/// # Errors
-/// The file's I/O error.
-pub fn dictionary_entries(
-    dict: &Path,
-    words: &BTreeSet<String>,
-) -> std::io::Result<(Vec<String>, Vec<String>)> {
-    let text = std::fs::read_to_string(dict)?;
-    let mut found: BTreeMap<&str, Vec<&str>> = BTreeMap::new();
-    for line in text.lines() {
-        let Some((head, _)) = line.split_once(char::is_whitespace) else {
-            continue;
-        };
-        let base = head.split_once('(').map_or(head, |(b, _)| b);
-        if let Some(w) = words.get(base) {
-            found.entry(w.as_str()).or_default().push(line);
-        }
-    }
-    let missing = words
-        .iter()
-        .filter(|w| !found.contains_key(w.as_str()))
-        .cloned()
-        .collect();
-    let lines = found.into_values().flatten().map(str::to_string).collect();
-    Ok((lines, missing))
 }

@@ -98,13 +98,14 @@ mod spoken;
 #[cfg(test)]
 mod tests;
 
+pub use super::model::dictionary_entries;
 pub use decoder::{DecodeError, RecognizerInitError, SphinxRecognizer};
-pub use jsgf::{dictionary_entries, garbage_jsgf, jsgf_words};
+pub use jsgf::{garbage_jsgf, jsgf_words};
 pub use spoken::{recognize_spoken, SpokenError};
 
 use super::reject::Rejection;
 
-pub use super::adapt::DEBIAN_MODEL_DIR;
+pub use super::model::DEBIAN_MODEL_DIR;
 
 /// The acoustic model and pronunciation dictionary.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -140,12 +141,7 @@ impl SphinxModel {
     /// # Errors
     /// [`SphinxModelError::Missing`] saying what to install.
     pub fn locate(dir: Option<&Path>) -> Result<SphinxModel, SphinxModelError> {
-        let dir: PathBuf = match dir {
-            Some(d) => d.to_path_buf(),
-            None => std::env::var_os("SGE_SPHINX_MODEL")
-                .map(PathBuf::from)
-                .unwrap_or_else(|| PathBuf::from(DEBIAN_MODEL_DIR)),
-        };
+        let dir = super::model::model_dir(dir);
         let hmm = dir.join("en-us");
         let dict = dir.join("cmudict-en-us.dict");
         for f in [hmm.join("mdef"), hmm.join("means"), dict.clone()] {
