@@ -41,8 +41,8 @@ fn manifest(margin: f64) -> String {
     )
 }
 
-/// What the service hears in `wav` with `model` and the extra `args`.
-fn hear(model: &Path, wav: &Path, args: &[&str]) -> String {
+/// `sge-speech --backend sphinx --model MODEL --audio WAV ARGS…`.
+fn sphinx_args(model: &Path, wav: &Path, args: &[&str]) -> SpeechArgs {
     let mut argv = vec![
         "sge-speech",
         "--backend",
@@ -53,7 +53,12 @@ fn hear(model: &Path, wav: &Path, args: &[&str]) -> String {
         wav.to_str().unwrap(),
     ];
     argv.extend_from_slice(args);
-    let rx = start_recognizer(&SpeechArgs::parse_from(argv)).expect("the recognizer");
+    SpeechArgs::parse_from(argv)
+}
+
+/// What the service hears in `wav` with `model` and the extra `args`.
+fn hear(model: &Path, wav: &Path, args: &[&str]) -> String {
+    let rx = start_recognizer(&sphinx_args(model, wav, args)).expect("the recognizer");
     // A deadline on a loaded machine, not a wait: the utterance comes when
     // the file's speech ends.
     rx.recv_timeout(Duration::from_secs(60))
@@ -95,16 +100,7 @@ fn a_models_own_thresholds_apply_unless_the_command_line_gives_one() {
     );
     // A damaged manifest is an error at start that names it.
     let broken = model_folder(&dir.join("broken"), "sentences = [");
-    let err = start_recognizer(&SpeechArgs::parse_from([
-        "sge-speech",
-        "--backend",
-        "sphinx",
-        "--model",
-        broken.to_str().unwrap(),
-        "--audio",
-        wav.to_str().unwrap(),
-    ]))
-    .expect_err("refused");
+    let err = start_recognizer(&sphinx_args(&broken, &wav, &[])).expect_err("refused");
     assert!(err.to_string().contains("enroll.toml"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
