@@ -744,13 +744,19 @@ fn export_loop(
 /// publisher (its slice length is the camera's to choose). `Err(None)`: not
 /// there yet, retried; `Err(Some(_))`: another failure.
 fn tap_or_create(obs: &Observer, info: &TopicInfo) -> Result<Box<dyn Tap>, Option<TapError>> {
-    match obs.tap(info.service) {
-        Err(TapError::NoSuchTopic { .. }) if info.payload_kind == PayloadKind::Fixed => {
-            let _port = port(obs.node(), info.service).map_err(|_| None)?;
-            obs.tap(info.service).map_err(|_| None)
-        }
+    let retry_or_fail = |r: Result<Box<dyn Tap>, TapError>| match r {
         Err(TapError::NoSuchTopic { .. }) => Err(None),
         r => r.map_err(Some),
+    };
+    match obs.tap(info.service) {
+        Err(TapError::NoSuchTopic { .. }) if info.payload_kind == PayloadKind::Fixed => {
+            // Whether this creates it or loses a race to another creator,
+            // the tap that follows says what is there (an incompatible
+            // topic is an error, counted, not a silent wait).
+            let _port = port(obs.node(), info.service).ok();
+            retry_or_fail(obs.tap(info.service))
+        }
+        r => retry_or_fail(r),
     }
 }
 
