@@ -4,18 +4,19 @@
 //! `cargo test --workspace` builds other packages' `[[bin]]`s only as unit
 //! test harnesses, not as the binaries themselves, so a system test first
 //! calls [`bin`] (or [`ensure_built`]), which runs
-//! `cargo build --bins -p PKG… <profile> --target-dir <target>` for the
-//! packages not built yet by this test binary, and waits for it.
+//! `cargo test --workspace --no-run <profile> --target-dir <target>` once per
+//! test binary and waits for it: the workspace's test build, which builds
+//! every binary of the workspace and, under `cargo test --workspace`, is
+//! already done ([`build_args`]).
 //!
 //! # Examples
 //!
 //! ```no_run
 //! // The `sge` command, built in this test's profile if needed.
-//! let sge = sge_tests::build::bin("sge-tools", "sge");
+//! let sge = sge_tests::build::bin("sge");
 //! assert!(sge.ends_with("sge"));
 //! ```
 
-use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::Mutex;
@@ -58,62 +59,64 @@ pub fn profile_args(dir: &Path) -> Vec<String> {
     }
 }
 
-static BUILT: Mutex<BTreeSet<String>> = Mutex::new(BTreeSet::new());
+static BUILT: Mutex<bool> = Mutex::new(false);
 
-/// Builds the binaries of `packages` (once per test binary and package).
+/// The Cargo arguments of the one build of the binaries:
+/// `cargo test --workspace --no-run` in this test's profile and target
+/// folder.
+///
+/// Every package with a `[[bin]]` has integration tests, and Cargo builds a
+/// package's binaries (`target/<profile>/NAME`) for its integration tests,
+/// so the test build of the workspace builds them all, and under
+/// `cargo test --workspace` (CI) it is the very build just done: nothing is
+/// compiled again. A `cargo build` of the binaries would not be: it
+/// resolves and hashes dependencies differently (dev-dependencies, host
+/// and target proc-macro crates), and compiled a second copy of nearly
+/// every crate; one package subset per test made three or four copies,
+/// which filled CI's disk (`tests/tests/build_reuse.rs`).
+pub fn build_args(dir: &Path) -> Vec<String> {
+    let mut args: Vec<String> = ["test", "--workspace", "--no-run"]
+        .map(String::from)
+        .to_vec();
+    args.extend(profile_args(dir));
+    if let Some(target) = dir.parent() {
+        args.push("--target-dir".into());
+        args.push(target.display().to_string());
+    }
+    args
+}
+
+/// Builds every binary of the workspace, once per test binary (see
+/// [`build_args`] for why all of them, not only the ones a test runs).
 ///
 /// # Panics
 /// If Cargo fails: the test cannot run without its binaries, and the build
 /// output above the panic says why.
-pub fn ensure_built(packages: &[&str]) {
+pub fn ensure_built() {
     let mut built = BUILT.lock().unwrap_or_else(|e| e.into_inner());
-    let missing: Vec<&str> = packages
-        .iter()
-        .copied()
-        .filter(|p| !built.contains(*p))
-        .collect();
-    if missing.is_empty() {
+    if *built {
         return;
     }
     let dir = profile_dir();
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let mut cmd = Command::new(cargo);
-    cmd.current_dir(workspace_root()).args(["build", "--bins"]);
-    for p in &missing {
-        cmd.args(["-p", p]);
-    }
-    cmd.args(profile_args(&dir));
-    if let Some(target) = dir.parent() {
-        cmd.arg("--target-dir").arg(target);
-    }
-    eprintln!("sge-tests: building {missing:?}: {cmd:?}");
+    cmd.current_dir(workspace_root()).args(build_args(&dir));
+    eprintln!("sge-tests: building the workspace's binaries: {cmd:?}");
     let status = cmd
         .status()
         .expect("cannot run cargo to build the binaries");
-    assert!(status.success(), "building {missing:?} failed: {status}");
-    built.extend(missing.iter().map(|p| p.to_string()));
+    assert!(status.success(), "building the binaries failed: {status}");
+    *built = true;
 }
 
-/// The path of binary `name` of package `package`, built if needed.
+/// The path of the workspace binary `name` (`sge`, `sge-vicon`, …), built
+/// if needed.
 ///
 /// # Panics
 /// If the build fails or does not produce the binary.
-pub fn bin(package: &str, name: &str) -> PathBuf {
-    ensure_built(&[package]);
+pub fn bin(name: &str) -> PathBuf {
+    ensure_built();
     let path = profile_dir().join(name);
     assert!(path.is_file(), "{} was not built", path.display());
     path
 }
-
-/// Every service package of the default graph, plus `sge-tools` (the `sge`
-/// command).
-pub const GRAPH_PACKAGES: &[&str] = &[
-    "sge-tools",
-    "sge-world",
-    "sge-vicon",
-    "sge-camera",
-    "sge-speech",
-    "sge-core",
-    "sge-motor",
-    "sge-teacher",
-];

@@ -10,7 +10,7 @@
 //!
 //! let mut g = Graph::new("doc");
 //! let port = sge_tests::graph::free_udp_port();
-//! let vicon = build::bin("sge-vicon", "sge-vicon");
+//! let vicon = build::bin("sge-vicon");
 //! let bind = format!("127.0.0.1:{port}");
 //! let prefix = g.prefix().to_string();
 //! g.spawn("vicon", &vicon, &["--prefix", &prefix, "--bind", &bind]);

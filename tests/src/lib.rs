@@ -14,7 +14,7 @@
 //! use sge_tests::{build, graph::Graph};
 //!
 //! let mut g = Graph::new("example");
-//! let sge = build::bin("sge-tools", "sge");
+//! let sge = build::bin("sge");
 //! let json = g.path("summary.json");
 //! let prefix = g.prefix().to_string();
 //! let pid = g.spawn(
@@ -78,7 +78,7 @@ pub fn tail_logs(dir: &std::path::Path, lines: usize) -> String {
 /// # Panics
 /// If `sge` cannot print the graph or the core's line is not found.
 pub fn fast_default_graph(g: &graph::Graph) -> std::path::PathBuf {
-    let sge = build::bin("sge-tools", "sge");
+    let sge = build::bin("sge");
     let out = std::process::Command::new(&sge)
         .args(["run", "--print-graph"])
         .output()
@@ -133,7 +133,7 @@ pub fn spawn_guide_run_with(g: &mut graph::Graph, seconds: u64, extra: &[&str]) 
     };
     let bin_dir = build::profile_dir();
     let graph = fast_default_graph(g);
-    let sge = build::bin("sge-tools", "sge");
+    let sge = build::bin("sge");
     let prefix = g.prefix().to_string();
     let seconds = seconds.to_string();
     let path = |p: &std::path::Path| p.to_str().expect("UTF-8 test path").to_owned();

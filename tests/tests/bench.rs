@@ -22,8 +22,8 @@ fn measured(row: &Value, field: &str) {
 #[test]
 fn quick_bench_produces_every_suite_with_the_documented_fields() {
     // `sge bench` starts `sge run` (the whole graph) and the services.
-    build::ensure_built(build::GRAPH_PACKAGES);
-    let sge = build::bin("sge-tools", "sge");
+    build::ensure_built();
+    let sge = build::bin("sge");
     let mut g = Graph::new("bench");
     let json = g.path("bench.json");
     let report = g.path("report");

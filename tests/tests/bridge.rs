@@ -35,7 +35,7 @@ struct Pair {
 impl Pair {
     /// `topics`: what A exports and B imports.
     fn start(name: &str, topics: &str, export_extra: &[&str]) -> Self {
-        let sge = build::bin("sge-tools", "sge");
+        let sge = build::bin("sge");
         let mut a = Graph::new(&format!("{name}_a"));
         let mut b = Graph::new(&format!("{name}_b"));
         let endpoint = format!("tcp/127.0.0.1:{}", free_tcp_port());
@@ -168,7 +168,7 @@ fn a_belief_state_crosses_two_bridges_byte_for_byte_and_sge_echo_decodes_it() {
 
     // The real `sge echo` on the far prefix decodes the belief state; the
     // publisher keeps going meanwhile (echo prints the first it gets).
-    let sge = build::bin("sge-tools", "sge");
+    let sge = build::bin("sge");
     let pb = pair.b.prefix().to_string();
     pair.b.spawn(
         "echo",
@@ -333,7 +333,7 @@ fn a_late_publishers_first_sample_crosses() {
 
 #[test]
 fn a_topic_both_exported_and_imported_is_refused() {
-    let sge = build::bin("sge-tools", "sge");
+    let sge = build::bin("sge");
     let g = Graph::new("bridge_loop");
     let out = std::process::Command::new(&sge)
         .args([

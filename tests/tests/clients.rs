@@ -387,7 +387,7 @@ fn the_python_examples_work_against_sge_run() {
     let Some(_python) = python_with_iceoryx2() else {
         return;
     };
-    sge_tests::build::ensure_built(sge_tests::build::GRAPH_PACKAGES);
+    sge_tests::build::ensure_built();
     let mut g = Graph::new("clients");
     let prefix = g.prefix().to_string();
     // Before the runtime: the scripts open, never create, so they report

@@ -48,7 +48,7 @@ fn completed(s: &MotorStatus) -> bool {
 fn guide_run() -> &'static GuideRun {
     static RUN: OnceLock<GuideRun> = OnceLock::new();
     RUN.get_or_init(|| {
-        build::ensure_built(build::GRAPH_PACKAGES);
+        build::ensure_built();
         let mut g = Graph::new("guide30");
         let node = g.node("sge-test-observer");
         let done = sge_ipc::Subscriber::create(&node, &topic::SIM_ACTUATION_DONE).unwrap();

@@ -168,13 +168,13 @@ impl Cdp {
 #[test]
 fn a_teacher_in_the_browser_teaches_a_guide_graph_without_the_simulated_teacher() {
     let Some(chromium) = chromium() else { return };
-    build::ensure_built(build::GRAPH_PACKAGES);
+    build::ensure_built();
     let mut g = Graph::new("console");
     let prefix = g.prefix().to_string();
     let (_run, files) = spawn_guide_run_with(&mut g, 150, &["--teacher", "none"]);
     let port = free_tcp_port();
     let listen = format!("127.0.0.1:{port}");
-    let sge = build::bin("sge-tools", "sge");
+    let sge = build::bin("sge");
     g.spawn(
         "console",
         &sge,

@@ -34,7 +34,7 @@ fn core_child(run_pid: u32) -> Option<u32> {
 
 #[test]
 fn a_sigkilled_core_is_restarted_and_restores_every_task() {
-    build::ensure_built(build::GRAPH_PACKAGES);
+    build::ensure_built();
     let mut g = Graph::new("core_kill");
     let (run, files) = sge_tests::spawn_guide_run(&mut g, 120);
     let (json, ckpt, run_dir) = (files.json, files.checkpoint, files.run_dir);

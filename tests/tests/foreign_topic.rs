@@ -27,8 +27,8 @@ fn a_topic_created_first_by_a_foreign_client_is_named_and_fails_the_run() {
     let ours = sge_ipc::topic::MOCAP_FRAME.qos.subscriber_max_buffer_size;
     assert!(theirs < ours, "the defaults must fall short for this test");
 
-    let vicon = build::bin("sge-vicon", "sge-vicon");
-    let sge = build::bin("sge-tools", "sge");
+    let vicon = build::bin("sge-vicon");
+    let sge = build::bin("sge");
     let graph = g.path("graph.toml");
     std::fs::write(
         &graph,

@@ -45,7 +45,7 @@ struct Observed {
 }
 
 fn sge(args: &[&str]) -> Output {
-    Command::new(build::bin("sge-tools", "sge"))
+    Command::new(build::bin("sge"))
         .args(args)
         .output()
         .expect("run sge")
@@ -98,7 +98,7 @@ fn hz_json(prefix: &str, topic: &str, seconds: &str) -> serde_json::Value {
 fn hz_side_by_side(g: &Graph, prefix: &str) -> (serde_json::Value, f64) {
     let node = g.node("sge-test-hz-observer");
     let sub = sge_ipc::Subscriber::create(&node, &sge_ipc::topic::MOCAP_FRAME).unwrap();
-    let mut child = Command::new(build::bin("sge-tools", "sge"))
+    let mut child = Command::new(build::bin("sge"))
         .args([
             "hz",
             "sge/mocap/frame",
@@ -149,7 +149,7 @@ fn live_view_port(log: &str) -> Option<u16> {
 fn observed() -> &'static Observed {
     static RUN: OnceLock<Observed> = OnceLock::new();
     RUN.get_or_init(|| {
-        build::ensure_built(build::GRAPH_PACKAGES);
+        build::ensure_built();
         let mut g = Graph::new("introspect");
         let prefix = g.prefix().to_string();
         let json = g.path("summary.json");
@@ -182,7 +182,7 @@ fn observed() -> &'static Observed {
             "--no-build",
             "--quiet",
         ];
-        let sge_bin = build::bin("sge-tools", "sge");
+        let sge_bin = build::bin("sge");
         g.spawn("run", &sge_bin, &args);
         let missing_topic = sge(&["hz", "sge/mocap/frame", "--prefix", "sge_st_nobody_here_"]);
         assert!(

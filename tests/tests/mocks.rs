@@ -16,7 +16,7 @@ use sge_tests::{build, procs};
 use sge_types::{SoundLevel, TextLine};
 
 fn mock(g: &mut Graph, name: &str, args: &[&str]) -> u32 {
-    let sge = build::bin("sge-tools", "sge");
+    let sge = build::bin("sge");
     let prefix = g.prefix().to_string();
     let mut all = vec!["mock", "topic"];
     all.extend_from_slice(args);

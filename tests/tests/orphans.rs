@@ -37,7 +37,7 @@ fn a_sigkilled_supervisor_leaves_no_grandchild_running() {
     .unwrap();
     let prefix = g.prefix().to_string();
     let run_dir = g.path("run");
-    let sge = build::bin("sge-tools", "sge");
+    let sge = build::bin("sge");
     g.spawn(
         "run",
         &sge,

@@ -17,7 +17,7 @@ const SERVICES: usize = 7;
 
 #[test]
 fn a_paused_and_continued_graph_keeps_every_process_and_works_on() {
-    build::ensure_built(build::GRAPH_PACKAGES);
+    build::ensure_built();
     let mut g = Graph::new("pause");
     let (run, files) = sge_tests::spawn_guide_run(&mut g, 180);
     let logs = |g: &Graph| format!("{}\n{}", g.log("run"), tail_logs(&files.run_dir, 20));

@@ -40,7 +40,7 @@ fn nodes(cfg: &Config) -> Nodes {
 /// Starts sge-vicon, waits until its node is alive, SIGKILLs it; returns its
 /// pid and the files of the prefix while it was alive.
 fn kill_a_vicon_node(g: &mut Graph) -> (u32, BTreeSet<PathBuf>) {
-    let vicon = build::bin("sge-vicon", "sge-vicon");
+    let vicon = build::bin("sge-vicon");
     let bind = format!("127.0.0.1:{}", free_udp_port());
     let prefix = g.prefix().to_string();
     let pid = g.spawn("vicon", &vicon, &["--prefix", &prefix, "--bind", &bind]);
@@ -113,7 +113,7 @@ fn sge_run_removes_the_prefixs_stale_nodes_and_files_before_it_starts() {
     .unwrap();
     let json = g.path("summary.json");
     let run_dir = g.path("run");
-    let sge = build::bin("sge-tools", "sge");
+    let sge = build::bin("sge");
     let prefix = g.prefix().to_string();
     g.spawn(
         "run",

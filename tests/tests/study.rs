@@ -50,7 +50,7 @@ fn session_args(
 }
 
 fn run_session(g: &mut Graph, graph: &Path, out: &Path, id: &str, cond: &str) {
-    let sge = build::bin("sge-tools", "sge");
+    let sge = build::bin("sge");
     let args = session_args(g, graph, out, id, cond, "0.5");
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     g.spawn(id, &sge, &args);
@@ -69,7 +69,7 @@ fn count(v: &serde_json::Value) -> usize {
 
 #[test]
 fn a_guide_and_a_self_session_write_their_measures_and_the_report_compares_them() {
-    build::ensure_built(build::GRAPH_PACKAGES);
+    build::ensure_built();
     let mut g = Graph::new("study");
     let graph = sge_tests::fast_default_graph(&g);
     let out: PathBuf = g.path("study");
@@ -166,7 +166,7 @@ fn a_guide_and_a_self_session_write_their_measures_and_the_report_compares_them(
     );
 
     // A participant is never overwritten.
-    let sge = build::bin("sge-tools", "sge");
+    let sge = build::bin("sge");
     let again = std::process::Command::new(&sge)
         .args(session_args(&g, &graph, &out, "p1", "guide", "0.5"))
         .output()
@@ -204,11 +204,11 @@ fn a_guide_and_a_self_session_write_their_measures_and_the_report_compares_them(
 
 #[test]
 fn a_session_stopped_by_sigterm_is_written_and_marked_incomplete() {
-    build::ensure_built(build::GRAPH_PACKAGES);
+    build::ensure_built();
     let mut g = Graph::new("study_term");
     let graph = sge_tests::fast_default_graph(&g);
     let out = g.path("study");
-    let sge = build::bin("sge-tools", "sge");
+    let sge = build::bin("sge");
     let args = session_args(&g, &graph, &out, "p3", "guide", "5");
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     // Subscribed before the graph starts: the first completed action is seen.

@@ -8,7 +8,7 @@ use sge_tests::graph::Graph;
 use sge_tests::{build, procs, read_json};
 
 fn sge() -> std::path::PathBuf {
-    build::bin("sge-tools", "sge")
+    build::bin("sge")
 }
 
 /// Starts `sge run` on `graph_toml` in `g`; returns its pid.
