@@ -422,8 +422,15 @@ fn the_python_examples_work_against_sge_run() {
     assert!(o.status.success(), "{}", text(&o));
     let states = json_lines(&o);
     assert_eq!(states.len(), 2);
-    for s in &states {
+    for (i, s) in states.iter().enumerate() {
         let n = s["belief_count"].as_u64().unwrap();
+        // The core's first state, sent before any observation (born at the
+        // 1 ns floor), holds no belief yet; it is still in the topic's
+        // history when the reader comes before the first frame (a loaded
+        // machine). Any later state holds the world's objects.
+        if n == 0 && i == 0 && s["header"]["born_at_ns"] == 1 {
+            continue;
+        }
         assert!((1..=16).contains(&n), "{s}");
         let beliefs = s["beliefs"].as_array().unwrap();
         assert_eq!(beliefs.len() as u64, n);
