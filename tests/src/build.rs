@@ -1,13 +1,11 @@
 //! The binaries under test: built once per test binary with Cargo, in the
 //! profile and target folder of the running test.
 //!
-//! `cargo test --workspace` builds other packages' `[[bin]]`s only as unit
-//! test harnesses, not as the binaries themselves, so a system test first
-//! calls [`bin`] (or [`ensure_built`]), which runs
+//! A system test first calls [`bin`] (or [`ensure_built`]), which runs
 //! `cargo test --workspace --no-run <profile> --target-dir <target>` once per
 //! test binary and waits for it: the workspace's test build, which builds
-//! every binary of the workspace and, under `cargo test --workspace`, is
-//! already done ([`build_args`]).
+//! every binary of the workspace (needed when only this crate's tests run)
+//! and, under `cargo test --workspace`, is already done ([`build_args`]).
 //!
 //! # Examples
 //!
@@ -59,6 +57,14 @@ pub fn profile_args(dir: &Path) -> Vec<String> {
     }
 }
 
+/// A Cargo command (the running Cargo's, else `cargo` on the path) in the
+/// workspace root.
+pub fn cargo() -> Command {
+    let mut cmd = Command::new(std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into()));
+    cmd.current_dir(workspace_root());
+    cmd
+}
+
 static BUILT: Mutex<bool> = Mutex::new(false);
 
 /// The Cargo arguments of the one build of the binaries:
@@ -97,10 +103,8 @@ pub fn ensure_built() {
     if *built {
         return;
     }
-    let dir = profile_dir();
-    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-    let mut cmd = Command::new(cargo);
-    cmd.current_dir(workspace_root()).args(build_args(&dir));
+    let mut cmd = cargo();
+    cmd.args(build_args(&profile_dir()));
     eprintln!("sge-tests: building the workspace's binaries: {cmd:?}");
     let status = cmd
         .status()

@@ -7,16 +7,12 @@
 //! -p sge-tools`), which resolved and hashed dependencies differently, so
 //! three or four copies of nearly every crate filled CI's disk.
 
-use std::process::Command;
-
 use sge_tests::build;
 
 /// Runs Cargo with `args` in the workspace, with JSON messages; returns the
 /// `compiler-artifact` messages.
 fn artifacts(args: &[String]) -> Vec<serde_json::Value> {
-    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-    let out = Command::new(cargo)
-        .current_dir(build::workspace_root())
+    let out = build::cargo()
         .args(args)
         .arg("--message-format=json")
         .output()
@@ -31,6 +27,14 @@ fn artifacts(args: &[String]) -> Vec<serde_json::Value> {
         .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
         .filter(|m| m["reason"] == "compiler-artifact")
         .collect()
+}
+
+/// Whether a Cargo target (of `cargo metadata` or an artifact message) is
+/// a `[[bin]]`.
+fn is_bin(target: &serde_json::Value) -> bool {
+    target["kind"]
+        .as_array()
+        .is_some_and(|k| k.iter().any(|k| k == "bin"))
 }
 
 #[test]
@@ -52,9 +56,7 @@ fn the_test_build_builds_every_binary_and_is_then_fresh() {
     );
 
     // Every `[[bin]]` of the workspace, from its manifests.
-    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-    let out = Command::new(cargo)
-        .current_dir(build::workspace_root())
+    let out = build::cargo()
         .args(["metadata", "--no-deps", "--format-version", "1"])
         .output()
         .expect("cannot run cargo metadata");
@@ -65,11 +67,7 @@ fn the_test_build_builds_every_binary_and_is_then_fresh() {
         .into_iter()
         .flatten()
         .flat_map(|p| p["targets"].as_array().cloned().unwrap_or_default())
-        .filter(|t| {
-            t["kind"]
-                .as_array()
-                .is_some_and(|k| k.iter().any(|k| k == "bin"))
-        })
+        .filter(is_bin)
         .filter_map(|t| t["name"].as_str().map(str::to_string))
         .collect();
     assert!(
@@ -78,11 +76,7 @@ fn the_test_build_builds_every_binary_and_is_then_fresh() {
     );
     let executables: Vec<&str> = again
         .iter()
-        .filter(|m| {
-            m["target"]["kind"]
-                .as_array()
-                .is_some_and(|k| k.iter().any(|k| k == "bin"))
-        })
+        .filter(|m| is_bin(&m["target"]))
         .filter(|m| m["profile"]["test"] == false)
         .filter_map(|m| m["target"]["name"].as_str())
         .collect();

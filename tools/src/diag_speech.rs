@@ -508,22 +508,20 @@ fn eval(args: &EvalArgs) -> Result<()> {
     // The n-best list too, so that the sweep covers the competitor gap; the
     // thresholds not given are the model's own (an adapted model's).
     let options_for = |model: &SphinxModel| -> Result<SphinxOptions> {
-        Ok(SphinxOptions {
+        let options = SphinxOptions {
             rejection: args
                 .reject
                 .rejection_over(model.rejection().map_err(anyhow::Error::msg)?),
             nbest: true,
             ..SphinxOptions::default()
-        })
-    };
-    let options = options_for(&model)?;
-    if !args.enroll {
+        };
         eprintln!(
             "  {}: rejection {:?}",
             model.dir().display(),
             options.rejection
         );
-    }
+        Ok(options)
+    };
     let voices: Vec<Voice> = args
         .voices
         .iter()
@@ -553,57 +551,45 @@ fn eval(args: &EvalArgs) -> Result<()> {
         }
     };
     let report = if args.enroll {
-        use sge_hal::speech::adapt::{self, EnrollRequest, EnrollSource};
         let temp = std::env::temp_dir().join(format!("sge-eval-enroll-{}", std::process::id()));
         let root = args.enroll_dir.clone().unwrap_or_else(|| temp.clone());
-        let base = model.dir().to_path_buf();
-        let mut parts = Vec::new();
-        for voice in &config.voices {
-            let out = root.join(format!("{}-{}", voice.name, voice.speed));
-            let enrolled = adapt::enroll(&EnrollRequest {
-                base_model: base.clone(),
-                out: out.clone(),
-                prompts: adapt::prompts(&grammar, args.enroll_sentences),
-                source: EnrollSource::Synth {
-                    voice: voice.clone(),
-                    noise: args.enroll_snr.map(|snr_db| synth::Mix {
-                        noise: config.noise,
-                        snr_db,
-                    }),
-                },
-                rejection: Default::default(),
-            })?;
-            eprintln!(
-                "  {} {}: enrolled {} sentences in {:.1} s",
-                voice.name, voice.speed, enrolled.manifest.sentences, enrolled.seconds
-            );
-            let one = EvalConfig {
-                voices: vec![voice.clone()],
-                exclude: enrolled
-                    .manifest
-                    .prompts
-                    .iter()
-                    .map(|p| p.text.clone())
-                    .collect(),
-                ..config.clone()
-            };
-            let adapted = SphinxModel::locate(Some(&out))?;
-            let adapted_options = options_for(&adapted)?;
-            eprintln!("  rejection: {:?}", adapted_options.rejection);
-            parts.push(evaluate(
-                &grammar,
-                &adapted,
-                &adapted_options,
-                &one,
-                &mut progress,
-            )?);
-        }
+        let parts = config
+            .voices
+            .iter()
+            .map(|voice| {
+                let out = root.join(format!("{}-{}", voice.name, voice.speed));
+                let adapted = enroll_speaker(args, &grammar, &model, voice, &config, &out)?;
+                let one = EvalConfig {
+                    voices: vec![voice.clone()],
+                    // The base model's enrolment sentences, and this one's.
+                    exclude: config
+                        .exclude
+                        .union(&enrolled_sentences(Some(&out))?)
+                        .cloned()
+                        .collect(),
+                    ..config.clone()
+                };
+                Ok(evaluate(
+                    &grammar,
+                    &adapted,
+                    &options_for(&adapted)?,
+                    &one,
+                    &mut progress,
+                )?)
+            })
+            .collect::<Result<Vec<_>>>();
         if args.enroll_dir.is_none() {
             let _ = std::fs::remove_dir_all(&temp);
         }
-        sge_hal::speech::sphinx::eval::EvalReport::combine(&config, parts)
+        sge_hal::speech::sphinx::eval::EvalReport::combine(&config, parts?)
     } else {
-        evaluate(&grammar, &model, &options, &config, &mut progress)?
+        evaluate(
+            &grammar,
+            &model,
+            &options_for(&model)?,
+            &config,
+            &mut progress,
+        )?
     };
     for t in report
         .trials
@@ -622,6 +608,39 @@ fn eval(args: &EvalArgs) -> Result<()> {
         eprintln!("wrote {}", path.display());
     }
     Ok(())
+}
+
+/// `model` adapted to `voice` in `out` (`sge speech eval --enroll`: the
+/// first `--enroll-sentences` prompts, with `--enroll-snr` the evaluation's
+/// noise over them), and the adapted model.
+#[cfg(feature = "sphinx")]
+fn enroll_speaker(
+    args: &EvalArgs,
+    grammar: &Grammar,
+    model: &sge_hal::speech::sphinx::SphinxModel,
+    voice: &Voice,
+    config: &sge_hal::speech::sphinx::eval::EvalConfig,
+    out: &Path,
+) -> Result<sge_hal::speech::sphinx::SphinxModel> {
+    use sge_hal::speech::adapt::{self, EnrollRequest, EnrollSource};
+    let enrolled = adapt::enroll(&EnrollRequest {
+        base_model: model.dir().to_path_buf(),
+        out: out.to_path_buf(),
+        prompts: adapt::prompts(grammar, args.enroll_sentences),
+        source: EnrollSource::Synth {
+            voice: voice.clone(),
+            noise: args.enroll_snr.map(|snr_db| synth::Mix {
+                noise: config.noise,
+                snr_db,
+            }),
+        },
+        rejection: Default::default(),
+    })?;
+    eprintln!(
+        "  {} {}: enrolled {} sentences in {:.1} s",
+        voice.name, voice.speed, enrolled.manifest.sentences, enrolled.seconds
+    );
+    Ok(sge_hal::speech::sphinx::SphinxModel::locate(Some(out))?)
 }
 
 /// The enrolment sentences of an adapted model folder (left out of an

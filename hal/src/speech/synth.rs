@@ -236,6 +236,14 @@ impl NoiseTape {
     }
 }
 
+/// Mixed audio back to 16-bit samples, clipped at full scale.
+pub fn to_samples(mixed: &[f64]) -> Vec<i16> {
+    mixed
+        .iter()
+        .map(|&x| x.clamp(-32768.0, 32767.0) as i16)
+        .collect()
+}
+
 /// `speeches` each with `mix` noise over it, for enrolment in the noise of
 /// use (`sge speech eval --enroll --enroll-snr`). The noise is the second
 /// half of a 60 s sox recording, which an evaluation's 30 s tape (the
@@ -251,9 +259,7 @@ pub fn with_noise(speeches: &[Vec<i16>], mix: Mix) -> Result<Vec<Vec<i16>>, Synt
         .map(|speech| {
             let mut out: Vec<f64> = speech.iter().map(|&x| f64::from(x)).collect();
             tape.mix_into(&mut out, speech, mix.snr_db);
-            out.iter()
-                .map(|&x| x.clamp(-32768.0, 32767.0) as i16)
-                .collect()
+            to_samples(&out)
         })
         .collect())
 }

@@ -333,10 +333,7 @@ pub fn evaluate(
             if let (Some(tape), Some(snr)) = (tape.as_mut(), config.snr_db) {
                 tape.mix_into(&mut mixed, &speech, snr);
             }
-            let samples: Vec<i16> = mixed
-                .iter()
-                .map(|&x| x.clamp(-32768.0, 32767.0) as i16)
-                .collect();
+            let samples = synth::to_samples(&mixed);
             let (heard, a, d) = stream_through(&mut rec, &samples, false)?;
             audio_s += a;
             decode_s += d;
