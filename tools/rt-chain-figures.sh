@@ -1,7 +1,7 @@
 #!/bin/sh
 # The figures of docs/performance.md, "Real-time settings": `sge bench
 # --suites chain` with and without the robot graph's real-time settings for
-# sge-core (cpu_affinity [1], SCHED_FIFO 50, mlockall; tools/graph/robot.toml),
+# sge-core (cpu_affinity [1], SCHED_FIFO 50, mlockall; tools/launch/graph/robot.toml),
 # under a CPU-heavy background load (one busy `yes` per CPU), alternated
 # ROUNDS times (default 2).
 #

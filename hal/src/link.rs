@@ -632,5 +632,4 @@ impl Face for LinkFace {
 }
 
 #[cfg(test)]
-#[path = "link_tests.rs"]
 mod tests;

@@ -116,7 +116,7 @@ pub mod speech;
 pub mod trace;
 
 #[cfg(test)]
-mod layout_tests;
+mod tests;
 
 /// Derive macro for [`ZeroCopySend`] (the one `iceoryx2::prelude` exports);
 /// requires `#[repr(C)]`, takes `#[type_name("sge::X")]`.

@@ -55,6 +55,15 @@ pub struct Proc {
     pub status: Option<ExitStatus>,
 }
 
+/// The nodes of a prefix ([`Graph::nodes`]).
+#[derive(Debug, Default, PartialEq, Eq)]
+pub struct Nodes {
+    /// `(name, pid)` of the live nodes.
+    pub alive: Vec<(String, u32)>,
+    /// `(name, pid)` of the dead nodes (stale resources).
+    pub dead: Vec<(String, u32)>,
+}
+
 /// The processes of one test; see the module docs.
 #[derive(Debug)]
 pub struct Graph {
@@ -76,7 +85,7 @@ impl Graph {
         iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
         let pid = std::process::id();
         let prefix = format!("sge_st_{pid}_{name}_");
-        sge_ipc::remove_prefix_files(&prefix);
+        let _ = sge_ipc::remove_prefix_files(&prefix);
         let dir = std::env::temp_dir().join(format!("sge-st-{pid}-{name}"));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).expect("create the test folder");
@@ -118,6 +127,53 @@ impl Graph {
         sge_ipc::prefix::Prefix::new(&self.prefix)
             .expect("valid test prefix")
             .config()
+    }
+
+    /// The nodes of the prefix: `(name, pid)` of the live ones and of the
+    /// dead ones (`sge_ipc::list_nodes`).
+    ///
+    /// # Panics
+    /// If the nodes cannot be listed.
+    pub fn nodes(&self) -> Nodes {
+        let mut n = Nodes::default();
+        for node in sge_ipc::list_nodes(&self.config()).expect("list the prefix's nodes") {
+            let entry = (node.name, node.pid.unwrap_or(0));
+            if node.alive {
+                n.alive.push(entry);
+            } else {
+                n.dead.push(entry);
+            }
+        }
+        n
+    }
+
+    /// Starts `sge run` as process `run` on the graph file `graph_toml`
+    /// (written to `graph.toml`) in this test's prefix, with its summary to
+    /// `summary.json`, its run folder `run/`, a free Vicon port, no build,
+    /// and `extra` arguments; returns its pid.
+    pub fn start_run(&mut self, graph_toml: &str, extra: &[&str]) -> u32 {
+        let graph = self.path("graph.toml");
+        std::fs::write(&graph, graph_toml).expect("write the test's graph file");
+        let json = self.path("summary.json");
+        let run_dir = self.path("run");
+        let prefix = self.prefix.clone();
+        let mut args = vec![
+            "run",
+            "--graph",
+            graph.to_str().expect("UTF-8 temp folder"),
+            "--prefix",
+            &prefix,
+            "--json",
+            json.to_str().expect("UTF-8 temp folder"),
+            "--run-dir",
+            run_dir.to_str().expect("UTF-8 temp folder"),
+            "--vicon-port",
+            "0",
+            "--no-build",
+        ];
+        args.extend_from_slice(extra);
+        let sge = crate::build::bin("sge");
+        self.spawn("run", &sge, &args)
     }
 
     /// A node of the test itself in the prefix (for test-side subscribers).
@@ -242,7 +298,7 @@ impl Drop for Graph {
     fn drop(&mut self) {
         self.stop(Duration::from_secs(3));
         let _ = sge_ipc::remove_stale_nodes(&self.config());
-        sge_ipc::remove_prefix_files(&self.prefix);
+        let _ = sge_ipc::remove_prefix_files(&self.prefix);
         if self.keep_dir
             || std::thread::panicking()
             || std::env::var_os("SGE_KEEP_TEST_DIR").is_some()

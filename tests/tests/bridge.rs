@@ -18,9 +18,9 @@ use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
 use sge_ipc::{topic, Publisher, Subscriber};
+use sge_observe::decode::Wire;
 use sge_tests::graph::{free_tcp_port, Graph};
 use sge_tests::{build, read_json};
-use sge_tools::introspect::wire::Wire;
 use sge_types::belief::BeliefSnapshot;
 use sge_types::{BeliefState, SampleHeader, TextLine};
 

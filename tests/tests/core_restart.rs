@@ -153,5 +153,5 @@ fn a_sigkilled_core_is_restarted_and_restores_every_task() {
             assert!(!procs::is_live(pid.as_u64().unwrap_or(0) as u32));
         }
     }
-    assert!(sge_ipc::prefix_shm_files(g.prefix()).is_empty());
+    assert!(sge_ipc::prefix_files(g.prefix()).is_empty());
 }

@@ -28,12 +28,8 @@ fn a_topic_created_first_by_a_foreign_client_is_named_and_fails_the_run() {
     assert!(theirs < ours, "the defaults must fall short for this test");
 
     let vicon = build::bin("sge-vicon");
-    let sge = build::bin("sge");
-    let graph = g.path("graph.toml");
-    std::fs::write(
-        &graph,
-        format!(
-            r#"
+    let graph = format!(
+        r#"
             [defaults]
             restart = "on-failure"
             max_restarts = 2
@@ -45,31 +41,9 @@ fn a_topic_created_first_by_a_foreign_client_is_named_and_fails_the_run() {
             args = ["--prefix", "{{prefix}}", "--bind", "127.0.0.1:{{vicon_port}}"]
             publishes = [{{ topic = "sge/mocap/frame", type = "sge::MocapFrame" }}]
             "#,
-            vicon.display()
-        ),
-    )
-    .unwrap();
-    let prefix = g.prefix().to_string();
-    let json = g.path("summary.json");
-    let run_dir = g.path("run");
-    g.spawn(
-        "run",
-        &sge,
-        &[
-            "run",
-            "--graph",
-            graph.to_str().unwrap(),
-            "--prefix",
-            &prefix,
-            "--json",
-            json.to_str().unwrap(),
-            "--run-dir",
-            run_dir.to_str().unwrap(),
-            "--vicon-port",
-            "0",
-            "--no-build",
-        ],
+        vicon.display()
     );
+    g.start_run(&graph, &[]);
     let status = g.wait("run", Duration::from_secs(120));
     let console = g.log("run");
     let status = status.unwrap_or_else(|| panic!("sge run did not end in 120 s:\n{console}"));

@@ -9,7 +9,7 @@ use std::time::Duration;
 use clap::Parser;
 use sge_camera::{open_raw_subscriber, CameraArgs, CameraPipeline};
 use sge_hal::camera::LedColour;
-use sge_tools::mock::publish_frames;
+use sge_rig::mock::publish_frames;
 
 #[test]
 fn oversized_mock_frames_are_dropped_and_normal_ones_forwarded() {

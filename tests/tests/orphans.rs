@@ -6,19 +6,16 @@
 use std::time::Duration;
 
 use sge_tests::graph::Graph;
-use sge_tests::{build, procs};
+use sge_tests::procs;
 
 #[test]
 fn a_sigkilled_supervisor_leaves_no_grandchild_running() {
     let mut g = Graph::new("orphans");
     let pidfile = g.path("grandchild.pid");
     let fds = g.path("fds.txt");
-    let graph = g.path("graph.toml");
     // The child ignores SIGTERM's default (it waits), its grandchild sleeps.
-    std::fs::write(
-        &graph,
-        format!(
-            r#"
+    let graph = format!(
+        r#"
             [[process]]
             name = "parent"
             binary = "/bin/sh"
@@ -28,32 +25,12 @@ fn a_sigkilled_supervisor_leaves_no_grandchild_running() {
             binary = "/bin/sh"
             args = ["-c", "ls -l /proc/self/fd/ > {}.tmp; mv {}.tmp {}; exec sleep 300"]
             "#,
-            pidfile.display(),
-            fds.display(),
-            fds.display(),
-            fds.display(),
-        ),
-    )
-    .unwrap();
-    let prefix = g.prefix().to_string();
-    let run_dir = g.path("run");
-    let sge = build::bin("sge");
-    g.spawn(
-        "run",
-        &sge,
-        &[
-            "run",
-            "--graph",
-            graph.to_str().unwrap(),
-            "--prefix",
-            &prefix,
-            "--run-dir",
-            run_dir.to_str().unwrap(),
-            "--vicon-port",
-            "0",
-            "--no-build",
-        ],
+        pidfile.display(),
+        fds.display(),
+        fds.display(),
+        fds.display(),
     );
+    g.start_run(&graph, &[]);
     let mut grandchild = 0u32;
     let started = procs::wait_until(Duration::from_secs(30), || {
         grandchild = std::fs::read_to_string(&pidfile)

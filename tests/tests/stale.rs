@@ -7,35 +7,8 @@ use std::collections::BTreeSet;
 use std::path::PathBuf;
 use std::time::Duration;
 
-use iceoryx2::node::NodeView;
-use iceoryx2::prelude::*;
 use sge_tests::graph::{free_udp_port, Graph};
 use sge_tests::{build, procs, read_json};
-
-#[derive(Debug, Default)]
-struct Nodes {
-    alive: Vec<(String, u32)>,
-    dead: Vec<(String, u32)>,
-}
-
-fn nodes(cfg: &Config) -> Nodes {
-    let mut n = Nodes::default();
-    Node::<ipc::Service>::list(cfg, |state| {
-        let info = |v: &dyn NodeView| {
-            v.details().as_ref().map_or((String::new(), 0), |d| {
-                (d.name().to_string(), d.process_id().value() as u32)
-            })
-        };
-        match &state {
-            NodeState::Alive(v) => n.alive.push(info(v)),
-            NodeState::Dead(v) => n.dead.push(info(v)),
-            _ => {}
-        }
-        CallbackProgression::Continue
-    })
-    .unwrap();
-    n
-}
 
 /// Starts sge-vicon, waits until its node is alive, SIGKILLs it; returns its
 /// pid and the files of the prefix while it was alive.
@@ -44,9 +17,9 @@ fn kill_a_vicon_node(g: &mut Graph) -> (u32, BTreeSet<PathBuf>) {
     let bind = format!("127.0.0.1:{}", free_udp_port());
     let prefix = g.prefix().to_string();
     let pid = g.spawn("vicon", &vicon, &["--prefix", &prefix, "--bind", &bind]);
-    let cfg = g.config();
+
     let up = procs::wait_until(Duration::from_secs(10), || {
-        nodes(&cfg)
+        g.nodes()
             .alive
             .iter()
             .any(|(name, p)| name == "sge-vicon" && *p == pid)
@@ -57,7 +30,7 @@ fn kill_a_vicon_node(g: &mut Graph) -> (u32, BTreeSet<PathBuf>) {
         g.log("vicon").contains("vicon ready")
     });
     assert!(ready, "sge-vicon never got ready\n{}", g.log("vicon"));
-    let files: BTreeSet<PathBuf> = sge_ipc::prefix_shm_files(&prefix).into_iter().collect();
+    let files: BTreeSet<PathBuf> = sge_ipc::prefix_files(&prefix).into_iter().collect();
     assert!(
         files.iter().any(|f| f.starts_with("/dev/shm")),
         "no shared memory of the prefix: {files:?}"
@@ -74,23 +47,23 @@ fn kill_a_vicon_node(g: &mut Graph) -> (u32, BTreeSet<PathBuf>) {
 #[test]
 fn a_sigkilled_nodes_resources_are_removed_by_remove_stale_nodes() {
     let mut g = Graph::new("stale_ipc");
-    let cfg = g.config();
+
     let (pid, files_alive) = kill_a_vicon_node(&mut g);
 
     // Dead, and its files are still there.
-    let before = nodes(&cfg);
+    let before = g.nodes();
     assert!(before.alive.is_empty(), "{before:?}");
     assert_eq!(before.dead, [("sge-vicon".to_string(), pid)]);
-    let left: BTreeSet<PathBuf> = sge_ipc::prefix_shm_files(g.prefix()).into_iter().collect();
+    let left: BTreeSet<PathBuf> = sge_ipc::prefix_files(g.prefix()).into_iter().collect();
     assert!(!left.is_empty());
 
-    assert_eq!(sge_ipc::remove_stale_nodes(&cfg).unwrap(), 1);
+    assert_eq!(sge_ipc::remove_stale_nodes(&g.config()).unwrap().removed, 1);
 
-    let after = nodes(&cfg);
+    let after = g.nodes();
     assert!(after.alive.is_empty() && after.dead.is_empty(), "{after:?}");
     // Every file the dead node had is gone, except the one global
     // management segment a prefix keeps after any node (docs/IPC-NOTES).
-    let remaining: Vec<PathBuf> = sge_ipc::prefix_shm_files(g.prefix())
+    let remaining: Vec<PathBuf> = sge_ipc::prefix_files(g.prefix())
         .into_iter()
         .filter(|f| files_alive.contains(f))
         .filter(|f| !f.to_string_lossy().ends_with(".global_mgmt"))
@@ -101,36 +74,14 @@ fn a_sigkilled_nodes_resources_are_removed_by_remove_stale_nodes() {
 #[test]
 fn sge_run_removes_the_prefixs_stale_nodes_and_files_before_it_starts() {
     let mut g = Graph::new("stale_run");
-    let cfg = g.config();
-    kill_a_vicon_node(&mut g);
-    assert_eq!(nodes(&cfg).dead.len(), 1);
 
-    let graph = g.path("graph.toml");
-    std::fs::write(
-        &graph,
-        "[[process]]\nname = \"a\"\nbinary = \"/bin/sh\"\nargs = [\"-c\", \"exec sleep 60\"]\n",
-    )
-    .unwrap();
+    kill_a_vicon_node(&mut g);
+    assert_eq!(g.nodes().dead.len(), 1);
+
     let json = g.path("summary.json");
-    let run_dir = g.path("run");
-    let sge = build::bin("sge");
-    let prefix = g.prefix().to_string();
-    g.spawn(
-        "run",
-        &sge,
-        &[
-            "run",
-            "--graph",
-            graph.to_str().unwrap(),
-            "--prefix",
-            &prefix,
-            "--seconds",
-            "1",
-            "--json",
-            json.to_str().unwrap(),
-            "--run-dir",
-            run_dir.to_str().unwrap(),
-        ],
+    g.start_run(
+        "[[process]]\nname = \"a\"\nbinary = \"/bin/sh\"\nargs = [\"-c\", \"exec sleep 60\"]\n",
+        &["--seconds", "1"],
     );
     let status = g
         .wait("run", Duration::from_secs(15))
@@ -138,8 +89,8 @@ fn sge_run_removes_the_prefixs_stale_nodes_and_files_before_it_starts() {
     assert!(status.success(), "{}", g.log("run"));
     let s = read_json(&json);
     assert_eq!(s["stale_nodes_removed"], 1, "{s:#}");
-    let after = nodes(&cfg);
+    let after = g.nodes();
     assert!(after.alive.is_empty() && after.dead.is_empty(), "{after:?}");
     // sge run also removes the prefix's files at the end.
-    assert!(sge_ipc::prefix_shm_files(g.prefix()).is_empty());
+    assert!(sge_ipc::prefix_files(g.prefix()).is_empty());
 }

@@ -11,32 +11,6 @@ fn sge() -> std::path::PathBuf {
     build::bin("sge")
 }
 
-/// Starts `sge run` on `graph_toml` in `g`; returns its pid.
-fn start_run(g: &mut Graph, graph_toml: &str, extra: &[&str]) -> u32 {
-    let graph = g.path("graph.toml");
-    std::fs::write(&graph, graph_toml).unwrap();
-    let json = g.path("summary.json");
-    let run_dir = g.path("run");
-    let prefix = g.prefix().to_string();
-    let mut args = vec![
-        "run",
-        "--graph",
-        graph.to_str().unwrap(),
-        "--prefix",
-        &prefix,
-        "--json",
-        json.to_str().unwrap(),
-        "--run-dir",
-        run_dir.to_str().unwrap(),
-        "--vicon-port",
-        "0",
-        "--no-build",
-    ];
-    args.extend_from_slice(extra);
-    let sge = sge();
-    g.spawn("run", &sge, &args)
-}
-
 fn live_children(pid: u32, n: usize) -> Vec<u32> {
     let mut kids = Vec::new();
     let ok = procs::wait_until(Duration::from_secs(10), || {
@@ -50,8 +24,7 @@ fn live_children(pid: u32, n: usize) -> Vec<u32> {
 #[test]
 fn ctrl_c_stops_every_process_within_the_grace_period_and_cleans_the_prefix() {
     let mut g = Graph::new("sup_sigint");
-    let pid = start_run(
-        &mut g,
+    let pid = g.start_run(
         r#"
         [[process]]
         name = "a"
@@ -93,15 +66,14 @@ fn ctrl_c_stops_every_process_within_the_grace_period_and_cleans_the_prefix() {
     assert_eq!(s["shutdown"]["killed"], serde_json::json!(["stubborn"]));
     assert_eq!(s["shutdown"]["terminated"], serde_json::json!(["a", "b"]));
     // Nothing of the prefix is left in /dev/shm or /tmp/iceoryx2.
-    assert!(sge_ipc::prefix_shm_files(g.prefix()).is_empty());
+    assert!(sge_ipc::prefix_files(g.prefix()).is_empty());
     assert!(g.log("run").contains("stopping (signal)"));
 }
 
 #[test]
 fn crashed_processes_are_restarted_with_backoff_and_counted() {
     let mut g = Graph::new("sup_restart");
-    let pid = start_run(
-        &mut g,
+    let pid = g.start_run(
         r#"
         [defaults]
         backoff_base_ms = 100
@@ -165,8 +137,7 @@ fn crashed_processes_are_restarted_with_backoff_and_counted() {
 #[test]
 fn a_sigkilled_supervisor_leaves_no_process_running() {
     let mut g = Graph::new("sup_kill9");
-    let pid = start_run(
-        &mut g,
+    let pid = g.start_run(
         r#"
         [[process]]
         name = "a"
@@ -193,8 +164,7 @@ fn a_sigkilled_supervisor_leaves_no_process_running() {
 #[test]
 fn a_missing_binary_says_how_to_build_it() {
     let mut g = Graph::new("sup_missing");
-    start_run(
-        &mut g,
+    g.start_run(
         "[[process]]\nname = \"x\"\nbinary = \"sge-no-such-service\"\n",
         &["--bin-dir", "/nonexistent-sge-bin-dir"],
     );
@@ -212,7 +182,7 @@ fn a_second_graph_on_the_same_prefix_is_refused() {
     let mut g = Graph::new("sup_busy");
     let graph =
         "[[process]]\nname = \"a\"\nbinary = \"/bin/sh\"\nargs = [\"-c\", \"exec sleep 60\"]\n";
-    let first = start_run(&mut g, graph, &[]);
+    let first = g.start_run(graph, &[]);
     live_children(first, 1);
     // An observer node in the prefix (a recorder, iox2, a test) is fine ...
     let _observer = g.node("a-recorder");

@@ -534,5 +534,4 @@ pub fn segments(samples: &[i16], config: VadConfig) -> Vec<Segment> {
 }
 
 #[cfg(test)]
-#[path = "vad_tests.rs"]
 mod tests;

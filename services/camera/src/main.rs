@@ -5,8 +5,12 @@
 use clap::Parser;
 use sge_camera::CameraArgs;
 
-fn main() -> anyhow::Result<()> {
+fn main() -> std::process::ExitCode {
     sge_ipc::init_tracing("sge-camera");
+    sge_ipc::exit_code("sge-camera", try_main())
+}
+
+fn try_main() -> anyhow::Result<()> {
     let args = CameraArgs::parse();
     sge_camera::run(&args, &sge_ipc::Stop::new())?;
     Ok(())

@@ -2,7 +2,7 @@
 //! let the learner decide, publish what changed. Everything is owned by the
 //! one thread that calls [`Core::step`]; nothing is shared.
 //!
-//! Steps 1–4 below are [`sge_sim::schedule::Schedule::step`], pure (the
+//! Steps 1–4 below are [`sge_step::schedule::Schedule::step`], pure (the
 //! clock is the step's argument), which `sge replay --learner` runs too; the
 //! core adds the ports, the heartbeat, the publishing and the checkpoint,
 //! and publishes each step's record on `sge/core/step` and the tasks it
@@ -12,7 +12,7 @@
 //! A step, at `now_ns`:
 //! 1. Copies the newest mocap frame, camera detections and sound level out of
 //!    shared memory ([`Observations`]), and feeds the learner the readings
-//!    of every fresh source ([`Perception::readings`]) into a reused buffer.
+//!    of every fresh source ([`sge_step::perception::Perception::readings`]) into a reused buffer.
 //! 2. Hears utterances (bad ones are counted, never fatal).
 //! 3. Reads motor status: `Completed` for the current command starts a short
 //!    settle time (so the sensors' view of the result arrives through its own
@@ -60,13 +60,13 @@ use std::time::Duration;
 use sge_ipc::{IpcNode, PublishError, SetupError};
 use sge_learner::learner::LearnerNewError;
 use sge_learner::Learner;
-use sge_sim::schedule::{CommandSink, Feed, Schedule, ScheduleOptions};
-use sge_sim::wire::RateLimit;
+use sge_step::convert::RateLimit;
+use sge_step::schedule::{CommandSink, Feed, Schedule, ScheduleOptions};
 use sge_types::{
     CameraDetections, MocapFrame, MotorCommand, MotorStatus, SampleHeader, SoundLevel, Utterance,
 };
 
-use crate::perception::PerceptionStats;
+use sge_step::perception::PerceptionStats;
 
 pub use self::counters::{CoreCounters, CoreSummary};
 pub use self::io::Inputs;

@@ -63,11 +63,5 @@
 pub mod core;
 pub mod run;
 
-/// Perception, shared with the learner replay (`sge_sim::perception`).
-pub use sge_sim::perception;
-/// Wire conversions, shared with the learner replay (`sge_sim::wire`).
-pub use sge_sim::wire;
-
 pub use crate::core::{Core, CoreCounters, CoreOptions, CoreSetupError, CoreSummary, Inputs};
-pub use perception::{Perception, PerceptionLoadError};
 pub use run::{run, CoreRunError, LoopOptions};

@@ -7,9 +7,10 @@ use std::time::Duration;
 
 use anyhow::Context;
 use clap::Parser;
-use sge_core::{run, CoreOptions, LoopOptions, Perception};
+use sge_core::{run, CoreOptions, LoopOptions};
 use sge_hal::puzzle_box::BoxSpec;
 use sge_learner::LearnerConfig;
+use sge_step::perception::Perception;
 
 /// Belief maintenance + the SGE learner, one lock-free thread.
 #[derive(Debug, Parser)]
@@ -51,8 +52,12 @@ struct Args {
     source_id: u32,
 }
 
-fn main() -> anyhow::Result<()> {
+fn main() -> std::process::ExitCode {
     sge_ipc::init_tracing("sge-core");
+    sge_ipc::exit_code("sge-core", try_main())
+}
+
+fn try_main() -> anyhow::Result<()> {
     let args = Args::parse();
     let prefix = sge_ipc::Prefix::resolve(args.prefix.as_deref())?;
     let box_spec = match &args.box_file {
@@ -69,8 +74,8 @@ fn main() -> anyhow::Result<()> {
     };
     let cfg = prefix.config();
     match sge_ipc::remove_stale_nodes(&cfg) {
-        Ok(0) => {}
-        Ok(n) => tracing::info!(removed = n, "removed stale iceoryx2 nodes"),
+        Ok(c) if c.removed == 0 => {}
+        Ok(c) => tracing::info!(removed = c.removed, "removed stale iceoryx2 nodes"),
         Err(e) => tracing::warn!(error = %e, "stale node cleanup failed"),
     }
     let node = sge_ipc::node("sge-core", &cfg)?;

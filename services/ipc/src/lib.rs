@@ -16,8 +16,11 @@
 //!   [`CameraFrameHeader`](sge_types::CameraFrameHeader), written in loaned
 //!   memory, PowerOfTwo growth, deliberately small buffers.
 //! - [`now_ns`]: `CLOCK_MONOTONIC` nanoseconds, shared by all processes.
-//! - [`remove_stale_nodes`], [`prefix_shm_files`], [`remove_prefix_files`],
-//!   [`TestPrefix`]: cleanup after crashes and tests.
+//! - [`list_nodes`]: the nodes of a domain, alive or dead.
+//! - [`remove_stale_nodes`], [`is_prefix_file`], [`prefix_files`],
+//!   [`remove_prefix_files`], [`TestPrefix`]: cleanup after crashes and
+//!   tests, each prefix's files matched by iceoryx2's exact shapes.
+//! - [`Stop`]: the one stop signal of every process.
 //! - [`service`]: the skeleton of every service process: [`SetupError`],
 //!   [`open_node`], [`init_tracing`], the [`Stop`] signal and the
 //!   [`WaitLoop`] (the WaitSet loop calling the service's step).
@@ -81,22 +84,29 @@
 pub mod cleanup;
 pub mod clock;
 pub mod frame;
+pub mod nodes;
 pub mod prefix;
 pub mod pubsub;
 pub mod realtime;
 pub mod service;
+pub mod stop;
 pub mod topic;
 
 pub use iceoryx2;
 
-pub use cleanup::{prefix_shm_files, remove_prefix_files, remove_stale_nodes, StaleCleanupError};
+pub use cleanup::{
+    is_prefix_file, prefix_files, remove_prefix_files, remove_stale_nodes, StaleCleanup,
+};
 pub use clock::now_ns;
 pub use frame::{FrameInfo, FramePublisher, FrameSubscriber};
+pub use nodes::{list_nodes, NodeInfo, NodeListError};
 pub use prefix::{
-    node, IpcNode, NodeCreateError, Prefix, PrefixError, TestPrefix, DEFAULT_PREFIX, PREFIX_ENV,
+    config_for, iox2_config_toml, node, IpcNode, NodeCreateError, Prefix, PrefixError, TestPrefix,
+    DEFAULT_PREFIX, PREFIX_ENV,
 };
 pub use pubsub::{
     AnyWake, Event, Poll, PublishError, Publisher, PublisherOpenError, SampleWaitError,
     ServiceOpenError, Subscriber, SubscriberOpenError, TopicSample, WakeMode,
 };
-pub use service::{init_tracing, open_node, LoopEnd, SetupError, Stop, WaitLoop, Wake};
+pub use service::{exit_code, init_tracing, open_node, LoopEnd, SetupError, WaitLoop, Wake};
+pub use stop::Stop;

@@ -36,30 +36,62 @@ pub const DEFAULT_PREFIX: &str = "sge_";
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct Prefix(String);
 
-/// A prefix that iceoryx2 cannot use as a file-name prefix.
-#[derive(Debug, thiserror::Error)]
+/// The longest prefix [`Prefix::new`] accepts. With at most 40 characters
+/// no prefix can hold the 40-digit hash with which iceoryx2 names a
+/// service's files, so the shapes of [`is_prefix_file`](crate::cleanup::is_prefix_file)
+/// never mistake a longer prefix's file for a shorter one's.
+pub const MAX_PREFIX_LEN: usize = 40;
+
+/// A prefix that cannot be used: see [`Prefix::new`] for the rule.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error(
-    "invalid iceoryx2 prefix {prefix:?}: use a short file name of letters, digits, '_' and '-' \
-     (e.g. `sge_` or `sge_test_1_`), no '/'"
+    "invalid iceoryx2 prefix {prefix:?}: use 1 to 40 ASCII letters, digits, '_' or '-', \
+     ending in '_' (e.g. `sge_` or `sge_lab_1_`)"
 )]
 pub struct PrefixError {
     /// The rejected prefix.
     pub prefix: String,
 }
 
+/// Whether `prefix` follows the rule of [`Prefix::new`].
+fn is_valid(prefix: &str) -> bool {
+    (1..=MAX_PREFIX_LEN).contains(&prefix.len())
+        && prefix
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'_' | b'-'))
+        && prefix.ends_with('_')
+}
+
 impl Prefix {
-    /// Validates `prefix` as an iceoryx2 file name.
+    /// Validates `prefix`: 1 to [`MAX_PREFIX_LEN`] ASCII letters, digits,
+    /// `_` or `-`, ending in `_`.
+    ///
+    /// The rule keeps graphs apart: iceoryx2 names a node's files
+    /// `<prefix><node id>.<kind>`, so without the final `_` the prefixes
+    /// `x_1` and `x_12` would name different nodes' files alike
+    /// (`x_1` + `2345.` and `x_12` + `345.`); with it (and no `.`), no
+    /// file of one prefix has the shape of a file of another.
     ///
     /// # Errors
-    /// [`PrefixError`] if it is empty, too long or contains characters not
-    /// allowed in a file name (such as `/`).
+    /// [`PrefixError`] if the rule does not hold.
     pub fn new(prefix: &str) -> Result<Self, PrefixError> {
-        match FileName::new(prefix.as_bytes()) {
-            Ok(_) => Ok(Self(prefix.to_string())),
-            Err(_) => Err(PrefixError {
+        if is_valid(prefix) && FileName::new(prefix.as_bytes()).is_ok() {
+            Ok(Self(prefix.to_string()))
+        } else {
+            Err(PrefixError {
                 prefix: prefix.to_string(),
-            }),
+            })
         }
+    }
+
+    /// The prefix a command uses when it is given none: env
+    /// [`PREFIX_ENV`] if set and not empty, else [`DEFAULT_PREFIX`]; not
+    /// validated (the command validates what it uses).
+    pub fn default_text() -> String {
+        std::env::var(PREFIX_ENV)
+            .ok()
+            .filter(|p| !p.is_empty())
+            .unwrap_or_else(|| DEFAULT_PREFIX.into())
     }
 
     /// The prefix of a process: `arg` (the `--prefix` option) if given, else
@@ -69,12 +101,9 @@ impl Prefix {
     /// # Errors
     /// [`PrefixError`] if the chosen prefix is invalid.
     pub fn resolve(arg: Option<&str>) -> Result<Self, PrefixError> {
-        if let Some(p) = arg {
-            return Self::new(p);
-        }
-        match std::env::var(PREFIX_ENV) {
-            Ok(p) if !p.is_empty() => Self::new(&p),
-            _ => Self::new(DEFAULT_PREFIX),
+        match arg {
+            Some(p) => Self::new(p),
+            None => Self::new(&Self::default_text()),
         }
     }
 
@@ -107,6 +136,31 @@ impl core::fmt::Display for Prefix {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.write_str(&self.0)
     }
+}
+
+/// The iceoryx2 config of the domain `prefix` ([`Prefix::config`]).
+///
+/// # Errors
+/// [`PrefixError`] if the prefix is invalid.
+pub fn config_for(prefix: &str) -> Result<Config, PrefixError> {
+    Ok(Prefix::new(prefix)?.config())
+}
+
+/// The content of `config/iceoryx2.toml` with which `iox2` (iceoryx2-cli
+/// 0.10) sees the nodes and services of a graph with this prefix.
+///
+/// # Errors
+/// [`PrefixError`] if the prefix is invalid.
+pub fn iox2_config_toml(prefix: &str) -> Result<String, PrefixError> {
+    let prefix = Prefix::new(prefix)?;
+    Ok(format!(
+        "# iceoryx2 config for the sge graph started with --prefix {prefix}\n\
+         # Save as ./config/iceoryx2.toml (or ~/.config/iceoryx2/iceoryx2.toml)\n\
+         # and run `iox2 node list` / `iox2 service list` from that folder.\n\
+         # Every setting not given here keeps the iceoryx2 default.\n\
+         [global]\n\
+         prefix = \"{prefix}\"\n"
+    ))
 }
 
 /// The iceoryx2 node of a service process (IPC service type).
@@ -191,7 +245,7 @@ impl Default for TestPrefix {
 
 impl Drop for TestPrefix {
     fn drop(&mut self) {
-        remove_prefix_files(self.prefix.as_str());
+        let _ = remove_prefix_files(self.prefix.as_str());
     }
 }
 
@@ -204,6 +258,38 @@ mod tests {
         assert_eq!(Prefix::resolve(Some("sge_x_")).unwrap().as_str(), "sge_x_");
         assert!(Prefix::resolve(Some("a/b")).is_err());
         assert!(Prefix::new("").is_err());
+    }
+
+    #[test]
+    fn prefixes_are_validated() {
+        for ok in [
+            "sge_",
+            "sge_st_123_x_",
+            "a_",
+            "A-b_c_1_",
+            &format!("{}_", "x".repeat(39)),
+        ] {
+            assert!(Prefix::new(ok).is_ok(), "{ok}");
+        }
+        for bad in [
+            "",
+            "_x",
+            "a/b_",
+            "a b_",
+            ".hidden_",
+            "a.b_",
+            "ü_",
+            "x_1",
+            "sge",
+            &"x_".repeat(21),
+        ] {
+            let e = Prefix::new(bad).unwrap_err();
+            assert_eq!(e.prefix, bad);
+            assert!(e.to_string().contains("ending in '_'"), "{e}");
+        }
+        assert!(config_for("x_1").is_err());
+        let toml = iox2_config_toml("demo_").unwrap();
+        assert!(toml.contains("prefix = \"demo_\""));
     }
 
     #[test]

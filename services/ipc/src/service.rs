@@ -10,8 +10,7 @@
 //!   named node in it.
 //! - [`init_tracing`]: the logging of a service binary (`RUST_LOG`, default
 //!   `info`, to stderr).
-//! - [`Stop`]: the one stop convention, a cloneable flag that also honours
-//!   iceoryx2's SIGINT/SIGTERM termination request.
+//! - [`Stop`] ([`crate::stop`]): the one stop convention.
 //! - [`WaitLoop`]: the WaitSet loop: listeners and intervals attached, the
 //!   service's step called on every wake, until [`Stop`] or a termination
 //!   request. An interrupted wait (`EINTR`, e.g. after SIGSTOP/SIGCONT or
@@ -65,8 +64,6 @@
 //! # }
 //! ```
 
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::Duration;
 
 use iceoryx2::port::listener::Listener;
@@ -74,10 +71,9 @@ use iceoryx2::prelude::*;
 use iceoryx2::waitset::{
     WaitSetAttachmentError, WaitSetCreateError, WaitSetRunError, WaitSetRunResult,
 };
-use iceoryx2_bb_posix::signal::SignalHandler;
 
 use crate::{
-    IpcNode, NodeCreateError, Prefix, PrefixError, PublisherOpenError, SubscriberOpenError,
+    IpcNode, NodeCreateError, Prefix, PrefixError, PublisherOpenError, Stop, SubscriberOpenError,
 };
 
 /// Setting up (or waiting in) the iceoryx2 side of a service failed: the
@@ -194,56 +190,43 @@ pub fn init_tracing(service_name: &str) {
     }
 }
 
-/// The stop signal of a service's run: a cloneable handle on one atomic
-/// flag ([`request`](Self::request) sets it, from any thread) that also
-/// honours iceoryx2's termination request (SIGINT/SIGTERM).
-///
-/// A [`WaitLoop`] checks the flag before every wait and ends on a
-/// termination request; polling loops call [`should_stop`](Self::should_stop).
-/// A seen termination request is latched into the flag, so every clone
-/// sees it afterwards.
+/// The exit code of a service's `main` for `result`: success, or its
+/// error logged (an `ERROR` line the supervisor shows as the cause) and
+/// printed on stderr as one line, each cause once, and exit code 1. Never a
+/// backtrace, whatever `RUST_BACKTRACE` says.
 ///
 /// ```
-/// let stop = sge_ipc::Stop::new();
-/// let other = stop.clone();
-/// assert!(!stop.should_stop());
-/// other.request();
-/// assert!(stop.is_requested() && stop.should_stop());
+/// let e: Result<(), std::io::Error> = Err(std::io::Error::other("the port is taken"));
+/// assert_eq!(sge_ipc::service::error_line(e.as_ref().unwrap_err()), "the port is taken");
 /// ```
-#[derive(Debug, Clone, Default)]
-pub struct Stop(Arc<AtomicBool>);
-
-impl Stop {
-    /// A flag not yet set.
-    pub fn new() -> Self {
-        Self::default()
-    }
-
-    /// Asks the run to stop (at its next check).
-    pub fn request(&self) {
-        self.0.store(true, Ordering::Relaxed);
-    }
-
-    /// `true` once [`request`](Self::request) was called (or a termination
-    /// request was seen). One atomic load.
-    pub fn is_requested(&self) -> bool {
-        self.0.load(Ordering::Relaxed)
-    }
-
-    /// `true` if stop was requested or iceoryx2 saw SIGINT/SIGTERM (which
-    /// is then latched into the flag). The first call installs iceoryx2's
-    /// signal handler. Takes iceoryx2's signal-handler mutex: call it at a
-    /// bounded rate (e.g. once per millisecond) in a busy loop.
-    pub fn should_stop(&self) -> bool {
-        if self.is_requested() {
-            return true;
+pub fn exit_code<E>(service_name: &str, result: Result<(), E>) -> std::process::ExitCode
+where
+    E: AsRef<dyn std::error::Error + Send + Sync + 'static>,
+{
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            let line = error_line(e.as_ref());
+            tracing::error!(service = service_name, "{line}");
+            eprintln!("{service_name}: error: {line}");
+            std::process::ExitCode::FAILURE
         }
-        if SignalHandler::termination_requested() {
-            self.request();
-            return true;
-        }
-        false
     }
+}
+
+/// An error and its causes on one line, each cause once (a message often
+/// holds its cause's text already).
+pub fn error_line(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut text = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let c_text = c.to_string();
+        if !text.contains(&c_text) {
+            text = format!("{text}: {c_text}");
+        }
+        cause = c.source();
+    }
+    text
 }
 
 /// Why a [`WaitLoop`] ended.

@@ -40,8 +40,12 @@ struct Args {
     driver: String,
 }
 
-fn main() -> anyhow::Result<()> {
+fn main() -> std::process::ExitCode {
     sge_ipc::init_tracing("sge-motor");
+    sge_ipc::exit_code("sge-motor", try_main())
+}
+
+fn try_main() -> anyhow::Result<()> {
     let args = Args::parse();
     let prefix = sge_ipc::Prefix::resolve(args.prefix.as_deref())?;
     let spec = match &args.box_file {
@@ -50,8 +54,8 @@ fn main() -> anyhow::Result<()> {
     };
     let cfg = prefix.config();
     match sge_ipc::remove_stale_nodes(&cfg) {
-        Ok(0) => {}
-        Ok(n) => tracing::info!(removed = n, "removed stale iceoryx2 nodes"),
+        Ok(c) if c.removed == 0 => {}
+        Ok(c) => tracing::info!(removed = c.removed, "removed stale iceoryx2 nodes"),
         Err(e) => tracing::warn!(error = %e, "stale node cleanup failed"),
     }
     let node = sge_ipc::node("sge-motor", &cfg)?;

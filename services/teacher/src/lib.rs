@@ -3,7 +3,7 @@
 //! It sees what a person in the room sees, through the graph's topics:
 //!
 //! - `sge/belief/state` → the visible box state, rebuilt by inverting the
-//!   box objects' state percepts ([`state_from_beliefs`]): a belief showing
+//!   box objects' state percepts (`sge_step::glue::state_from_beliefs`): a belief showing
 //!   `type = light, color = blue` means `light = blue`. Only the box file's
 //!   percept specs are used, no names are hard-coded;
 //! - `sge/motor/status` → `Executing` is [`Seen::ActionStarted`];
@@ -21,7 +21,7 @@
 //!
 //! ```
 //! use sge_hal::puzzle_box::BoxSpec;
-//! use sge_teacher::state_from_beliefs;
+//! use sge_step::glue::state_from_beliefs;
 //! use sge_types::{BeliefSnapshot, BeliefState, PerceptValue};
 //!
 //! let spec = BoxSpec::paper();
@@ -46,8 +46,8 @@ use std::time::Duration;
 use sge_hal::puzzle_box::{BoxLoadError, BoxSpec, BoxState};
 use sge_ipc::{topic, Publisher, SetupError, Stop, Subscriber, WaitLoop};
 use sge_learner::{CueKind, TransparencyCue};
-use sge_sim::session::{Seen, SessionTeacher};
-use sge_sim::teacher::{SimulatedTeacher, TeacherConfig, TeacherNewError, TeacherStyle};
+use sge_sim_teacher::{Seen, SessionTeacher};
+use sge_sim_teacher::{SimulatedTeacher, TeacherConfig, TeacherNewError, TeacherStyle};
 use sge_types::{
     BeliefState, FaceCue, FixedStr, MotorState, MotorStatus, TextLine, TransparencyCue as WireCue,
 };
@@ -117,9 +117,7 @@ pub fn cue_kind(cue: WireCue) -> CueKind {
     }
 }
 
-/// The visible box state from a belief snapshot (moved to `sge_sim::glue`,
-/// which `sge study` shares).
-pub use sge_sim::glue::state_from_beliefs;
+use sge_step::glue::state_from_beliefs;
 
 /// The teacher's view of the world and the [`SimulatedTeacher`], without
 /// IPC: feed it samples, call [`TeacherBridge::tick`].

@@ -5,8 +5,12 @@
 use clap::Parser;
 use sge_world::{WorldArgs, WorldService};
 
-fn main() -> anyhow::Result<()> {
+fn main() -> std::process::ExitCode {
     sge_ipc::init_tracing("sge-world");
+    sge_ipc::exit_code("sge-world", try_main())
+}
+
+fn try_main() -> anyhow::Result<()> {
     let args = WorldArgs::parse();
     let service = WorldService::new(&args)?;
     service.run(&sge_ipc::Stop::new())?;

@@ -17,7 +17,7 @@ use sge_learner::LearnerConfig;
 
 use crate::experiment::{run_condition, suites, ExperimentError, ExperimentSpec, SessionResult};
 use crate::stats::summarize;
-use crate::teacher::TeacherStyle;
+use sge_sim_teacher::TeacherStyle;
 
 /// A comparison as a table of text cells (rendered as Markdown by the report).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -27,7 +27,7 @@ use serde::{Deserialize, Serialize};
 use sge_hal::puzzle_box::{ActionError, BoxSpec, BoxState, PuzzleBox};
 use sge_learner::Learner;
 
-use crate::glue;
+use sge_step::glue;
 
 /// One initial state of a test suite.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

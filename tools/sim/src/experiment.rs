@@ -23,7 +23,7 @@ use sge_learner::{Learner, LearnerConfig};
 
 use crate::evaluation::{evaluate, test_suite, SuiteError, SuiteState, Trial};
 use crate::session::{run_session, SessionError, SessionLog, SessionSpec};
-use crate::teacher::{SimulatedTeacher, TeacherConfig, TeacherNewError, TeacherStyle};
+use sge_sim_teacher::{SimulatedTeacher, TeacherConfig, TeacherNewError, TeacherStyle};
 
 /// A published value of Table 2: the two means and the t statistic with
 /// 19 degrees of freedom (10 SELF sessions, 9 GUIDE participants).
@@ -442,7 +442,7 @@ pub fn run_one(
         &session,
         teacher
             .as_mut()
-            .map(|t| t as &mut dyn crate::session::SessionTeacher),
+            .map(|t| t as &mut dyn sge_sim_teacher::SessionTeacher),
         |_| {},
     )?;
     let ev = evaluate_session(spec, suites, &out.log, &out.learner)?;
@@ -506,7 +506,7 @@ pub fn evaluate_session(
                 g.clone(),
                 leo.tasks()
                     .iter()
-                    .filter(|t| crate::glue::related(&spec.spec, leo, t, g))
+                    .filter(|t| sge_step::glue::related(&spec.spec, leo, t, g))
                     .count(),
             )
         })
@@ -704,7 +704,7 @@ mod tests {
         let mut t = SimulatedTeacher::new(cfg, &ex.spec, 5).unwrap();
         let out = run_session(
             &session,
-            Some(&mut t as &mut dyn crate::session::SessionTeacher),
+            Some(&mut t as &mut dyn sge_sim_teacher::SessionTeacher),
             |_| {},
         )
         .unwrap();

@@ -1,16 +1,15 @@
 //! # sge-sim
 //!
-//! The simulation, shared by the `sge` command and the `sge-teacher`
-//! service, and independent of both: simulated teachers ([`teacher`]),
-//! in-process sessions of the learner on the simulated puzzle box
-//! ([`session`]), the glue between the box's observations, the speech
-//! grammar and the learner ([`glue`]), the post-evaluation
+//! The simulation: in-process sessions of the learner on the simulated
+//! puzzle box ([`session`], with the simulated teacher of `sge-sim-teacher`
+//! and the box-learner glue of `sge-step`), the post-evaluation
 //! ([`evaluation`]), the paper's experiment ([`experiment`]) and the
-//! comparisons beyond it ([`comparisons`]), seed sweeps ([`sweep`]), their statistics ([`stats`]),
-//! and the readable session trace ([`trace`]).
+//! comparisons beyond it ([`comparisons`]), the calibration sweep
+//! ([`calibration`]), seed sweeps ([`sweep`]), their statistics ([`stats`]),
+//! and the readable session transcript ([`transcript`]).
 //!
 //! It knows nothing of the command line, the charts or the IPC: those are
-//! in `sge-tools` and the services.
+//! in `sge-lab` and the services.
 //!
 //! # Examples
 //! ```
@@ -26,12 +25,7 @@ pub mod calibration;
 pub mod comparisons;
 pub mod evaluation;
 pub mod experiment;
-pub mod glue;
-pub mod perception;
-pub mod schedule;
 pub mod session;
 pub mod stats;
 pub mod sweep;
-pub mod teacher;
-pub mod trace;
-pub mod wire;
+pub mod transcript;

@@ -20,9 +20,10 @@
 use serde::{Deserialize, Serialize};
 use sge_hal::puzzle_box::{ActionError, BoxSpec, BoxState, PuzzleBox};
 use sge_hal::speech::grammar::{Grammar, GrammarBuildError};
-use sge_learner::{Behavior, EventKind, Learner, LearnerConfig, LearnerEvent, TransparencyCue};
+use sge_learner::{Behavior, EventKind, Learner, LearnerConfig, LearnerEvent};
 
-use crate::glue;
+use sge_sim_teacher::{Seen, SessionTeacher};
+use sge_step::glue;
 
 /// What a session runs.
 #[derive(Debug, Clone)]
@@ -130,35 +131,6 @@ pub enum SessionError {
     /// The box's phrases do not make a grammar.
     #[error("cannot build the grammar of this box: {0}")]
     Grammar(#[from] GrammarBuildError),
-}
-
-/// What a person in the room sees happen.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Seen<'a> {
-    /// The robot starts an action.
-    ActionStarted {
-        /// Action index in the box's actions.
-        action: usize,
-    },
-    /// The robot's action is done and the box shows its result.
-    ActionEnded {
-        /// Action index.
-        action: usize,
-        /// The box before.
-        before: BoxState,
-        /// The box after.
-        after: BoxState,
-    },
-    /// The robot's face or gaze shows a cue (R8).
-    Cue(&'a TransparencyCue),
-}
-
-/// A teacher in the room: sees, and speaks sentences of the R9 grammar.
-pub trait SessionTeacher {
-    /// Something visible happened at `now`.
-    fn see(&mut self, now: f64, spec: &BoxSpec, seen: Seen<'_>);
-    /// Sentences to say at `now`, appended to `out`.
-    fn speak(&mut self, now: f64, spec: &BoxSpec, state: &BoxState, out: &mut Vec<String>);
 }
 
 /// One action of the session (R10.6).

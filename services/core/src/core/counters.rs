@@ -1,14 +1,14 @@
 //! What the core counts ([`CoreCounters`]) and what a run ends with
 //! ([`CoreSummary`]).
 
-use crate::perception::PerceptionStats;
+use sge_step::perception::PerceptionStats;
 
 /// What the core counted; logged at exit.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct CoreCounters {
     /// The schedule's counters: steps, inputs, commands, actions
-    /// (`sge_sim::schedule`, shared with `sge replay --learner`).
-    pub schedule: sge_sim::schedule::ScheduleCounters,
+    /// (`sge_step::schedule`, shared with `sge replay --learner`).
+    pub schedule: sge_step::schedule::ScheduleCounters,
     /// Belief states published.
     pub belief_states: u64,
     /// Learner events published.

@@ -6,7 +6,7 @@ use std::time::Duration;
 use sge_hal::puzzle_box::BoxSpec;
 use sge_learner::LearnerConfig;
 
-use crate::perception::{Perception, PerceptionLoadError};
+use sge_step::perception::{Perception, PerceptionLoadError};
 
 /// How the core is set up.
 #[derive(Debug, Clone)]

@@ -9,7 +9,7 @@ use sge_types::learner::NO_TASK;
 use sge_types::{BeliefState, FaceCue, Heartbeat, LearnerEvent as WireEvent, LearnerEventKind};
 
 use super::Core;
-use crate::wire::{self, fit};
+use sge_step::convert::{self, fit};
 
 impl Core {
     pub(super) fn publish_failed(&mut self, topic: &str, e: &PublishError, now_ns: u64) {
@@ -35,13 +35,13 @@ impl Core {
                 novelty: novelty as f32,
                 mastery: mastery as f32,
                 task_count,
-                behavior: wire::behavior(self.schedule.behavior()).into(),
+                behavior: convert::behavior(self.schedule.behavior()).into(),
                 ..WireEvent::EMPTY
             };
             let out = match &e.kind {
                 EventKind::Cue(cue) => {
                     let face = FaceCue::new(
-                        wire::cue(cue.kind),
+                        convert::cue(cue.kind),
                         cue.target.as_deref().map(fit).unwrap_or_default(),
                         (cue.duration_s * 1000.0).clamp(0.0, u32::MAX as f64) as u32,
                         self.schedule.clock_ns(cue.at),
@@ -95,8 +95,8 @@ impl Core {
                     self.schedule.set_behavior(*behavior);
                     Some(WireEvent {
                         kind: LearnerEventKind::BehaviorSelected.into(),
-                        behavior: wire::behavior(Some(*behavior)).into(),
-                        task_id: wire::task_id(self.schedule.learner().executing()),
+                        behavior: convert::behavior(Some(*behavior)).into(),
+                        task_id: convert::task_id(self.schedule.learner().executing()),
                         ..base
                     })
                 }
@@ -145,12 +145,12 @@ impl Core {
         let born = self.schedule.observations().newest_born_ns().max(1);
         // Built where it is sent: in the loaned shared memory, no copy.
         let learner = self.schedule.learner();
-        let mut stats = wire::SnapshotStats::default();
+        let mut stats = convert::SnapshotStats::default();
         let sent = self
             .outputs
             .belief
             .send_with(born, |out: &mut BeliefState| {
-                stats = wire::snapshot(learner, t, out);
+                stats = convert::snapshot(learner, t, out);
             });
         self.counters.snapshot_overflow +=
             u64::from(stats.beliefs_dropped) + u64::from(stats.percepts_dropped);
