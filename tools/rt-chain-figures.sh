@@ -11,7 +11,7 @@
 # SGE_MLOCKALL=1 (honoured by sge_ipc::init_tracing). The bench driver and
 # the other services run as usual in both variants.
 #
-# Needs: cargo build --release -p sge-tools -p sge-vicon -p sge-core -p sge-speech;
+# Needs: cargo build --release -p sge -p sge-vicon -p sge-core -p sge-speech;
 # CAP_SYS_NICE (root, or LimitRTPRIO) for chrt -f; taskset and chrt (util-linux).
 # Usage: tools/rt-chain-figures.sh [OUT_DIR]   (default: target/rt-chain)
 set -eu

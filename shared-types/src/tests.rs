@@ -64,7 +64,16 @@ macro_rules! layout {
     }};
 }
 
+/// Every documented layout: the three tables below, in order.
 fn layouts() -> Vec<Layout> {
+    let mut all = sample_and_sensor_layouts();
+    all.extend(belief_motor_and_face_layouts());
+    all.extend(learner_and_core_layouts());
+    all
+}
+
+/// The sample header and the layouts of the sensor topics (mocap, speech, camera).
+fn sample_and_sensor_layouts() -> Vec<Layout> {
     vec![
         layout!(SampleHeader, size 32, align 8, {
             sequence: "uint64_t" @ 0,
@@ -121,6 +130,12 @@ fn layouts() -> Vec<Layout> {
             bbox: "uint32_t[4]" @ 36,
             position_mm: "float[3]" @ 52,
         }),
+    ]
+}
+
+/// The layouts of the belief state, the motor command and status, and the face cue.
+fn belief_motor_and_face_layouts() -> Vec<Layout> {
+    vec![
         layout!(BeliefState, size 8464, align 8, {
             state_id: "uint64_t" @ 0,
             belief_count: "uint32_t" @ 8,
@@ -162,6 +177,12 @@ fn layouts() -> Vec<Layout> {
             _pad: "uint8_t[3]" @ 13,
             target_object: "char[24]" @ 16,
         }),
+    ]
+}
+
+/// The layouts of the learner event, the heartbeat, sound, text and the core's step records.
+fn learner_and_core_layouts() -> Vec<Layout> {
+    vec![
         layout!(LearnerEvent, size 88, align 8, {
             at_ns: "uint64_t" @ 0,
             task_id: "uint32_t" @ 8,

@@ -3,6 +3,7 @@
 //! numbers in them, and the report's Markdown and SVGs. No latency is
 //! asserted: figures come from benchmark runs, not from tests.
 
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use serde_json::Value;
@@ -19,8 +20,8 @@ fn measured(row: &Value, field: &str) {
     assert!(x.is_finite() && x > 0.0, "{field} = {x} in {row}");
 }
 
-#[test]
-fn quick_bench_produces_every_suite_with_the_documented_fields() {
+/// Runs `sge bench --quick` to the end; its graph, its JSON and its report folder.
+fn run_quick_bench() -> (Graph, Value, PathBuf) {
     // `sge bench` starts `sge run` (the whole graph) and the services.
     build::ensure_built();
     let sge = build::bin("sge");
@@ -49,15 +50,21 @@ fn quick_bench_produces_every_suite_with_the_documented_fields() {
         g.log("bench")
     );
     let v = read_json(&json);
+    (g, v, report)
+}
 
+/// Checks the machine description and the quick flag.
+fn check_machine(v: &Value) {
     let m = &v["machine"];
     assert!(!m["cpu"].as_str().unwrap_or("").is_empty(), "{m}");
     assert!(!m["kernel"].as_str().unwrap_or("").is_empty(), "{m}");
     assert!(num(&m["cores"], "cores") >= 1.0);
     assert_eq!(m["load_start"].as_array().map(Vec::len), Some(3));
     assert_eq!(v["quick"], Value::Bool(true));
+}
 
-    let s = &v["suites"];
+/// Checks the hop suite: every payload type in both modes, every latency measured.
+fn check_hop(s: &Value) {
     let hop = s["hop"].as_array().expect("suites.hop");
     assert_eq!(hop.len(), 2 * 11, "every payload type, poll and event");
     for mode in ["poll", "event"] {
@@ -81,7 +88,10 @@ fn quick_bench_produces_every_suite_with_the_documented_fields() {
             measured(r, f);
         }
     }
+}
 
+/// Checks the payload suite: every size in both modes, every latency measured.
+fn check_payload(s: &Value) {
     let payload = s["payload"].as_array().expect("suites.payload");
     assert_eq!(payload.len(), 8, "4 sizes × 2 modes");
     for r in payload {
@@ -100,7 +110,10 @@ fn quick_bench_produces_every_suite_with_the_documented_fields() {
         assert!(bytes.contains(&b), "{b} B missing: {bytes:?}");
     }
     assert_eq!(s["payload_ratio_6mb_64b"].as_array().map(Vec::len), Some(2));
+}
 
+/// Checks the chain suite: the ingest and reaction paths, with samples and latencies.
+fn check_chain(s: &Value) {
     let chain = s["chain"].as_array().expect("suites.chain");
     assert!(chain.len() >= 3, "{chain:?}");
     for r in chain {
@@ -118,7 +131,10 @@ fn quick_bench_produces_every_suite_with_the_documented_fields() {
             "no {name} path"
         );
     }
+}
 
+/// Checks the memory suite: three sizes, each process's RSS measured.
+fn check_memory(s: &Value) {
     let sizes = s["memory"]["sizes"]
         .as_array()
         .expect("suites.memory.sizes");
@@ -134,7 +150,10 @@ fn quick_bench_produces_every_suite_with_the_documented_fields() {
             measured(p, "rss_mb");
         }
     }
+}
 
+/// Checks the idle suite: a CPU share per process.
+fn check_idle(s: &Value) {
     let idle = s["idle"]["cpu_percent"]
         .as_array()
         .expect("suites.idle.cpu_percent");
@@ -143,7 +162,10 @@ fn quick_bench_produces_every_suite_with_the_documented_fields() {
         let c = num(&p["cpu_percent"], "cpu_percent");
         assert!(c.is_finite() && c >= 0.0, "{p}");
     }
+}
 
+/// Checks the report's Markdown and SVG files.
+fn check_report(report: &Path) {
     for f in [
         "bench.md",
         "bench.json",
@@ -162,4 +184,17 @@ fn quick_bench_produces_every_suite_with_the_documented_fields() {
         md.contains("payload_sweep.svg") && md.contains("machine:"),
         "{md}"
     );
+}
+
+#[test]
+fn quick_bench_produces_every_suite_with_the_documented_fields() {
+    let (_g, v, report) = run_quick_bench();
+    check_machine(&v);
+    let s = &v["suites"];
+    check_hop(s);
+    check_payload(s);
+    check_chain(s);
+    check_memory(s);
+    check_idle(s);
+    check_report(&report);
 }

@@ -11,7 +11,7 @@
 //! - a topic both exported and imported is refused (it would loop).
 //!
 //! The foreign-sample refusals (wrong type, size, length, wire version) are
-//! tested in-process in `tools/src/bridge/tests.rs`, where the test can
+//! tested in-process in `tools/bridge/src/tests.rs`, where the test can
 //! speak zenoh itself.
 
 use std::collections::HashMap;

@@ -247,8 +247,9 @@ fn the_graph_file_declares_exactly_the_ports_the_processes_open() {
         "no action went through the graph\n{}",
         context(r)
     );
-    let text = std::fs::read_to_string(build::workspace_root().join("tools/graph/default.toml"))
-        .expect("the shipped graph");
+    let text =
+        std::fs::read_to_string(build::workspace_root().join("tools/launch/graph/default.toml"))
+            .expect("the shipped graph");
     let graph: toml::Table = toml::from_str(&text).expect("TOML");
     for (key, side) in [("publishes", true), ("subscribes", false)] {
         for (binary, want) in declared(&graph, key) {

@@ -16,14 +16,14 @@
 
 use std::io::{Read, Write};
 use std::net::TcpStream;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use serde_json::{json, Value};
 use sge_ipc::{topic, Subscriber};
 use sge_tests::graph::{free_tcp_port, Graph};
-use sge_tests::{build, procs, spawn_guide_run_with, tail_logs};
-use sge_types::ScaffoldKind;
+use sge_tests::{build, procs, spawn_guide_run_with, tail_logs, RunFiles};
+use sge_types::{MotorCommand, ScaffoldKind, Utterance};
 use tungstenite::{Message, WebSocket};
 
 /// The suggestion clicked, and the action it names.
@@ -165,13 +165,19 @@ impl Cdp {
     }
 }
 
-#[test]
-fn a_teacher_in_the_browser_teaches_a_guide_graph_without_the_simulated_teacher() {
-    let Some(chromium) = chromium() else { return };
-    build::ensure_built();
-    let mut g = Graph::new("console");
+/// The console's and the run's logs, for a failure message.
+fn logs(g: &Graph, files: &RunFiles) -> String {
+    format!(
+        "console log:\n{}\nrun log:\n{}\n{}",
+        g.log("console"),
+        g.log("run"),
+        tail_logs(&files.run_dir, 20)
+    )
+}
+
+/// Starts `sge console` (process `console`) on a free port; the port and its `host:port`.
+fn spawn_console(g: &mut Graph) -> (u16, String) {
     let prefix = g.prefix().to_string();
-    let (_run, files) = spawn_guide_run_with(&mut g, 150, &["--teacher", "none"]);
     let port = free_tcp_port();
     let listen = format!("127.0.0.1:{port}");
     let sge = build::bin("sge");
@@ -188,19 +194,16 @@ fn a_teacher_in_the_browser_teaches_a_guide_graph_without_the_simulated_teacher(
             "150",
         ],
     );
-    let logs = |g: &Graph| {
-        format!(
-            "console log:\n{}\nrun log:\n{}\n{}",
-            g.log("console"),
-            g.log("run"),
-            tail_logs(&files.run_dir, 20)
-        )
-    };
+    (port, listen)
+}
+
+/// Checks that the console answers and that the graph runs speech but no simulated teacher.
+fn check_console_up_without_teacher(g: &Graph, files: &RunFiles, port: u16, listen: &str) {
     assert!(
         procs::wait_until(Duration::from_secs(30), || http_get(port, "/api/box")
             .is_some()),
         "the console does not answer on {listen}\n{}",
-        logs(&g)
+        logs(g, files)
     );
     // No simulated teacher in this graph: the speech service runs, no teacher.
     assert!(
@@ -209,17 +212,23 @@ fn a_teacher_in_the_browser_teaches_a_guide_graph_without_the_simulated_teacher(
             .join("speech.log")
             .exists()),
         "{}",
-        logs(&g)
+        logs(g, files)
     );
-    assert!(!files.run_dir.join("teacher.log").exists(), "{}", logs(&g));
+    assert!(
+        !files.run_dir.join("teacher.log").exists(),
+        "{}",
+        logs(g, files)
+    );
+}
 
+/// Starts headless Chromium (process `chromium`) on `url`; its profile folder.
+fn spawn_chromium(g: &mut Graph, chromium: &Path, url: &str) -> PathBuf {
     let profile = g.path("chromium-profile");
     std::fs::create_dir_all(&profile).expect("the Chromium profile folder");
-    let url = format!("http://{listen}/");
     let profile_arg = format!("--user-data-dir={}", profile.display());
     g.spawn(
         "chromium",
-        &chromium,
+        chromium,
         &[
             "--headless",
             "--no-sandbox",
@@ -231,10 +240,14 @@ fn a_teacher_in_the_browser_teaches_a_guide_graph_without_the_simulated_teacher(
             "--disable-sync",
             "--remote-debugging-port=0",
             &profile_arg,
-            &url,
+            url,
         ],
     );
-    // Chromium writes its DevTools port into the profile folder.
+    profile
+}
+
+/// Waits for the DevTools port Chromium writes into its profile folder.
+fn devtools_port(g: &Graph, profile: &Path) -> u16 {
     let active = profile.join("DevToolsActivePort");
     let mut devtools_port = 0u16;
     assert!(
@@ -248,6 +261,11 @@ fn a_teacher_in_the_browser_teaches_a_guide_graph_without_the_simulated_teacher(
         "Chromium did not start its DevTools server:\n{}",
         g.log("chromium")
     );
+    devtools_port
+}
+
+/// Waits for the page target of `url` in the DevTools list; its WebSocket URL.
+fn page_websocket(g: &Graph, devtools_port: u16, url: &str) -> String {
     let mut page_ws = String::new();
     let mut list = Value::Null;
     assert!(
@@ -260,7 +278,7 @@ fn a_teacher_in_the_browser_teaches_a_guide_graph_without_the_simulated_teacher(
                 .into_iter()
                 .flatten()
                 .find(|t| {
-                    t["type"] == "page" && t["url"].as_str().is_some_and(|u| u.starts_with(&url))
+                    t["type"] == "page" && t["url"].as_str().is_some_and(|u| u.starts_with(url))
                 })
                 .and_then(|t| t["webSocketDebuggerUrl"].as_str())
                 .unwrap_or_default()
@@ -270,8 +288,11 @@ fn a_teacher_in_the_browser_teaches_a_guide_graph_without_the_simulated_teacher(
         "no page target for {url} in the DevTools list: {list}\n{}",
         g.log("chromium")
     );
-    let mut cdp = Cdp::connect(&page_ws);
+    page_ws
+}
 
+/// Waits for a cue in the page and checks the suggestion button; the button's selector.
+fn check_cue_and_suggestion(cdp: &mut Cdp, g: &Graph, files: &RunFiles) -> String {
     // A cue of the robot shows in the page (drawn from sge/face/cue).
     let mut cue = Value::Null;
     assert!(
@@ -280,7 +301,7 @@ fn a_teacher_in_the_browser_teaches_a_guide_graph_without_the_simulated_teacher(
             cue.as_str().is_some_and(|c| !c.is_empty())
         }),
         "no cue in the page\n{}",
-        logs(&g)
+        logs(g, files)
     );
     eprintln!("console test: the page shows the cue {cue}");
     // The suggestion buttons come from the box's grammar.
@@ -290,11 +311,18 @@ fn a_teacher_in_the_browser_teaches_a_guide_graph_without_the_simulated_teacher(
         serde_json::to_string(&selector).unwrap()
     ));
     assert_eq!(found, json!(true), "no suggestion button {SUGGESTION:?}");
+    selector
+}
 
-    let node = g.node("sge-console-test");
-    let heard = Subscriber::create(&node, &topic::SPEECH_UTTERANCE).expect("utterances");
-    let commands = Subscriber::create(&node, &topic::MOTOR_COMMAND).expect("motor commands");
-
+/// Clicks the suggestion until the robot acts on it, checking each click is heard; the clicks.
+fn suggest_until_acted(
+    cdp: &mut Cdp,
+    selector: &str,
+    heard: &Subscriber<Utterance>,
+    commands: &Subscriber<MotorCommand>,
+    g: &Graph,
+    files: &RunFiles,
+) -> u64 {
     // Click the suggestion; the robot hears it, and acts on it. A suggestion
     // raises Explore's weight but is not an order (SGE-SPEC R7.4): if the
     // robot does something else first, click again, within the deadline.
@@ -304,7 +332,7 @@ fn a_teacher_in_the_browser_teaches_a_guide_graph_without_the_simulated_teacher(
     let mut acted = false;
     let mut other_commands = Vec::new();
     while !acted && Instant::now() < deadline {
-        cdp.click(&selector);
+        cdp.click(selector);
         clicks += 1;
         let heard_now = procs::wait_until(Duration::from_secs(10), || {
             let _ = heard.drain(|_, u| {
@@ -317,7 +345,7 @@ fn a_teacher_in_the_browser_teaches_a_guide_graph_without_the_simulated_teacher(
         assert!(
             heard_now,
             "the click did not reach sge/speech/utterance\n{}",
-            logs(&g)
+            logs(g, files)
         );
         let before = other_commands.len();
         procs::wait_until(Duration::from_secs(20), || {
@@ -334,12 +362,16 @@ fn a_teacher_in_the_browser_teaches_a_guide_graph_without_the_simulated_teacher(
     assert!(
         acted,
         "the robot never pressed the button after {clicks} suggestions; it did {other_commands:?}\n{}",
-        logs(&g)
+        logs(g, files)
     );
     eprintln!(
         "console test: {ACTION} after {clicks} click(s); other actions first: {other_commands:?}"
     );
+    clicks
+}
 
+/// Clicks "Good job"; checks the robot hears positive feedback and the transcript shows it.
+fn check_good_job(cdp: &mut Cdp, heard: &Subscriber<Utterance>, g: &Graph, files: &RunFiles) {
     // "Good job" reaches the robot as positive feedback …
     cdp.click("#good-job");
     let mut positive = false;
@@ -353,7 +385,7 @@ fn a_teacher_in_the_browser_teaches_a_guide_graph_without_the_simulated_teacher(
             positive
         }),
         "\"Good job\" did not reach sge/speech/utterance as positive feedback\n{}",
-        logs(&g)
+        logs(g, files)
     );
     // … and the page's transcript shows what the robot heard.
     assert!(
@@ -364,6 +396,30 @@ fn a_teacher_in_the_browser_teaches_a_guide_graph_without_the_simulated_teacher(
         }),
         "the transcript does not show the feedback"
     );
+}
+
+#[test]
+fn a_teacher_in_the_browser_teaches_a_guide_graph_without_the_simulated_teacher() {
+    let Some(chromium) = chromium() else { return };
+    build::ensure_built();
+    let mut g = Graph::new("console");
+    let (_run, files) = spawn_guide_run_with(&mut g, 150, &["--teacher", "none"]);
+    let (port, listen) = spawn_console(&mut g);
+    check_console_up_without_teacher(&g, &files, port, &listen);
+
+    let url = format!("http://{listen}/");
+    let profile = spawn_chromium(&mut g, &chromium, &url);
+    let devtools_port = devtools_port(&g, &profile);
+    let page_ws = page_websocket(&g, devtools_port, &url);
+    let mut cdp = Cdp::connect(&page_ws);
+    let selector = check_cue_and_suggestion(&mut cdp, &g, &files);
+
+    let node = g.node("sge-console-test");
+    let heard = Subscriber::create(&node, &topic::SPEECH_UTTERANCE).expect("utterances");
+    let commands = Subscriber::create(&node, &topic::MOTOR_COMMAND).expect("motor commands");
+    let clicks = suggest_until_acted(&mut cdp, &selector, &heard, &commands, &g, &files);
+    check_good_job(&mut cdp, &heard, &g, &files);
+
     let counters: Value = serde_json::from_str(&http_get(port, "/api/counters").unwrap()).unwrap();
     assert_eq!(counters["said"], json!(clicks + 1), "{counters}");
     assert_eq!(counters["publish_errors"], 0, "{counters}");

@@ -5,8 +5,10 @@
 //! about 5 s).
 
 use std::collections::BTreeMap;
+use std::path::Path;
 use std::time::{Duration, Instant};
 
+use serde_json::Value;
 use sge_learner::checkpoint::TaskCheckpoint;
 use sge_learner::vocab::Vocabulary;
 use sge_tests::graph::Graph;
@@ -32,44 +34,57 @@ fn core_child(run_pid: u32) -> Option<u32> {
         .map(|(p, _)| p)
 }
 
-#[test]
-fn a_sigkilled_core_is_restarted_and_restores_every_task() {
-    build::ensure_built();
-    let mut g = Graph::new("core_kill");
-    let (run, files) = sge_tests::spawn_guide_run(&mut g, 120);
-    let (json, ckpt, run_dir) = (files.json, files.checkpoint, files.run_dir);
-    let logs = |g: &Graph| format!("{}\n{}", g.log("run"), tail_logs(&run_dir, 20));
+/// The run's log and the tail of each process's log, for a failure message.
+fn logs(g: &Graph, run_dir: &Path) -> String {
+    format!("{}\n{}", g.log("run"), tail_logs(run_dir, 20))
+}
 
+/// Waits for learned tasks in the checkpoint on disk; the first checkpoint holding some.
+fn wait_for_learned_tasks(g: &Graph, ckpt: &Path, run_dir: &Path) -> Option<TaskCheckpoint> {
     // Wait for learned tasks on disk.
     let mut before: Option<TaskCheckpoint> = None;
     let learned = procs::wait_until(Duration::from_secs(60), || {
-        before = TaskCheckpoint::load(&ckpt)
+        before = TaskCheckpoint::load(ckpt)
             .ok()
             .filter(|c| !c.tasks.is_empty());
         before.is_some()
     });
-    assert!(learned, "no task checkpointed in 60 s\n{}", logs(&g));
-    let first_core = core_child(run).expect("sge-core runs under sge run");
-    // The core writes its checkpoint on every task-set change: take the
-    // snapshot right before the kill (what is on disk is what survives).
-    let before = TaskCheckpoint::load(&ckpt).unwrap_or_else(|_| before.unwrap());
-    let before_goals = goals(&before);
-    assert!(procs::signal(first_core, libc::SIGKILL));
-    let killed_at = Instant::now();
+    assert!(
+        learned,
+        "no task checkpointed in 60 s\n{}",
+        logs(g, run_dir)
+    );
+    before
+}
 
+/// Waits for `sge run` to start a new core after `first_core`; its pid.
+fn wait_for_restarted_core(g: &Graph, run: u32, first_core: u32, run_dir: &Path) -> u32 {
     // sge run restarts it (backoff 200 ms) ...
     let mut second_core = None;
     let restarted = procs::wait_until(Duration::from_secs(10), || {
         second_core = core_child(run).filter(|&p| p != first_core);
         second_core.is_some()
     });
-    assert!(restarted, "sge-core was not restarted\n{}", logs(&g));
+    assert!(
+        restarted,
+        "sge-core was not restarted\n{}",
+        logs(g, run_dir)
+    );
+    second_core.unwrap()
+}
+
+/// Checks that the new core logs a restored checkpoint of at least the tasks of `before`.
+fn check_checkpoint_restored(g: &Graph, before: &TaskCheckpoint, run_dir: &Path) {
     // ... and the new core restores the checkpoint.
     let core_log = || std::fs::read_to_string(run_dir.join("core.log")).unwrap_or_default();
     let restored = procs::wait_until(Duration::from_secs(10), || {
         core_log().matches("restored checkpoint").count() >= 1
     });
-    assert!(restored, "the restarted core did not restore\n{}", logs(&g));
+    assert!(
+        restored,
+        "the restarted core did not restore\n{}",
+        logs(g, run_dir)
+    );
     let log = core_log();
     let line = log
         .lines()
@@ -90,22 +105,16 @@ fn a_sigkilled_core_is_restarted_and_restores_every_task() {
         "restored {n} tasks, {} were checkpointed before the kill: {line}",
         before.tasks.len()
     );
+}
 
-    // Let the restarted core work a little, then stop the run.
-    std::thread::sleep(Duration::from_secs(3));
-    g.signal("run", libc::SIGTERM);
-    let status = g
-        .wait("run", Duration::from_secs(15))
-        .expect("sge run stopped");
-    assert!(status.success(), "{status}\n{}", logs(&g));
-    assert!(killed_at.elapsed() < Duration::from_secs(40));
-
-    let s = read_json(&json);
+/// Checks the run summary: the core restarted once after SIGKILL, no other process; its processes.
+fn check_summary(g: &Graph, json: &Path, second_core: u32, run_dir: &Path) -> Vec<Value> {
+    let s = read_json(json);
     let procs_json = s["processes"].as_array().cloned().unwrap_or_default();
     let core = procs_json.iter().find(|p| p["name"] == "core").unwrap();
     assert_eq!(core["restarts"], 1, "{s:#}");
     assert_eq!(core["exits"][0]["signal"], 9);
-    assert_eq!(core["pids"][1], second_core.unwrap());
+    assert_eq!(core["pids"][1], second_core);
     for p in &procs_json {
         if p["name"] != "core" {
             assert_eq!(
@@ -113,14 +122,18 @@ fn a_sigkilled_core_is_restarted_and_restores_every_task() {
                 0,
                 "{} restarted too\n{}",
                 p["name"],
-                logs(&g)
+                logs(g, run_dir)
             );
         }
     }
+    procs_json
+}
 
+/// Checks that every task of `before_goals` is in the final checkpoint, or generalized into one.
+fn check_every_task_survives(before_goals: &BTreeMap<u32, String>, ckpt: &Path) {
     // Every task of before the kill is in the final checkpoint with the same
     // goal, or was generalized into one that is (R6.4).
-    let after = TaskCheckpoint::load(&ckpt).expect("final checkpoint");
+    let after = TaskCheckpoint::load(ckpt).expect("final checkpoint");
     let after_goals = goals(&after);
     let mut replaced_by: BTreeMap<u32, u32> = BTreeMap::new();
     for t in &after.tasks {
@@ -128,7 +141,7 @@ fn a_sigkilled_core_is_restarted_and_restores_every_task() {
             replaced_by.insert(f.0, t.id.0);
         }
     }
-    for (id, goal) in &before_goals {
+    for (id, goal) in before_goals {
         let mut cur = *id;
         let mut hops = 0;
         while !after_goals.contains_key(&cur) && hops < 64 {
@@ -146,6 +159,38 @@ fn a_sigkilled_core_is_restarted_and_restores_every_task() {
             assert_eq!(&after_goals[id], goal, "task #{id} changed its goal");
         }
     }
+}
+
+#[test]
+fn a_sigkilled_core_is_restarted_and_restores_every_task() {
+    build::ensure_built();
+    let mut g = Graph::new("core_kill");
+    let (run, files) = sge_tests::spawn_guide_run(&mut g, 120);
+    let (json, ckpt, run_dir) = (files.json, files.checkpoint, files.run_dir);
+
+    let before = wait_for_learned_tasks(&g, &ckpt, &run_dir);
+    let first_core = core_child(run).expect("sge-core runs under sge run");
+    // The core writes its checkpoint on every task-set change: take the
+    // snapshot right before the kill (what is on disk is what survives).
+    let before = TaskCheckpoint::load(&ckpt).unwrap_or_else(|_| before.unwrap());
+    let before_goals = goals(&before);
+    assert!(procs::signal(first_core, libc::SIGKILL));
+    let killed_at = Instant::now();
+
+    let second_core = wait_for_restarted_core(&g, run, first_core, &run_dir);
+    check_checkpoint_restored(&g, &before, &run_dir);
+
+    // Let the restarted core work a little, then stop the run.
+    std::thread::sleep(Duration::from_secs(3));
+    g.signal("run", libc::SIGTERM);
+    let status = g
+        .wait("run", Duration::from_secs(15))
+        .expect("sge run stopped");
+    assert!(status.success(), "{status}\n{}", logs(&g, &run_dir));
+    assert!(killed_at.elapsed() < Duration::from_secs(40));
+
+    let procs_json = check_summary(&g, &json, second_core, &run_dir);
+    check_every_task_survives(&before_goals, &ckpt);
 
     // No process left, no file of the prefix left.
     for p in &procs_json {

@@ -8,6 +8,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+use serde_json::Value;
 use sge_ipc::topic;
 use sge_tests::graph::Graph;
 use sge_tests::{build, procs, read_json};
@@ -67,18 +68,8 @@ fn count(v: &serde_json::Value) -> usize {
     v.as_array().map_or(0, Vec::len)
 }
 
-#[test]
-fn a_guide_and_a_self_session_write_their_measures_and_the_report_compares_them() {
-    build::ensure_built();
-    let mut g = Graph::new("study");
-    let graph = sge_tests::fast_default_graph(&g);
-    let out: PathBuf = g.path("study");
-    run_session(&mut g, &graph, &out, "p1", "guide");
-
-    let p1 = out.join("p1");
-    let m = read_json(&p1.join("measures.json"));
-    let log = read_json(&p1.join("session-log.json"));
-    let meta = read_json(&p1.join("session.json"));
+/// Checks p1's session metadata: GUIDE, the simulated teacher, complete after its time.
+fn check_guide_meta(meta: &Value) {
     assert_eq!(meta["participant"], "p1");
     assert_eq!(meta["condition"], "guide");
     assert_eq!(meta["teacher"], "sim");
@@ -86,6 +77,10 @@ fn a_guide_and_a_self_session_write_their_measures_and_the_report_compares_them(
     assert_eq!(meta["stopped_by"], "time");
     let duration = meta["duration_s"].as_f64().unwrap();
     assert!((29.0..60.0).contains(&duration), "{duration}");
+}
+
+/// Checks that p1's session log and measures agree; the number of actions.
+fn check_guide_measures(m: &Value, log: &Value, p1: &Path) -> usize {
     // The session log and the measures agree.
     let actions = count(&log["actions"]);
     assert!(actions >= 5, "1 s actions for 30 s: {actions}\n{log}");
@@ -126,7 +121,11 @@ fn a_guide_and_a_self_session_write_their_measures_and_the_report_compares_them(
             "{name} = {v}"
         );
     }
-    // Table 3: every rate is the utterances of its kind per action.
+    actions
+}
+
+/// Checks Table 3: every teacher rate is the utterances of its kind per action.
+fn check_teacher_rates(m: &Value, log: &Value, actions: usize) {
     let rates = m["teacher_rates"]
         .as_array()
         .expect("GUIDE has teacher rates");
@@ -151,12 +150,17 @@ fn a_guide_and_a_self_session_write_their_measures_and_the_report_compares_them(
             "{r}: {n} / {actions}"
         );
     }
-    // The binary log and the recording.
+}
+
+/// Checks p1's binary session log and its recording.
+fn check_binary_log_and_recording(p1: &Path) {
     let bin = std::fs::read(p1.join("session-log.bin")).unwrap();
     assert_eq!(&bin[..8], b"SGESLOG\0");
     assert!(std::fs::metadata(p1.join("session.mcap")).unwrap().len() > 1000);
+}
 
-    run_session(&mut g, &graph, &out, "p2", "self");
+/// Checks p2's SELF session: no teacher rates, no utterances.
+fn check_self_session(out: &Path) {
     let m2 = read_json(&out.join("p2").join("measures.json"));
     assert_eq!(m2["condition"], "self");
     assert!(m2["teacher_rates"].is_null());
@@ -164,17 +168,21 @@ fn a_guide_and_a_self_session_write_their_measures_and_the_report_compares_them(
         count(&read_json(&out.join("p2").join("session-log.json"))["utterances"]),
         0
     );
+}
 
-    // A participant is never overwritten.
-    let sge = build::bin("sge");
-    let again = std::process::Command::new(&sge)
-        .args(session_args(&g, &graph, &out, "p1", "guide", "0.5"))
+/// Checks that a second session for p1 is refused.
+fn check_participant_not_overwritten(sge: &Path, g: &Graph, graph: &Path, out: &Path) {
+    let again = std::process::Command::new(sge)
+        .args(session_args(g, graph, out, "p1", "guide", "0.5"))
         .output()
         .unwrap();
     assert!(!again.status.success());
     assert!(String::from_utf8_lossy(&again.stderr).contains("already holds a session"));
+}
 
-    let report = std::process::Command::new(&sge)
+/// Checks `sge study report` over both sessions; `m` is p1's measures.
+fn check_report(sge: &Path, out: &Path, m: &Value) {
+    let report = std::process::Command::new(sge)
         .args(["study", "report", out.to_str().unwrap()])
         .output()
         .unwrap();
@@ -200,6 +208,34 @@ fn a_guide_and_a_self_session_write_their_measures_and_the_report_compares_them(
         text.contains("1 GUIDE session(s) taught by the simulated teacher"),
         "{text}"
     );
+}
+
+#[test]
+fn a_guide_and_a_self_session_write_their_measures_and_the_report_compares_them() {
+    build::ensure_built();
+    let mut g = Graph::new("study");
+    let graph = sge_tests::fast_default_graph(&g);
+    let out: PathBuf = g.path("study");
+    run_session(&mut g, &graph, &out, "p1", "guide");
+
+    let p1 = out.join("p1");
+    let m = read_json(&p1.join("measures.json"));
+    let log = read_json(&p1.join("session-log.json"));
+    let meta = read_json(&p1.join("session.json"));
+    check_guide_meta(&meta);
+    let actions = check_guide_measures(&m, &log, &p1);
+    // Table 3: every rate is the utterances of its kind per action.
+    check_teacher_rates(&m, &log, actions);
+    // The binary log and the recording.
+    check_binary_log_and_recording(&p1);
+
+    run_session(&mut g, &graph, &out, "p2", "self");
+    check_self_session(&out);
+
+    // A participant is never overwritten.
+    let sge = build::bin("sge");
+    check_participant_not_overwritten(&sge, &g, &graph, &out);
+    check_report(&sge, &out, &m);
 }
 
 #[test]

@@ -4,7 +4,7 @@
 #   NOBUILD  `sge run` options that use the graph's binaries beside $SGE when
 #            they are built there (else `sge run` builds them).
 if [ -z "${SGE:-}" ]; then
-  cargo build --release -q -p sge-tools --bin sge
+  cargo build --release -q -p sge --bin sge
   SGE=target/release/sge
 fi
 NOBUILD=()

@@ -531,23 +531,31 @@ fn minimal_box_loads() {
     assert_eq!(b.value("lamp"), Some("off"));
 }
 
-#[test]
-fn validation_errors_are_specific() {
+/// Checks that a box load error is the expected one.
+type Check = fn(&BoxLoadError) -> bool;
+
+/// A box file that is not TOML, or has a bad format, name or variable, and the check of its error.
+fn syntax_and_variable_cases() -> Vec<(String, Check)> {
     use BoxLoadError as E;
-    type Check = fn(&E) -> bool;
-    let cases: Vec<(String, Check)> = vec![
+    vec![
         ("not toml [[".into(), |e| matches!(e, E::Toml { .. })),
-        (edit("name = \"tiny\"", "name = \"tiny\"\ncolour = 3"), |e| {
-            matches!(e, E::Toml { .. })
+        (
+            edit("name = \"tiny\"", "name = \"tiny\"\ncolour = 3"),
+            |e| matches!(e, E::Toml { .. }),
+        ),
+        (
+            edit("name = \"tiny\"", "name = \"tiny\"\nformat = 2"),
+            |e| matches!(e, E::UnsupportedFormat { found: 2, .. }),
+        ),
+        (edit("name = \"tiny\"", "name = \"\""), |e| {
+            matches!(e, E::EmptyName { .. })
         }),
-        (edit("name = \"tiny\"", "name = \"tiny\"\nformat = 2"), |e| {
-            matches!(e, E::UnsupportedFormat { found: 2, .. })
-        }),
-        (edit("name = \"tiny\"", "name = \"\""), |e| matches!(e, E::EmptyName { .. })),
         (edit("initial = \"off\"", "initial = \"dim\""), |e| {
             matches!(e, E::InitialNotInValues { .. })
         }),
-        (edit("[\"off\", \"on\"]", "[]"), |e| matches!(e, E::NoValues { .. })),
+        (edit("[\"off\", \"on\"]", "[]"), |e| {
+            matches!(e, E::NoValues { .. })
+        }),
         (edit("[\"off\", \"on\"]", "[\"off\", \"off\"]"), |e| {
             matches!(e, E::DuplicateValue { .. })
         }),
@@ -557,8 +565,23 @@ fn validation_errors_are_specific() {
                 "[[variables]]\nname = \"lamp\"\nvalues = [\"a\"]\ninitial = \"a\"\n[[actions]]",
                 1,
             ),
-            |e| matches!(e, E::DuplicateName { kind: "variable", .. }),
+            |e| {
+                matches!(
+                    e,
+                    E::DuplicateName {
+                        kind: "variable",
+                        ..
+                    }
+                )
+            },
         ),
+    ]
+}
+
+/// A box file with a duplicate action, phrase, object or label, and the check of its error.
+fn duplicate_name_cases() -> Vec<(String, Check)> {
+    use BoxLoadError as E;
+    vec![
         (
             format!(
                 "{MINIMAL}[[actions]]\nname = \"Toggle\"\nobject = \"lamp\"\nphrase = \"x\"\neffect = {{ cycle = \"lamp\" }}\n"
@@ -581,6 +604,13 @@ fn validation_errors_are_specific() {
             ),
             |e| matches!(e, E::DuplicateName { kind: "label", .. }),
         ),
+    ]
+}
+
+/// A box file with a bad action, effect, object, percept or rule bound, and the check of its error.
+fn action_and_object_cases() -> Vec<(String, Check)> {
+    use BoxLoadError as E;
+    vec![
         (
             r#"name = "x"
 [[variables]]
@@ -591,41 +621,65 @@ initial = "a"
             .into(),
             |e| matches!(e, E::NoActions),
         ),
-        (edit("cycle = \"lamp\"", "cycle = \"lmap\""), |e| {
-            matches!(e, E::UnknownVariable { variable, .. } if variable == "lmap")
-        }),
-        (edit("{ cycle = \"lamp\" }", "{ set = { lamp = \"bright\" } }"), |e| {
-            matches!(e, E::UnknownValue { value, .. } if value == "bright")
-        }),
-        (edit("{ cycle = \"lamp\" }", "{ set = { lump = \"on\" } }"), |e| {
-            matches!(e, E::UnknownVariable { .. })
-        }),
-        (edit("{ cycle = \"lamp\" }", "{ set = {} }"), |e| matches!(e, E::BadEffect { .. })),
-        (edit("{ cycle = \"lamp\" }", "{}"), |e| matches!(e, E::BadEffect { .. })),
         (
-            edit("{ cycle = \"lamp\" }", "{ cycle = \"lamp\", set = { lamp = \"on\" } }"),
+            edit("cycle = \"lamp\"", "cycle = \"lmap\""),
+            |e| matches!(e, E::UnknownVariable { variable, .. } if variable == "lmap"),
+        ),
+        (
+            edit("{ cycle = \"lamp\" }", "{ set = { lamp = \"bright\" } }"),
+            |e| matches!(e, E::UnknownValue { value, .. } if value == "bright"),
+        ),
+        (
+            edit("{ cycle = \"lamp\" }", "{ set = { lump = \"on\" } }"),
+            |e| matches!(e, E::UnknownVariable { .. }),
+        ),
+        (edit("{ cycle = \"lamp\" }", "{ set = {} }"), |e| {
+            matches!(e, E::BadEffect { .. })
+        }),
+        (edit("{ cycle = \"lamp\" }", "{}"), |e| {
+            matches!(e, E::BadEffect { .. })
+        }),
+        (
+            edit(
+                "{ cycle = \"lamp\" }",
+                "{ cycle = \"lamp\", set = { lamp = \"on\" } }",
+            ),
             |e| matches!(e, E::BadEffect { .. }),
         ),
         (edit("object = \"lamp\"", "object = \"bulb\""), |e| {
             matches!(e, E::UnknownObject { .. })
         }),
-        (edit("phrase = \"toggle the lamp\"", "phrase = \" ,. \""), |e| {
-            matches!(e, E::EmptyPhrase { .. })
-        }),
+        (
+            edit("phrase = \"toggle the lamp\"", "phrase = \" ,. \""),
+            |e| matches!(e, E::EmptyPhrase { .. }),
+        ),
         (edit("glow = \"lamp\"", "glow = \"lantern\""), |e| {
             matches!(e, E::UnknownVariable { .. })
         }),
         (
-            edit("state_percepts", "percepts = { glow = \"x\" }\nstate_percepts"),
+            edit(
+                "state_percepts",
+                "percepts = { glow = \"x\" }\nstate_percepts",
+            ),
             |e| matches!(e, E::DuplicatePercept { .. }),
         ),
         (edit("[0.0, 0.0, 0.0]", "[nan, 0.0, 0.0]"), |e| {
             matches!(e, E::NonFiniteLocation { .. })
         }),
-        (edit("[0.0, 0.0, 0.0]", "[0.0, 0.0]"), |e| matches!(e, E::Toml { .. })),
-        (edit("name = \"tiny\"", "name = \"tiny\"\nmax_rule_firings = 0"), |e| {
-            matches!(e, E::ZeroRuleFirings)
+        (edit("[0.0, 0.0, 0.0]", "[0.0, 0.0]"), |e| {
+            matches!(e, E::Toml { .. })
         }),
+        (
+            edit("name = \"tiny\"", "name = \"tiny\"\nmax_rule_firings = 0"),
+            |e| matches!(e, E::ZeroRuleFirings),
+        ),
+    ]
+}
+
+/// A box file with a bad rule or label, and the check of its error.
+fn rule_and_label_cases() -> Vec<(String, Check)> {
+    use BoxLoadError as E;
+    vec![
         (
             format!("{MINIMAL}[[rules]]\nwhen = {{ lamp = \"on\" }}\nthen = {{}}\n"),
             |e| matches!(e, E::EmptyRule { .. }),
@@ -660,11 +714,20 @@ initial = "a"
             format!("{MINIMAL}[[labels]]\nname = \"lit\"\n[[labels]]\nname = \"on\"\nphrases = [\"Lit\"]\n"),
             |e| matches!(e, E::DuplicateName { kind: "label phrase", .. }),
         ),
+    ]
+}
+
+/// A box file over the variable or value capacity, and the check of its error.
+fn capacity_cases() -> Vec<(String, Check)> {
+    use BoxLoadError as E;
+    vec![
         (
             {
                 let mut s = String::from("name = \"big\"\n");
                 for i in 0..=MAX_VARIABLES {
-                    s += &format!("[[variables]]\nname = \"v{i}\"\nvalues = [\"a\"]\ninitial = \"a\"\n");
+                    s += &format!(
+                        "[[variables]]\nname = \"v{i}\"\nvalues = [\"a\"]\ninitial = \"a\"\n"
+                    );
                 }
                 s
             },
@@ -677,7 +740,19 @@ initial = "a"
             },
             |e| matches!(e, E::TooManyValues { .. }),
         ),
-    ];
+    ]
+}
+
+#[test]
+fn validation_errors_are_specific() {
+    let cases: Vec<(String, Check)> = [
+        syntax_and_variable_cases(),
+        duplicate_name_cases(),
+        action_and_object_cases(),
+        rule_and_label_cases(),
+        capacity_cases(),
+    ]
+    .concat();
     for (text, check) in &cases {
         let err = load_err(text);
         assert!(check(&err), "wrong error {err:?} for:\n{text}");

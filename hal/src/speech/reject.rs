@@ -94,29 +94,28 @@ pub struct RejectArgs {
     /// Sphinx rejection threshold: per-frame score advantage of the free
     /// phone search over the grammar above which speech is "did not parse".
     /// Lower rejects more out-of-grammar speech and more real sentences
-    /// (default 9, or the model's own; docs/speech.md has the measured
-    /// trade-off).
+    /// (default 9, or the model's own; `sge speech eval --sweep` measures
+    /// the trade-off).
     #[cfg_attr(feature = "clap", arg(long))]
     pub reject_margin: Option<f64>,
     /// Sphinx rejection threshold: the fraction of the phone search's speech
     /// that the grammar search explains as silence above which speech is
-    /// "did not parse" (0..=1; default 0.3, or the model's own; docs/speech.md).
+    /// "did not parse" (0..=1; default 0.3, or the model's own).
     #[cfg_attr(feature = "clap", arg(long, value_parser = parse_fraction))]
     pub reject_hidden: Option<f64>,
     /// Sphinx rejection threshold: the per-frame acoustic advantage of the
     /// free phone search over the grammar on its worst word above which
     /// speech is "did not parse" (catches one wrong word: "press the lever"
-    /// forced onto "press the button"; default 35, or the model's own;
-    /// docs/speech.md).
+    /// forced onto "press the button"; default 35, or the model's own).
     #[cfg_attr(feature = "clap", arg(long))]
     pub reject_word_margin: Option<f64>,
     /// Sphinx rejection threshold: the smallest lattice posterior a word of
-    /// the heard sentence may have (0..=1; default 0: off; docs/speech.md).
+    /// the heard sentence may have (0..=1; default 0: off).
     #[cfg_attr(feature = "clap", arg(long, value_parser = parse_fraction))]
     pub reject_word_posterior: Option<f64>,
     /// Sphinx rejection threshold: reject when an n-best hypothesis meaning
     /// another act ("it's blue" for "it's closed") scores within this of
-    /// the best, per frame (default 0: off; docs/speech.md).
+    /// the best, per frame (default 0: off).
     #[cfg_attr(feature = "clap", arg(long))]
     pub reject_competitor_gap: Option<f64>,
     /// Sphinx: no rejection (every sound is forced onto a sentence).

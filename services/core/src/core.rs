@@ -60,8 +60,8 @@ use std::time::Duration;
 use sge_ipc::{IpcNode, PublishError, SetupError};
 use sge_learner::learner::LearnerNewError;
 use sge_learner::Learner;
-use sge_step::convert::RateLimit;
 use sge_step::schedule::{CommandSink, Feed, Schedule, ScheduleOptions};
+use sge_step::wire::RateLimit;
 use sge_types::{
     CameraDetections, MocapFrame, MotorCommand, MotorStatus, SampleHeader, SoundLevel, Utterance,
 };

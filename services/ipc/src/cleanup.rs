@@ -179,7 +179,6 @@ fn find_in(dir: &Path, prefix: &str, found: &mut Vec<PathBuf>, depth: u32) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::TestPrefix;
 
     const H: &str = "0354a209029e7d094a819e2d4030ea331e6caaf0";
 
@@ -295,10 +294,10 @@ mod tests {
 
     #[test]
     fn files_of_a_prefix_are_found_and_removed() {
-        let t = TestPrefix::new();
-        let prefix = t.prefix().as_str().to_string();
+        let prefix = format!("sge_ut_files_{}_", std::process::id());
+        let cfg = crate::config_for(&prefix).unwrap();
         {
-            let node = crate::node("sge-cleanup-test", t.config()).unwrap();
+            let node = crate::node("sge-cleanup-test", &cfg).unwrap();
             let _sub = crate::Subscriber::create(&node, &crate::topic::CORE_HEARTBEAT).unwrap();
             assert!(prefix_files(&prefix).len() >= 2);
         }

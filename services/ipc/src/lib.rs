@@ -90,6 +90,7 @@ pub mod pubsub;
 pub mod realtime;
 pub mod service;
 pub mod stop;
+pub mod test_prefix;
 pub mod topic;
 
 pub use iceoryx2;
@@ -101,7 +102,7 @@ pub use clock::now_ns;
 pub use frame::{FrameInfo, FramePublisher, FrameSubscriber};
 pub use nodes::{list_nodes, NodeInfo, NodeListError};
 pub use prefix::{
-    config_for, iox2_config_toml, node, IpcNode, NodeCreateError, Prefix, PrefixError, TestPrefix,
+    config_for, iox2_config_toml, node, IpcNode, NodeCreateError, Prefix, PrefixError,
     DEFAULT_PREFIX, PREFIX_ENV,
 };
 pub use pubsub::{
@@ -110,3 +111,4 @@ pub use pubsub::{
 };
 pub use service::{exit_code, init_tracing, open_node, LoopEnd, SetupError, WaitLoop, Wake};
 pub use stop::Stop;
+pub use test_prefix::TestPrefix;

@@ -23,8 +23,6 @@ use std::sync::atomic::{AtomicU32, Ordering};
 use iceoryx2::node::NodeCreationFailure;
 use iceoryx2::prelude::*;
 
-use crate::cleanup::remove_prefix_files;
-
 /// The environment variable read when no `--prefix` is given.
 pub const PREFIX_ENV: &str = "SGE_IOX2_PREFIX";
 /// The prefix when neither `--prefix` nor [`PREFIX_ENV`] is set.
@@ -209,46 +207,6 @@ pub fn node(name: &str, cfg: &Config) -> Result<IpcNode, NodeCreateError> {
         })
 }
 
-/// A unique prefix for one test ([`Prefix::unique_for_test`]) whose files are
-/// removed from `/dev/shm` (and the iceoryx2 root directory) on drop.
-/// Create it before any node of the test so that it is dropped after them.
-#[derive(Debug)]
-pub struct TestPrefix {
-    prefix: Prefix,
-    config: Config,
-}
-
-impl TestPrefix {
-    /// A fresh prefix and its config.
-    pub fn new() -> Self {
-        let prefix = Prefix::unique_for_test();
-        let config = prefix.config();
-        Self { prefix, config }
-    }
-
-    /// The prefix.
-    pub fn prefix(&self) -> &Prefix {
-        &self.prefix
-    }
-
-    /// The config with this prefix.
-    pub fn config(&self) -> &Config {
-        &self.config
-    }
-}
-
-impl Default for TestPrefix {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
-impl Drop for TestPrefix {
-    fn drop(&mut self) {
-        let _ = remove_prefix_files(self.prefix.as_str());
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -300,16 +258,5 @@ mod tests {
         assert!(a
             .as_str()
             .starts_with(&format!("sge_t_{}_", std::process::id())));
-    }
-
-    #[test]
-    fn node_names_are_validated() {
-        let t = TestPrefix::new();
-        assert!(matches!(
-            node(&"x".repeat(300), t.config()),
-            Err(NodeCreateError::InvalidName { .. })
-        ));
-        let n = node("sge-ipc-test", t.config()).unwrap();
-        assert_eq!(n.name().as_str(), "sge-ipc-test");
     }
 }

@@ -169,15 +169,8 @@ fn final_state(s: &[MotorStatus], seq: u64) -> bool {
     })
 }
 
-#[test]
-fn executes_through_the_simulator_and_rejects_each_bad_command() -> TestResult {
-    let t = TestPrefix::new();
-    let node = sge_ipc::node("sge-motor-test-core", t.config())?;
-    let mut core = FakeCore::new(&node)?;
-    let stop = Stop::new();
-    let motor = start_motor(t.config(), Duration::from_secs(1), stop.clone());
-    let (probes, _) = core.warm_up(1..10)?;
-
+/// Sends a good command and checks that it is forwarded to the simulator.
+fn check_good_command_forwarded(core: &mut FakeCore) -> TestResult {
     // A good command: forwarded to the simulator, completed on its answer.
     core.send(10, "Button-Press", 2_000)?;
     let start = Instant::now();
@@ -193,7 +186,11 @@ fn executes_through_the_simulator_and_rejects_each_bad_command() -> TestResult {
     assert_eq!(actuation.command_seq, 10);
     assert_eq!(actuation.action.as_str(), "Button-Press");
     assert_eq!(actuation.target_object.as_str(), "button");
+    Ok(())
+}
 
+/// Checks that a command is refused while one executes, and that the executing one completes.
+fn check_busy_then_completed(core: &mut FakeCore) -> TestResult {
     // Busy while it executes.
     core.send(11, "Slider-Left", 2_000)?;
     core.wait_for(|s| final_state(s, 11))?;
@@ -225,7 +222,11 @@ fn executes_through_the_simulator_and_rejects_each_bad_command() -> TestResult {
         .find(|s| s.command_seq == 10 && s.state() == Ok(MotorState::Completed))
         .ok_or("no completed")?;
     assert!(done.started_at_ns > 0 && done.finished_at_ns >= done.started_at_ns);
+    Ok(())
+}
 
+/// Checks the refusals of a stale sequence, an unknown action and a passed deadline.
+fn check_stale_unknown_and_late_rejected(core: &mut FakeCore) -> TestResult {
     // Stale sequence, unknown action, deadline passed.
     core.send(10, "Button-Press", 2_000)?;
     core.send(20, "Juggle", 2_000)?;
@@ -243,7 +244,11 @@ fn executes_through_the_simulator_and_rejects_each_bad_command() -> TestResult {
         core.states_of(21),
         vec![(MotorState::Rejected, RejectReason::DeadlinePassed)]
     );
+    Ok(())
+}
 
+/// Checks that the deadline stops a command the simulator never answers.
+fn check_watchdog_stops(core: &mut FakeCore) -> TestResult {
     // Watchdog: the simulator never answers; the deadline stops it.
     core.send(30, "Slider-Left", 150)?;
     core.wait_for(|s| final_state(s, 30))?;
@@ -251,7 +256,11 @@ fn executes_through_the_simulator_and_rejects_each_bad_command() -> TestResult {
         core.states_of(30).last(),
         Some(&(MotorState::Stopped, RejectReason::DeadlinePassed))
     );
+    Ok(())
+}
 
+/// Sends a good and a garbage face cue, and waits until a later command shows both were read.
+fn send_face_cues(core: &mut FakeCore) -> TestResult {
     // Face cues are rendered (and a garbage cue byte counted).
     core.cue.send_copy(
         FaceCue::new(TransparencyCue::Happy, FixedStr::EMPTY, 2_000, 1),
@@ -268,9 +277,11 @@ fn executes_through_the_simulator_and_rejects_each_bad_command() -> TestResult {
     // answered, both cues were handled.
     core.send(40, "Juggle", 2_000)?;
     core.wait_for(|s| final_state(s, 40))?;
+    Ok(())
+}
 
-    stop.request();
-    let c = motor.join().map_err(|_| "motor thread panicked")?;
+/// Checks the motor's counters against what the test sent (`probes` from the warm-up).
+fn check_counters(core: &mut FakeCore, c: &MotorCounters, probes: u64) -> TestResult {
     assert_eq!(c.accepted, 2);
     assert_eq!(c.completed, 1);
     assert_eq!(c.stopped_deadline, 1);
@@ -291,6 +302,26 @@ fn executes_through_the_simulator_and_rejects_each_bad_command() -> TestResult {
     assert_eq!(c.bad_cues, 1);
     assert!(c.heartbeats >= 10);
     Ok(())
+}
+
+#[test]
+fn executes_through_the_simulator_and_rejects_each_bad_command() -> TestResult {
+    let t = TestPrefix::new();
+    let node = sge_ipc::node("sge-motor-test-core", t.config())?;
+    let mut core = FakeCore::new(&node)?;
+    let stop = Stop::new();
+    let motor = start_motor(t.config(), Duration::from_secs(1), stop.clone());
+    let (probes, _) = core.warm_up(1..10)?;
+
+    check_good_command_forwarded(&mut core)?;
+    check_busy_then_completed(&mut core)?;
+    check_stale_unknown_and_late_rejected(&mut core)?;
+    check_watchdog_stops(&mut core)?;
+    send_face_cues(&mut core)?;
+
+    stop.request();
+    let c = motor.join().map_err(|_| "motor thread panicked")?;
+    check_counters(&mut core, &c, probes)
 }
 
 #[test]

@@ -5,7 +5,7 @@ use std::collections::VecDeque;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use sge_hal::puzzle_box::{BoxSpec, BoxState};
+use sge_hal::puzzle_box::{BoxSpec, BoxState, ChangedVars};
 use sge_hal::speech::grammar::{Feedback, Grammar, GrammarBuildError, Utterance};
 use sge_learner::CueKind;
 
@@ -239,6 +239,26 @@ struct Planned {
     text: String,
 }
 
+/// What the teacher saw of one robot action: the box before and after
+/// (its own prediction), and what the action made hold.
+struct ActionSeen<'a> {
+    spec: &'a BoxSpec,
+    /// When the action started (s).
+    now: f64,
+    /// How long an action lasts, as last seen (s).
+    action_s: f64,
+    /// The state before the action.
+    s: BoxState,
+    /// The state after it.
+    s2: BoxState,
+    /// The variables it changed.
+    changed: ChangedVars,
+    /// The curriculum's goals it reached (hold after, not before).
+    reached: Vec<String>,
+    /// The labels it made hold (hold after, not before).
+    changed_labels: Vec<String>,
+}
+
 /// A teacher that plans on its own model of the box.
 pub struct SimulatedTeacher {
     cfg: TeacherConfig,
@@ -407,15 +427,7 @@ impl SimulatedTeacher {
     fn on_action(&mut self, spec: &BoxSpec, now: f64, a: usize, s: BoxState) {
         self.actions_seen += 1;
         self.goal_actions += 1;
-        for (b, r) in self.buckets.iter_mut().zip([
-            self.cfg.rates.suggestion,
-            self.cfg.rates.label,
-            self.cfg.rates.test,
-            self.cfg.rates.positive,
-            self.cfg.rates.negative,
-        ]) {
-            *b = (*b + r).min(2.0);
-        }
+        self.refill_buckets();
         let Ok((s2, changed)) = spec.step(&s, a) else {
             return;
         };
@@ -437,6 +449,41 @@ impl SimulatedTeacher {
             .filter(|l| spec.label_holds(l, &s) != Some(true))
             .map(str::to_owned)
             .collect();
+        let seen = ActionSeen {
+            spec,
+            now,
+            action_s,
+            s,
+            s2,
+            changed,
+            reached,
+            changed_labels,
+        };
+        self.say_late_label(now, action_s);
+        self.label_change(&seen);
+        // Feedback: by progress toward the goal being taught.
+        if let Some(g) = &goal {
+            self.feedback(&seen, g);
+        }
+        self.move_on(spec, goal.is_some(), &s2);
+        self.toward_goal(&seen);
+    }
+
+    /// Adds each kind's rate per robot action to its bucket (at most 2).
+    fn refill_buckets(&mut self) {
+        for (b, r) in self.buckets.iter_mut().zip([
+            self.cfg.rates.suggestion,
+            self.cfg.rates.label,
+            self.cfg.rates.test,
+            self.cfg.rates.positive,
+            self.cfg.rates.negative,
+        ]) {
+            *b = (*b + r).min(2.0);
+        }
+    }
+
+    /// Names the label held back from the last action (a late label).
+    fn say_late_label(&mut self, now: f64, action_s: f64) {
         if let Some(l) = self.late_label.take() {
             if let Some(t) = self.say(&Utterance::TaskLabel {
                 labels: vec![l.clone()],
@@ -445,79 +492,100 @@ impl SimulatedTeacher {
                 self.labelled.push(l);
             }
         }
-        let label_now = if !reached.is_empty() {
-            Some(reached[0].clone())
+    }
+
+    /// Names what the action made hold (a goal just reached first), now or,
+    /// by chance, one action late.
+    fn label_change(&mut self, seen: &ActionSeen<'_>) {
+        let label_now = if !seen.reached.is_empty() {
+            Some(seen.reached[0].clone())
         } else {
-            changed_labels.first().cloned()
+            seen.changed_labels.first().cloned()
         };
-        if let Some(l) = label_now {
-            let is_goal = reached.contains(&l);
-            // A goal just reached is always named; it is paid from the
-            // same bucket (which may go into debt), so labels of every
-            // kind together keep Table 3's rate and goal labels come first.
-            if self.take(Kind::Label) || (is_goal && self.borrow(Kind::Label)) {
-                if self.rng.gen::<f64>() < self.cfg.late_label_p {
-                    self.late_label = Some(l);
-                } else {
-                    let mut labels = vec![l.clone()];
-                    if self.cfg.multi_label {
-                        for other in spec.labels_holding(&s2) {
-                            if other != l
-                                && labels.len() < 3
-                                && changed_labels.iter().any(|c| c == other)
-                            {
-                                labels.push(other.to_owned());
-                            }
-                        }
-                        if labels.len() == 1 {
-                            if let Some(other) =
-                                spec.labels_holding(&s2).into_iter().find(|o| *o != l)
-                            {
-                                labels.push(other.to_owned());
-                            }
-                        }
-                    }
-                    if let Some(t) = self.say(&Utterance::TaskLabel {
-                        labels: labels.clone(),
-                    }) {
-                        self.plan(Kind::Label, now, action_s, t);
-                        self.labelled.extend(labels);
-                    }
-                }
-            }
-        }
-        // Feedback: by progress toward the goal being taught.
-        if let Some(g) = &goal {
-            let d1 = self.distance(spec, &s, g);
-            let d2 = if reached.contains(g) {
-                Some(0)
+        let Some(l) = label_now else { return };
+        let is_goal = seen.reached.contains(&l);
+        // A goal just reached is always named; it is paid from the
+        // same bucket (which may go into debt), so labels of every
+        // kind together keep Table 3's rate and goal labels come first.
+        if self.take(Kind::Label) || (is_goal && self.borrow(Kind::Label)) {
+            if self.rng.gen::<f64>() < self.cfg.late_label_p {
+                self.late_label = Some(l);
             } else {
-                self.distance(spec, &s2, g)
-            };
-            let polarity = match (d1, d2) {
-                (Some(d1), Some(d2)) if d2 < d1 => Some((Kind::Positive, Feedback::Positive)),
-                (Some(d1), Some(d2))
-                    if d2 > d1 || (d2 == d1 && changed.is_empty() && self.testing.is_some()) =>
-                {
-                    Some((Kind::Negative, Feedback::Negative))
+                let labels = self.labels_to_name(seen, &l);
+                if let Some(t) = self.say(&Utterance::TaskLabel {
+                    labels: labels.clone(),
+                }) {
+                    self.plan(Kind::Label, seen.now, seen.action_s, t);
+                    self.labelled.extend(labels);
                 }
-                _ => None,
-            };
-            if let Some((kind, f)) = polarity {
-                if self.take(kind) {
-                    if let Some(t) = self.say(&Utterance::Feedback(f)) {
-                        self.plan(kind, now, action_s, t);
-                    }
-                }
-            }
-            // A test that reached its goal counts toward moving on.
-            if self.testing.as_deref() == Some(g.as_str()) && reached.contains(g) {
-                self.goal_tests_passed += 1;
-                self.testing = None;
             }
         }
+    }
+
+    /// The labels one utterance names: `l`, and for a multi-labeler up to
+    /// two more that changed too (else one more that holds).
+    fn labels_to_name(&self, seen: &ActionSeen<'_>, l: &str) -> Vec<String> {
+        let mut labels = vec![l.to_owned()];
+        if self.cfg.multi_label {
+            for other in seen.spec.labels_holding(&seen.s2) {
+                if other != l && labels.len() < 3 && seen.changed_labels.iter().any(|c| c == other)
+                {
+                    labels.push(other.to_owned());
+                }
+            }
+            if labels.len() == 1 {
+                if let Some(other) = seen
+                    .spec
+                    .labels_holding(&seen.s2)
+                    .into_iter()
+                    .find(|o| *o != l)
+                {
+                    labels.push(other.to_owned());
+                }
+            }
+        }
+        labels
+    }
+
+    /// Positive or negative feedback by the progress the action made toward
+    /// the goal `g`; a test that reached its goal counts toward moving on.
+    fn feedback(&mut self, seen: &ActionSeen<'_>, g: &str) {
+        let reached_g = seen.reached.iter().any(|r| r == g);
+        let d1 = self.distance(seen.spec, &seen.s, g);
+        let d2 = if reached_g {
+            Some(0)
+        } else {
+            self.distance(seen.spec, &seen.s2, g)
+        };
+        let polarity = match (d1, d2) {
+            (Some(d1), Some(d2)) if d2 < d1 => Some((Kind::Positive, Feedback::Positive)),
+            (Some(d1), Some(d2))
+                if d2 > d1 || (d2 == d1 && seen.changed.is_empty() && self.testing.is_some()) =>
+            {
+                Some((Kind::Negative, Feedback::Negative))
+            }
+            _ => None,
+        };
+        if let Some((kind, f)) = polarity {
+            if self.take(kind) {
+                if let Some(t) = self.say(&Utterance::Feedback(f)) {
+                    self.plan(kind, seen.now, seen.action_s, t);
+                }
+            }
+        }
+        // A test that reached its goal counts toward moving on.
+        if self.testing.as_deref() == Some(g) && reached_g {
+            self.goal_tests_passed += 1;
+            self.testing = None;
+        }
+    }
+
+    /// Moves on to the next goal once the goal is taught (`had_goal`: there
+    /// was one at the action's start), or once the goal holds in `s2` and
+    /// has been named.
+    fn move_on(&mut self, spec: &BoxSpec, had_goal: bool, s2: &BoxState) {
         // Move on once the goal is taught.
-        if goal.is_some()
+        if had_goal
             && (self.goal_tests_passed >= self.cfg.tests_to_move_on
                 || self.goal_actions >= self.cfg.actions_per_goal)
         {
@@ -526,69 +594,77 @@ impl SimulatedTeacher {
         // At a goal that has been named, work toward the next one.
         if let Some(g) = self.current_goal() {
             if self.cfg.move_on_when_named
-                && spec.label_holds(g, &s2) == Some(true)
+                && spec.label_holds(g, s2) == Some(true)
                 && self.labelled.iter().any(|l| l == g)
                 && self.cfg.curriculum.len() > 1
             {
                 self.next_goal();
             }
         }
+    }
+
+    /// Works toward the current goal: pre-labels it (R9.3), tests it once
+    /// it has been labelled, or else suggests an action toward it.
+    fn toward_goal(&mut self, seen: &ActionSeen<'_>) {
         let goal = self.current_goal().map(str::to_owned);
         let Some(g) = goal else { return };
-        let at_goal = spec.label_holds(&g, &s2) == Some(true);
+        let at_goal = seen.spec.label_holds(&g, &seen.s2) == Some(true);
         // Pre-label (R9.3): name the goal before working toward it.
         if self.cfg.pre_label && !self.pre_labelled && !at_goal {
             if let Some(t) = self.say(&Utterance::PreLabel { label: g.clone() }) {
-                self.plan(Kind::Label, now, action_s, t);
+                self.plan(Kind::Label, seen.now, seen.action_s, t);
                 self.pre_labelled = true;
             }
         }
         // Test a goal once it has been labelled, from a state where it is not true.
         if self.labelled.contains(&g) && !at_goal && self.take(Kind::Test) {
             if let Some(t) = self.say(&Utterance::TaskTest { label: g.clone() }) {
-                self.plan(Kind::Test, now, action_s, t);
+                self.plan(Kind::Test, seen.now, seen.action_s, t);
                 self.testing = Some(g.clone());
                 return;
             }
         }
         // Suggest the next action toward the goal (or, at the goal, leave it be).
         if self.take(Kind::Suggestion) {
-            // Toward the goal; when the goal already holds (the lid is still
-            // open from last time), first undo it so that it can be taught
-            // again. Any first action of a shortest path, chosen at random:
-            // people differ in the route they take.
-            let want = !at_goal;
-            let dist = |st: &BoxState| -> Option<usize> {
-                let path = spec
-                    .shortest_path(
-                        st,
-                        |sp, x| (sp.label_holds(&g, x) == Some(true)) == want,
-                        12,
-                    )
-                    .ok()??;
-                Some(path.len())
-            };
-            let d = dist(&s2);
-            let firsts: Vec<usize> = (0..spec.actions().len())
-                .filter(|&a| {
-                    let Ok((n, _)) = spec.step(&s2, a) else {
-                        return false;
-                    };
-                    matches!((d, dist(&n)), (Some(d), Some(dn)) if dn + 1 == d)
-                })
-                .collect();
-            let next = (!firsts.is_empty()).then(|| firsts[self.rng.gen_range(0..firsts.len())]);
-            if let Some(next) = next {
-                let n = spec.actions().len();
-                let a = if self.rng.gen::<f64>() < self.cfg.wrong_suggestion_p && n > 1 {
-                    (next + 1 + self.rng.gen_range(0..n - 1)) % n
-                } else {
-                    next
+            self.suggest(seen, &g, at_goal);
+        }
+    }
+
+    /// Suggests a first action of a shortest path toward the goal `g` (or,
+    /// at the goal, away from it), by chance a wrong one.
+    fn suggest(&mut self, seen: &ActionSeen<'_>, g: &str, at_goal: bool) {
+        let spec = seen.spec;
+        // Toward the goal; when the goal already holds (the lid is still
+        // open from last time), first undo it so that it can be taught
+        // again. Any first action of a shortest path, chosen at random:
+        // people differ in the route they take.
+        let want = !at_goal;
+        let dist = |st: &BoxState| -> Option<usize> {
+            let path = spec
+                .shortest_path(st, |sp, x| (sp.label_holds(g, x) == Some(true)) == want, 12)
+                .ok()??;
+            Some(path.len())
+        };
+        let d = dist(&seen.s2);
+        let firsts: Vec<usize> = (0..spec.actions().len())
+            .filter(|&a| {
+                let Ok((n, _)) = spec.step(&seen.s2, a) else {
+                    return false;
                 };
-                let name = spec.actions()[a].name.clone();
-                if let Some(t) = self.say(&Utterance::ActionSuggestion { action: name }) {
-                    self.plan(Kind::Suggestion, now, action_s, t);
-                }
+                matches!((d, dist(&n)), (Some(d), Some(dn)) if dn + 1 == d)
+            })
+            .collect();
+        let next = (!firsts.is_empty()).then(|| firsts[self.rng.gen_range(0..firsts.len())]);
+        if let Some(next) = next {
+            let n = spec.actions().len();
+            let a = if self.rng.gen::<f64>() < self.cfg.wrong_suggestion_p && n > 1 {
+                (next + 1 + self.rng.gen_range(0..n - 1)) % n
+            } else {
+                next
+            };
+            let name = spec.actions()[a].name.clone();
+            if let Some(t) = self.say(&Utterance::ActionSuggestion { action: name }) {
+                self.plan(Kind::Suggestion, seen.now, seen.action_s, t);
             }
         }
     }

@@ -14,7 +14,7 @@
 //!   (`perception/puzzle_box.toml` for the paper's box);
 //! - [`schedule`]: one step of the core (sensors, utterances, motor
 //!   statuses, the learner's decision, the task-set digest);
-//! - [`convert`]: learner types ↔ wire types, every wire field validated.
+//! - [`wire`]: learner types ↔ wire types, every wire field validated.
 //!
 //! # Examples
 //! ```
@@ -27,7 +27,7 @@
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
-pub mod convert;
 pub mod glue;
 pub mod perception;
 pub mod schedule;
+pub mod wire;

@@ -346,7 +346,17 @@ pub fn python_module(header: &str) -> String {
     s.push_str(
         "\"\"\"The wire types of sge as ctypes structures: generated from\nexamples/c/sge_types.h (itself generated from the crate sge-types) by\ntests/tests/clients.rs. Do not edit; regenerate with\n\n    SGE_BLESS=1 cargo test -p sge-tests --test clients\n\nImporting it checks every size, alignment and field offset against\ndocs/topics.md. char[N] fields (`ctypes.c_char * N`) read as the bytes before\nthe first NUL; an array of them (e.g. ScaffoldAct.labels) yields array\nobjects whose bytes are `.value`. Enum variants named `None` are `None_`.\nLayouts and rules: docs/topics.md.\n\"\"\"\n\nimport ctypes\nimport enum\nfrom typing import NamedTuple, Optional, Type\n\n",
     );
-    for (name, value) in &consts {
+    py_consts(&mut s, &consts);
+    py_structs(&mut s, &structs, &consts);
+    py_enums(&mut s);
+    py_topics(&mut s);
+    py_layout(&mut s);
+    s
+}
+
+/// Writes the header's numeric constants as Python names.
+fn py_consts(s: &mut String, consts: &BTreeMap<String, String>) {
+    for (name, value) in consts {
         if name.ends_with("_EMPTY") || name == "TYPES_H" {
             continue;
         }
@@ -359,7 +369,11 @@ pub fn python_module(header: &str) -> String {
         }
     }
     s.push('\n');
-    for (name, fields) in &structs {
+}
+
+/// Writes one `ctypes.Structure` class per C struct of the header.
+fn py_structs(s: &mut String, structs: &[CStruct], consts: &BTreeMap<String, String>) {
+    for (name, fields) in structs {
         if name.starts_with("FixedStr_") {
             continue;
         }
@@ -390,6 +404,10 @@ pub fn python_module(header: &str) -> String {
             "    ]\n\n    @staticmethod\n    def type_name() -> str:\n        \"\"\"The iceoryx2 type name.\"\"\"\n        return \"sge::{name}\"\n"
         );
     }
+}
+
+/// Writes the wire enums as `enum.IntEnum` classes with `parse`.
+fn py_enums(s: &mut String) {
     s.push_str("\n# Wire enums: the uint8_t fields hold these values; any other value is an\n# error to count, never to trust (use `Enum.parse`).\n");
     for (name, variants) in wire_enums() {
         let _ = writeln!(
@@ -410,6 +428,10 @@ pub fn python_module(header: &str) -> String {
             "\n    @classmethod\n    def parse(cls, value: int) -> Optional[\"{name}\"]:\n        \"\"\"The member for `value`, or None if unknown.\"\"\"\n        try:\n            return cls(value)\n        except ValueError:\n            return None\n"
         );
     }
+}
+
+/// Writes the `Topic` tuple type and the `TOPICS` registry.
+fn py_topics(s: &mut String) {
     s.push_str("\nclass Topic(NamedTuple):\n    \"\"\"A topic: its service name, payload and user header types.\"\"\"\n\n    service: str\n    payload: Type\n    user_header: Type\n    is_slice: bool\n\n\nTOPICS = {\n");
     for t in TOPICS {
         let payload = match t.payload_kind {
@@ -429,6 +451,10 @@ pub fn python_module(header: &str) -> String {
             }
         );
     }
+}
+
+/// Writes `_LAYOUT` from docs/topics.md and the import-time `check_layout`.
+fn py_layout(s: &mut String) {
     s.push_str("}\n\n# (size, alignment, {field: offset}) of each type, from docs/topics.md.\n_LAYOUT = {\n");
     for t in doc_types() {
         let fields: Vec<String> = t
@@ -446,7 +472,6 @@ pub fn python_module(header: &str) -> String {
         );
     }
     s.push_str("}\n\n\ndef check_layout() -> None:\n    \"\"\"Raises AssertionError if a structure differs from docs/topics.md.\"\"\"\n    for name, (size, align, offsets) in _LAYOUT.items():\n        cls = globals()[name]\n        assert ctypes.sizeof(cls) == size, f\"sizeof {name}\"\n        assert ctypes.alignment(cls) == align, f\"alignment {name}\"\n        for field, offset in offsets.items():\n            assert getattr(cls, field).offset == offset, f\"offset {name}.{field}\"\n\n\ncheck_layout()\n");
-    s
 }
 
 /// `SGE_BLESS=1` rewrites the committed files instead of comparing.

@@ -24,11 +24,13 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::Duration;
 
+use sge_ipc::{IpcNode, Subscriber};
 use sge_observe::decode::Wire;
 use sge_tests::graph::Graph;
+use sge_tests::RunFiles;
 use sge_types::{
     BeliefSnapshot, BeliefState, FixedStr, Heartbeat, LearnerEvent, MocapFrame, PerceptValue,
-    RigidBody, SampleHeader,
+    RigidBody, SampleHeader, Utterance,
 };
 
 fn required() -> bool {
@@ -381,29 +383,22 @@ fn check_png(path: &Path, w: u64, h: u64) {
     assert_eq!(kinds.last().map(String::as_str), Some("IEND"));
 }
 
-#[test]
-fn the_python_examples_work_against_sge_run() {
-    let Some(_python) = python_with_iceoryx2() else {
-        return;
-    };
-    sge_tests::build::ensure_built();
-    let mut g = Graph::new("clients");
-    let prefix = g.prefix().to_string();
+/// Checks that a script run before the runtime reports the graph is not up.
+fn check_scripts_before_the_runtime(prefix: &str) {
     // Before the runtime: the scripts open, never create, so they report
     // that the graph is not up and leave nothing behind.
-    let o = py("read_mocap.py", &["--prefix", &prefix, "--timeout", "0"]);
+    let o = py("read_mocap.py", &["--prefix", prefix, "--timeout", "0"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("does not exist"), "{}", text(&o));
+}
 
-    let mcap = g.path("run.mcap");
-    let mcap_arg = mcap.to_str().expect("UTF-8 path").to_owned();
-    let (_pid, files) = sge_tests::spawn_guide_run_with(&mut g, 60, &["--record", &mcap_arg]);
+/// Waits for the speech service's topic and subscribes this test to the utterances.
+fn subscribe_utterances(node: &IpcNode, files: &RunFiles) -> Subscriber<Utterance> {
     // This test's own observer of the utterances, opened with the graph's QoS
     // once the speech service made the topic.
-    let node = g.node("clients-test");
     let mut heard = None;
     let up = sge_tests::procs::wait_until(Duration::from_secs(60), || {
-        heard = sge_ipc::Subscriber::create(&node, &sge_ipc::topic::SPEECH_UTTERANCE).ok();
+        heard = sge_ipc::Subscriber::create(node, &sge_ipc::topic::SPEECH_UTTERANCE).ok();
         heard.is_some()
     });
     assert!(
@@ -411,12 +406,15 @@ fn the_python_examples_work_against_sge_run() {
         "no sge/speech/utterance: {}",
         sge_tests::tail_logs(&files.run_dir, 20)
     );
-    let heard = heard.unwrap();
+    heard.unwrap()
+}
 
+/// Checks that read_belief.py reads sane belief states.
+fn check_belief_states(prefix: &str) {
     // Belief state: sane values.
     let o = py(
         "read_belief.py",
-        &["--prefix", &prefix, "--timeout", "30", "--count", "2"],
+        &["--prefix", prefix, "--timeout", "30", "--count", "2"],
     );
     assert!(o.status.success(), "{}", text(&o));
     let states = json_lines(&o);
@@ -442,14 +440,17 @@ fn the_python_examples_work_against_sge_run() {
         assert_ne!(s["state_id"], 0);
         assert!(s["header"]["published_at_ns"].as_u64().unwrap() > 0);
     }
+}
 
+/// Checks read_mocap.py's tracked, named bodies, and the C example's decoding of its dump.
+fn check_mocap_frames(g: &Graph, prefix: &str) {
     // A mocap frame: the simulated world's bodies, tracked, with names.
     let dump = g.path("mocap.raw");
     let o = py(
         "read_mocap.py",
         &[
             "--prefix",
-            &prefix,
+            prefix,
             "--timeout",
             "30",
             "--count",
@@ -483,11 +484,14 @@ fn the_python_examples_work_against_sge_run() {
         }
         assert_eq!(out.lines().count(), 3);
     }
+}
 
+/// Checks that a line said with say.py is parsed and reaches `heard` as a task label.
+fn check_said_line_is_heard(prefix: &str, heard: &Subscriber<Utterance>) {
     // A line said from Python, with notify: parsed by the speech service and
     // seen on sge/speech/utterance by this test's own subscriber.
     let said = "Look Leo, it's blue";
-    let o = py("say.py", &["--prefix", &prefix, "--timeout", "10", said]);
+    let o = py("say.py", &["--prefix", prefix, "--timeout", "10", said]);
     assert!(o.status.success(), "{}", text(&o));
     let u = &json_lines(&o)[0];
     assert_eq!(u["kind"], "TaskLabel", "{u}");
@@ -510,18 +514,15 @@ fn the_python_examples_work_against_sge_run() {
             .expect("receive utterances");
     }
     assert!(seen, "the Python line never reached sge/speech/utterance");
+}
 
+/// Checks that camera_png.py writes one camera frame as a valid PNG of the header's size.
+fn check_camera_png(g: &Graph, prefix: &str) {
     // One camera frame as a valid PNG of the header's size.
     let png = g.path("frame.png");
     let o = py(
         "camera_png.py",
-        &[
-            "--prefix",
-            &prefix,
-            "--timeout",
-            "30",
-            png.to_str().unwrap(),
-        ],
+        &["--prefix", prefix, "--timeout", "30", png.to_str().unwrap()],
     );
     assert!(o.status.success(), "{}", text(&o));
     let info = &json_lines(&o)[0];
@@ -531,7 +532,10 @@ fn the_python_examples_work_against_sge_run() {
     );
     assert!(w > 0 && h > 0, "{info}");
     check_png(&png, w, h);
+}
 
+/// Waits for 1,000 mocap frames, then stops the run with SIGINT and checks it exits cleanly.
+fn stop_run_after_1000_mocap_frames(g: &mut Graph, node: &IpcNode, files: &RunFiles) {
     // The run's recording, read by the Python mcap package. The counts are
     // compared within 1 % (the bound on a 60 s run), so the run
     // first reaches 1,000 mocap frames (10 s at 100 Hz): on a run of a few
@@ -539,7 +543,7 @@ fn the_python_examples_work_against_sge_run() {
     // first sample (seen once in ten runs on a loaded machine) is more than
     // 1 %. Then it is stopped (SIGINT) so that the recorder closes the file
     // and the summary is written.
-    let mocap = sge_ipc::Subscriber::create(&node, &sge_ipc::topic::MOCAP_FRAME)
+    let mocap = sge_ipc::Subscriber::create(node, &sge_ipc::topic::MOCAP_FRAME)
         .expect("sge/mocap/frame exists once the run speaks");
     let mut frames = 0u64;
     assert!(
@@ -557,11 +561,12 @@ fn the_python_examples_work_against_sge_run() {
         "sge run: {status:?}\n{}",
         g.log("run")
     );
-    if !python_package("mcap") {
-        return;
-    }
+}
+
+/// Checks the run's recording with check_recording.py, and that a damaged copy is refused.
+fn check_recording(g: &Graph, mcap: &Path, mcap_arg: &str, files: &RunFiles) {
     let summary = files.json.to_str().unwrap();
-    let o = py("check_recording.py", &[&mcap_arg, "--summary", summary]);
+    let o = py("check_recording.py", &[mcap_arg, "--summary", summary]);
     assert!(o.status.success(), "{}", text(&o));
     let report = &json_lines(&o)[0];
     assert_eq!(report["problems"], serde_json::json!([]), "{report}");
@@ -575,10 +580,38 @@ fn the_python_examples_work_against_sge_run() {
     );
     // A damaged file is refused with a reason, not a traceback.
     let cut = g.path("cut.mcap");
-    let data = std::fs::read(&mcap).unwrap();
+    let data = std::fs::read(mcap).unwrap();
     std::fs::write(&cut, &data[..data.len() / 2]).unwrap();
     let o = py("check_recording.py", &[cut.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("cannot read"), "{}", text(&o));
     assert!(!text(&o).contains("Traceback"), "{}", text(&o));
+}
+
+#[test]
+fn the_python_examples_work_against_sge_run() {
+    let Some(_python) = python_with_iceoryx2() else {
+        return;
+    };
+    sge_tests::build::ensure_built();
+    let mut g = Graph::new("clients");
+    let prefix = g.prefix().to_string();
+    check_scripts_before_the_runtime(&prefix);
+
+    let mcap = g.path("run.mcap");
+    let mcap_arg = mcap.to_str().expect("UTF-8 path").to_owned();
+    let (_pid, files) = sge_tests::spawn_guide_run_with(&mut g, 60, &["--record", &mcap_arg]);
+    let node = g.node("clients-test");
+    let heard = subscribe_utterances(&node, &files);
+
+    check_belief_states(&prefix);
+    check_mocap_frames(&g, &prefix);
+    check_said_line_is_heard(&prefix, &heard);
+    check_camera_png(&g, &prefix);
+
+    stop_run_after_1000_mocap_frames(&mut g, &node, &files);
+    if !python_package("mcap") {
+        return;
+    }
+    check_recording(&g, &mcap, &mcap_arg, &files);
 }

@@ -147,120 +147,148 @@ fn live_view_port(log: &str) -> Option<u16> {
 
 fn observed() -> &'static Observed {
     static RUN: OnceLock<Observed> = OnceLock::new();
-    RUN.get_or_init(|| {
-        build::ensure_built();
-        let mut g = Graph::new("introspect");
-        let prefix = g.prefix().to_string();
-        let json = g.path("summary.json");
-        let mcap = g.path("run.mcap");
-        let run_dir = g.path("run");
-        let bin_dir = build::profile_dir();
-        let p = |p: &Path| p.to_str().expect("UTF-8 path").to_owned();
-        let seconds = SECONDS.to_string();
-        let args = [
-            "run",
-            "--condition",
-            "self",
-            "--seconds",
-            &seconds,
-            "--prefix",
-            &prefix,
-            "--vicon-port",
-            "0",
-            "--json",
-            &p(&json),
-            "--record",
-            &p(&mcap),
-            "--foxglove",
-            "--foxglove-port",
-            "0",
-            "--run-dir",
-            &p(&run_dir),
-            "--bin-dir",
-            &p(&bin_dir),
-            "--no-build",
-            "--quiet",
-        ];
-        let sge_bin = build::bin("sge");
-        g.spawn("run", &sge_bin, &args);
-        let missing_topic = sge(&["hz", "sge/mocap/frame", "--prefix", "sge_st_nobody_here_"]);
-        assert!(
-            wait_for_topic(&prefix, "sge/mocap/frame"),
-            "{}",
-            g.log("run")
-        );
-        // The live view's port (0 asked: the one it bound is printed).
-        let mut port = None;
-        procs::wait_until(Duration::from_secs(10), || {
-            port = live_view_port(&g.log("run"));
-            port.is_some()
-        });
-        let port = port.unwrap_or_else(|| panic!("no live view port in\n{}", g.log("run")));
-        let (hz, hz_side_by_side) = hz_side_by_side(&g, &prefix);
-        assert!(
-            wait_for_topic(&prefix, "sge/learner/event"),
-            "{}",
-            g.log("run")
-        );
-        let echo = sge(&[
-            "echo",
-            "sge/learner/event",
-            "--prefix",
-            &prefix,
-            "--count",
-            "3",
-            "--json",
-        ]);
-        assert!(echo.status.success(), "{}", text(&echo));
-        let top = sge(&["top", "--prefix", &prefix, "--snapshot", "3"]);
-        assert!(top.status.success(), "{}", text(&top));
-        // After the rate measurements: a subscribed live view converts
-        // mocap frames to JSON in `sge run`, CPU the simulator would miss.
-        let foxglove =
-            foxglove_client::observe(port, &FOXGLOVE_SUBSCRIBED, Duration::from_secs(15));
-        let status = g.wait("run", Duration::from_secs(SECONDS + 40));
-        let exit_ok = status.is_some_and(|s| s.success());
-        let log = g.log("run") + &sge_tests::tail_logs(&run_dir, 20);
-        let summary = read_json(&json);
+    RUN.get_or_init(observe_a_recorded_run)
+}
 
-        // Replay the mocap and learner topics into a second prefix at 2x.
-        let replay_prefix = format!("{prefix}replay_");
-        let _ = sge_ipc::remove_prefix_files(&replay_prefix);
-        let rp = replay_prefix.clone();
-        let file = p(&mcap);
-        let replay = std::thread::spawn(move || {
-            sge(&[
-                "replay",
-                &file,
-                "--prefix",
-                &rp,
-                "--speed",
-                "2",
-                "--topics",
-                "sge/mocap/frame,sge/learner/event",
-            ])
-        });
-        assert!(wait_for_topic(&replay_prefix, "sge/mocap/frame"));
-        let replay_hz = hz_json(&replay_prefix, "sge/mocap/frame", "2");
-        let out = replay.join().expect("replay thread");
-        assert!(out.status.success(), "{}", text(&out));
-        let _ = sge_ipc::remove_prefix_files(&replay_prefix);
-        Observed {
-            summary,
-            hz,
-            hz_side_by_side,
-            echo_json: String::from_utf8_lossy(&echo.stdout).into_owned(),
-            top: String::from_utf8_lossy(&top.stdout).into_owned(),
-            mcap,
-            exit_ok,
-            log,
-            missing_topic,
-            replay_hz,
-            replay_out: String::from_utf8_lossy(&out.stdout).into_owned(),
-            foxglove,
-            _g: g,
-        }
-    })
+/// A path as an owned UTF-8 argument.
+fn arg(p: &Path) -> String {
+    p.to_str().expect("UTF-8 path").to_owned()
+}
+
+/// Starts the SELF `sge run --record --foxglove` of the shipped graph (process `run` in `g`).
+fn spawn_recorded_run(g: &mut Graph, json: &Path, mcap: &Path, run_dir: &Path) {
+    let prefix = g.prefix().to_string();
+    let bin_dir = build::profile_dir();
+    let seconds = SECONDS.to_string();
+    let args = [
+        "run",
+        "--condition",
+        "self",
+        "--seconds",
+        &seconds,
+        "--prefix",
+        &prefix,
+        "--vicon-port",
+        "0",
+        "--json",
+        &arg(json),
+        "--record",
+        &arg(mcap),
+        "--foxglove",
+        "--foxglove-port",
+        "0",
+        "--run-dir",
+        &arg(run_dir),
+        "--bin-dir",
+        &arg(&bin_dir),
+        "--no-build",
+        "--quiet",
+    ];
+    let sge_bin = build::bin("sge");
+    g.spawn("run", &sge_bin, &args);
+}
+
+/// Waits for the live view's port in the run's log (0 asked: the one it bound is printed).
+fn wait_for_live_view_port(g: &Graph) -> u16 {
+    let mut port = None;
+    procs::wait_until(Duration::from_secs(10), || {
+        port = live_view_port(&g.log("run"));
+        port.is_some()
+    });
+    port.unwrap_or_else(|| panic!("no live view port in\n{}", g.log("run")))
+}
+
+/// `sge echo` of three learner events as JSON, once the topic publishes.
+fn echo_learner_events(g: &Graph, prefix: &str) -> Output {
+    assert!(
+        wait_for_topic(prefix, "sge/learner/event"),
+        "{}",
+        g.log("run")
+    );
+    let echo = sge(&[
+        "echo",
+        "sge/learner/event",
+        "--prefix",
+        prefix,
+        "--count",
+        "3",
+        "--json",
+    ]);
+    assert!(echo.status.success(), "{}", text(&echo));
+    echo
+}
+
+/// Replays mocap and learner topics at 2x into a second prefix; its `sge hz`, the replay's output.
+fn replay_into_a_second_prefix(prefix: &str, mcap: &Path) -> (serde_json::Value, Output) {
+    // Replay the mocap and learner topics into a second prefix at 2x.
+    let replay_prefix = format!("{prefix}replay_");
+    let _ = sge_ipc::remove_prefix_files(&replay_prefix);
+    let rp = replay_prefix.clone();
+    let file = arg(mcap);
+    let replay = std::thread::spawn(move || {
+        sge(&[
+            "replay",
+            &file,
+            "--prefix",
+            &rp,
+            "--speed",
+            "2",
+            "--topics",
+            "sge/mocap/frame,sge/learner/event",
+        ])
+    });
+    assert!(wait_for_topic(&replay_prefix, "sge/mocap/frame"));
+    let replay_hz = hz_json(&replay_prefix, "sge/mocap/frame", "2");
+    let out = replay.join().expect("replay thread");
+    assert!(out.status.success(), "{}", text(&out));
+    let _ = sge_ipc::remove_prefix_files(&replay_prefix);
+    (replay_hz, out)
+}
+
+/// Runs the recorded graph, looks at it from outside while it runs, then replays its recording.
+fn observe_a_recorded_run() -> Observed {
+    build::ensure_built();
+    let mut g = Graph::new("introspect");
+    let prefix = g.prefix().to_string();
+    let json = g.path("summary.json");
+    let mcap = g.path("run.mcap");
+    let run_dir = g.path("run");
+    spawn_recorded_run(&mut g, &json, &mcap, &run_dir);
+    let missing_topic = sge(&["hz", "sge/mocap/frame", "--prefix", "sge_st_nobody_here_"]);
+    assert!(
+        wait_for_topic(&prefix, "sge/mocap/frame"),
+        "{}",
+        g.log("run")
+    );
+    let port = wait_for_live_view_port(&g);
+    let (hz, hz_side_by_side) = hz_side_by_side(&g, &prefix);
+    let echo = echo_learner_events(&g, &prefix);
+    let top = sge(&["top", "--prefix", &prefix, "--snapshot", "3"]);
+    assert!(top.status.success(), "{}", text(&top));
+    // After the rate measurements: a subscribed live view converts
+    // mocap frames to JSON in `sge run`, CPU the simulator would miss.
+    let foxglove = foxglove_client::observe(port, &FOXGLOVE_SUBSCRIBED, Duration::from_secs(15));
+    let status = g.wait("run", Duration::from_secs(SECONDS + 40));
+    let exit_ok = status.is_some_and(|s| s.success());
+    let log = g.log("run") + &sge_tests::tail_logs(&run_dir, 20);
+    let summary = read_json(&json);
+
+    let (replay_hz, out) = replay_into_a_second_prefix(&prefix, &mcap);
+    Observed {
+        summary,
+        hz,
+        hz_side_by_side,
+        echo_json: String::from_utf8_lossy(&echo.stdout).into_owned(),
+        top: String::from_utf8_lossy(&top.stdout).into_owned(),
+        mcap,
+        exit_ok,
+        log,
+        missing_topic,
+        replay_hz,
+        replay_out: String::from_utf8_lossy(&out.stdout).into_owned(),
+        foxglove,
+        _g: g,
+    }
 }
 
 #[test]
@@ -404,7 +432,17 @@ fn the_recording_has_every_topic_with_a_schema_and_the_runs_counts() {
 fn a_replay_at_twice_the_speed_publishes_mocap_at_about_200_hz() {
     let o = observed();
     let rate = o.replay_hz["rate_hz"].as_f64().unwrap();
-    assert!((150.0..=250.0).contains(&rate), "{}", o.replay_hz);
+    // Twice the recorded rate (about 2 × 100 Hz; the recording's own rate,
+    // so that a world slowed by a loaded machine does not count against
+    // the replay's pacing).
+    let recorded = recorded_rate_hz(&o.mcap, "sge/mocap/frame");
+    let ratio = rate / recorded;
+    assert!(
+        (1.5..=2.5).contains(&ratio),
+        "replayed at {rate:.1} Hz, recorded at {recorded:.1} Hz: {}",
+        o.replay_hz
+    );
+    assert!((100.0..=250.0).contains(&rate), "{}", o.replay_hz);
     assert!(o.replay_out.contains("sge/mocap/frame"), "{}", o.replay_out);
     // The replay publishes every recorded sample; the observing `sge hz`
     // has a 4-sample buffer (the topic's QoS, safe overflow), so on a loaded
@@ -413,6 +451,19 @@ fn a_replay_at_twice_the_speed_publishes_mocap_at_about_200_hz() {
     let samples = o.replay_hz["samples"].as_u64().unwrap();
     assert!(samples > 100, "{}", o.replay_hz);
     assert!(lost * 100 <= samples, "lost more than 1 %: {}", o.replay_hz);
+}
+
+/// The rate of `topic` in the recording: messages over their log-time span.
+fn recorded_rate_hz(mcap: &Path, topic: &str) -> f64 {
+    let buf = std::fs::read(mcap).unwrap();
+    let times: Vec<u64> = mcap::MessageStream::new(&buf)
+        .unwrap()
+        .filter_map(Result::ok)
+        .filter(|m| m.channel.topic == topic)
+        .map(|m| m.log_time)
+        .collect();
+    let (first, last) = (times.iter().min().unwrap(), times.iter().max().unwrap());
+    (times.len() - 1) as f64 / ((last - first) as f64 / 1e9)
 }
 
 #[test]

@@ -73,7 +73,7 @@ pub struct BridgeBenchArgs {
     pub address: std::net::IpAddr,
     /// Run the exporting and the importing bridge in these two network
     /// namespaces (`--netns EXPORT_NS IMPORT_NS`, through `ip netns exec`;
-    /// root): zenoh TCP over a veth pair instead of loopback (docs/hosts.md).
+    /// root): zenoh TCP over a veth pair instead of loopback.
     #[arg(long, num_args = 2, value_names = ["EXPORT_NS", "IMPORT_NS"])]
     pub netns: Vec<String>,
 }
@@ -354,6 +354,187 @@ fn free_tcp_port() -> Result<u16> {
     Ok(l.local_addr()?.port())
 }
 
+/// The zenoh endpoint of `address` and `port` (`tcp/IP:PORT`).
+fn endpoint(address: std::net::IpAddr, port: u16) -> String {
+    match address {
+        std::net::IpAddr::V4(ip) => format!("tcp/{ip}:{port}"),
+        std::net::IpAddr::V6(ip) => format!("tcp/[{ip}]:{port}"),
+    }
+}
+
+/// `--netns`: none, or the exporting and the importing bridge's namespaces.
+fn namespaces(netns: &[String]) -> Result<(Option<&str>, Option<&str>)> {
+    match netns {
+        [] => Ok((None, None)),
+        [a, b] => Ok((Some(a.as_str()), Some(b.as_str()))),
+        _ => Err(RigError::Usage(
+            "--netns takes two namespaces: EXPORT_NS IMPORT_NS".into(),
+        )),
+    }
+}
+
+/// The link between the bridges, as the report names it.
+fn link_name(address: std::net::IpAddr, ns_a: Option<&str>, ns_b: Option<&str>) -> String {
+    match (ns_a, ns_b) {
+        (Some(a), Some(b)) => format!("zenoh TCP {address} (netns {a} → {b})"),
+        _ => format!("zenoh TCP {address} (loopback)"),
+    }
+}
+
+/// The two sides of the benchmark: prefixes A and B, their bridges, and
+/// the length of each phase.
+struct Sides<'a> {
+    pa: &'a str,
+    pb: &'a str,
+    a: &'a BridgeProc,
+    b: &'a BridgeProc,
+    phase: Duration,
+}
+
+/// What the steady-rate phase measured besides the latencies.
+struct Steady {
+    sent: u64,
+    cpu_a: f64,
+    cpu_b: f64,
+}
+
+/// What the full-speed phase counted.
+struct Flood {
+    published: u64,
+    dt: f64,
+    near_n: u64,
+    far_n: u64,
+}
+
+/// Publishes at `period` until the far side has seen a few samples (at
+/// most 30 s); returns the samples sent.
+fn warm_up(source: &mut Source, far: &Receiver, name: &str, period: Duration) -> Result<u64> {
+    let end = Instant::now() + Duration::from_secs(30);
+    let mut n = 0u64;
+    while far.count.load(Ordering::Relaxed) < 5 {
+        if Instant::now() > end {
+            return Err(RigError::Failed(format!(
+                "{name}: nothing arrived through the bridges in 30 s"
+            )));
+        }
+        source.send(n)?;
+        n += 1;
+        std::thread::sleep(period);
+    }
+    Ok(n)
+}
+
+/// Latency at a steady rate (`period`) for the phase, `measuring` set
+/// while it runs, with the CPU of both bridges over it; `n` is the next
+/// sample's number.
+fn steady_rate(
+    sides: &Sides<'_>,
+    source: &mut Source,
+    n: &mut u64,
+    period: Duration,
+    measuring: &AtomicBool,
+) -> Result<Steady> {
+    measuring.store(true, Ordering::Relaxed);
+    let (ca, cb, t0) = (sides.a.cpu(), sides.b.cpu(), Instant::now());
+    let mut sent = 0u64;
+    let mut next = Instant::now();
+    while t0.elapsed() < sides.phase {
+        source.send(*n)?;
+        *n += 1;
+        sent += 1;
+        next += period;
+        if let Some(d) = next.checked_duration_since(Instant::now()) {
+            std::thread::sleep(d);
+        }
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    measuring.store(false, Ordering::Relaxed);
+    let dt = t0.elapsed().as_secs_f64();
+    let (cpu_a, cpu_b) = (
+        (sides.a.cpu() - ca) / dt * 100.0,
+        (sides.b.cpu() - cb) / dt * 100.0,
+    );
+    Ok(Steady { sent, cpu_a, cpu_b })
+}
+
+/// Throughput: publishes as fast as the publisher can for `phase`,
+/// counting what both receivers get; `n` is the next sample's number.
+fn full_speed(
+    source: &mut Source,
+    n: &mut u64,
+    phase: Duration,
+    near: &Receiver,
+    far: &Receiver,
+) -> Result<Flood> {
+    let (near_before, far_before) = (
+        near.count.load(Ordering::Relaxed),
+        far.count.load(Ordering::Relaxed),
+    );
+    let t1 = Instant::now();
+    let mut published = 0u64;
+    while t1.elapsed() < phase {
+        source.send(*n)?;
+        *n += 1;
+        published += 1;
+        if published.is_multiple_of(64) {
+            std::thread::yield_now();
+        }
+    }
+    let dt = t1.elapsed().as_secs_f64();
+    let far_n = far.count.load(Ordering::Relaxed) - far_before;
+    let near_n = near.count.load(Ordering::Relaxed) - near_before;
+    Ok(Flood {
+        published,
+        dt,
+        near_n,
+        far_n,
+    })
+}
+
+/// One topic's phases (warm-up, steady rate, full speed) with a receiver
+/// on each side; its latency and throughput rows.
+fn measure_topic(
+    sides: &Sides<'_>,
+    source: &mut Source,
+    name: &'static str,
+    hz: f64,
+    bytes: usize,
+) -> Result<(LatencyRow, ThroughputRow)> {
+    let measuring = Arc::new(AtomicBool::new(false));
+    let near = receiver(sides.pa, name, Arc::clone(&measuring));
+    let far = receiver(sides.pb, name, Arc::clone(&measuring));
+    // Warm up: until the far side has seen a few samples.
+    let period = Duration::from_secs_f64(1.0 / hz);
+    let mut n = warm_up(source, &far, name, period)?;
+    // Latency at a steady rate, CPU of both bridges over it.
+    let steady = steady_rate(sides, source, &mut n, period, &measuring)?;
+    // Throughput: as fast as the publisher can.
+    let flood = full_speed(source, &mut n, sides.phase, &near, &far)?;
+    let bridge = far.finish()?;
+    let iox = near.finish()?;
+    let latency = LatencyRow {
+        topic: name,
+        bytes,
+        rate_hz: hz,
+        sent: steady.sent,
+        bridge: bridge.summary(),
+        iceoryx2: iox.summary(),
+        ratio_p50: ratio(bridge.quantile_us(0.5), iox.quantile_us(0.5)),
+        ratio_p99: ratio(bridge.quantile_us(0.99), iox.quantile_us(0.99)),
+        cpu_export_percent: steady.cpu_a,
+        cpu_import_percent: steady.cpu_b,
+    };
+    let throughput = ThroughputRow {
+        topic: name,
+        bytes,
+        published_per_s: flood.published as f64 / flood.dt,
+        received_per_s: flood.far_n as f64 / flood.dt,
+        received_mb_per_s: flood.far_n as f64 * bytes as f64 / flood.dt / 1e6,
+        iceoryx2_received_per_s: flood.near_n as f64 / flood.dt,
+    };
+    Ok((latency, throughput))
+}
+
 /// Runs the benchmark.
 ///
 /// # Errors
@@ -369,23 +550,9 @@ pub fn run(args: &BridgeBenchArgs) -> Result<BridgeBenchReport> {
         Some(p) => p,
         None => free_tcp_port()?,
     };
-    let endpoint = match args.address {
-        std::net::IpAddr::V4(ip) => format!("tcp/{ip}:{port}"),
-        std::net::IpAddr::V6(ip) => format!("tcp/[{ip}]:{port}"),
-    };
-    let (ns_a, ns_b) = match args.netns.as_slice() {
-        [] => (None, None),
-        [a, b] => (Some(a.as_str()), Some(b.as_str())),
-        _ => {
-            return Err(RigError::Usage(
-                "--netns takes two namespaces: EXPORT_NS IMPORT_NS".into(),
-            ))
-        }
-    };
-    let link = match (ns_a, ns_b) {
-        (Some(a), Some(b)) => format!("zenoh TCP {} (netns {a} → {b})", args.address),
-        _ => format!("zenoh TCP {} (loopback)", args.address),
-    };
+    let endpoint = endpoint(args.address, port);
+    let (ns_a, ns_b) = namespaces(&args.netns)?;
+    let link = link_name(args.address, ns_a, ns_b);
     let topics = format!("{},{}", services::MOCAP_FRAME, services::CAMERA_FRAME);
     let node = sge_ipc::node(
         &format!("sge-bridge-bench-{pid}"),
@@ -409,7 +576,13 @@ pub fn run(args: &BridgeBenchArgs) -> Result<BridgeBenchReport> {
         dir.join("b.json"),
         ns_b,
     )?;
-    let phase = Duration::from_secs_f64(args.seconds.max(0.5));
+    let sides = Sides {
+        pa: &pa,
+        pb: &pb,
+        a: &a,
+        b: &b,
+        phase: Duration::from_secs_f64(args.seconds.max(0.5)),
+    };
     let mut latency = Vec::new();
     let mut throughput = Vec::new();
     for (source, name, hz, bytes) in [
@@ -426,81 +599,9 @@ pub fn run(args: &BridgeBenchArgs) -> Result<BridgeBenchReport> {
             48 + 640 * 480 * 3,
         ),
     ] {
-        let measuring = Arc::new(AtomicBool::new(false));
-        let near = receiver(&pa, name, Arc::clone(&measuring));
-        let far = receiver(&pb, name, Arc::clone(&measuring));
-        // Warm up: until the far side has seen a few samples.
-        let period = Duration::from_secs_f64(1.0 / hz);
-        let end = Instant::now() + Duration::from_secs(30);
-        let mut n = 0u64;
-        while far.count.load(Ordering::Relaxed) < 5 {
-            if Instant::now() > end {
-                return Err(RigError::Failed(format!(
-                    "{name}: nothing arrived through the bridges in 30 s"
-                )));
-            }
-            source.send(n)?;
-            n += 1;
-            std::thread::sleep(period);
-        }
-        // Latency at a steady rate, CPU of both bridges over it.
-        measuring.store(true, Ordering::Relaxed);
-        let (ca, cb, t0) = (a.cpu(), b.cpu(), Instant::now());
-        let mut sent = 0u64;
-        let mut next = Instant::now();
-        while t0.elapsed() < phase {
-            source.send(n)?;
-            n += 1;
-            sent += 1;
-            next += period;
-            if let Some(d) = next.checked_duration_since(Instant::now()) {
-                std::thread::sleep(d);
-            }
-        }
-        std::thread::sleep(Duration::from_millis(200));
-        measuring.store(false, Ordering::Relaxed);
-        let dt = t0.elapsed().as_secs_f64();
-        let (cpu_a, cpu_b) = ((a.cpu() - ca) / dt * 100.0, (b.cpu() - cb) / dt * 100.0);
-        // Throughput: as fast as the publisher can.
-        let (near_before, far_before) = (
-            near.count.load(Ordering::Relaxed),
-            far.count.load(Ordering::Relaxed),
-        );
-        let t1 = Instant::now();
-        let mut published = 0u64;
-        while t1.elapsed() < phase {
-            source.send(n)?;
-            n += 1;
-            published += 1;
-            if published.is_multiple_of(64) {
-                std::thread::yield_now();
-            }
-        }
-        let dt1 = t1.elapsed().as_secs_f64();
-        let far_n = far.count.load(Ordering::Relaxed) - far_before;
-        let near_n = near.count.load(Ordering::Relaxed) - near_before;
-        let bridge = far.finish()?;
-        let iox = near.finish()?;
-        latency.push(LatencyRow {
-            topic: name,
-            bytes,
-            rate_hz: hz,
-            sent,
-            bridge: bridge.summary(),
-            iceoryx2: iox.summary(),
-            ratio_p50: ratio(bridge.quantile_us(0.5), iox.quantile_us(0.5)),
-            ratio_p99: ratio(bridge.quantile_us(0.99), iox.quantile_us(0.99)),
-            cpu_export_percent: cpu_a,
-            cpu_import_percent: cpu_b,
-        });
-        throughput.push(ThroughputRow {
-            topic: name,
-            bytes,
-            published_per_s: published as f64 / dt1,
-            received_per_s: far_n as f64 / dt1,
-            received_mb_per_s: far_n as f64 * bytes as f64 / dt1 / 1e6,
-            iceoryx2_received_per_s: near_n as f64 / dt1,
-        });
+        let (l, t) = measure_topic(&sides, source, name, hz, bytes)?;
+        latency.push(l);
+        throughput.push(t);
     }
     let bridges = vec![a.finish()?, b.finish()?];
     drop(node);

@@ -55,6 +55,7 @@
 //! let err = plan(&["sge/belief/state".into()], &["sge/belief/**".into()], &[]).unwrap_err();
 //! assert!(matches!(err, BridgeError::BothWays(_)), "{err}");
 //! ```
+#![forbid(unsafe_code)]
 
 pub mod bench;
 pub mod envelope;

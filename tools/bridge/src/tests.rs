@@ -111,20 +111,17 @@ fn belief_bytes(seq: u64, state_id: u64) -> Vec<u8> {
     v
 }
 
-/// A foreign publisher on the importer's key: every sample of another
-/// type, size, length or wire version is refused and counted, none is
-/// published; a well-formed one is published byte for byte.
-#[test]
-fn foreign_samples_on_the_key_are_refused_counted_and_not_published() {
-    let t = TestPrefix::new();
-    let port = free_tcp_port();
-    let endpoint = format!("tcp/127.0.0.1:{port}");
+/// The samples received on `sge/belief/state`: header and payload.
+type Received = Vec<(SampleHeader, BeliefState)>;
+
+/// A bridge on `t` importing `sge/belief/state`, listening on `endpoint`.
+fn start_importer(t: &TestPrefix, endpoint: &str) -> Bridge {
     let routes = plan(&[], &[services::BELIEF_STATE.into()], &[]).unwrap();
-    let bridge = Bridge::start(
+    Bridge::start(
         &BridgeOptions {
             prefix: t.prefix().as_str().into(),
             routes,
-            listen: vec![endpoint.clone()],
+            listen: vec![endpoint.to_string()],
             connect: vec![],
             key_prefix: None,
             scout: false,
@@ -132,21 +129,28 @@ fn foreign_samples_on_the_key_are_refused_counted_and_not_published() {
         },
         Stop::new(),
     )
-    .unwrap();
-    let node = sge_ipc::node("sge-bridge-test-sub", t.config()).unwrap();
-    let sub = Subscriber::create(&node, &topic::BELIEF_STATE).unwrap();
+    .unwrap()
+}
 
+/// A zenoh peer connecting to `endpoint` (no multicast scouting).
+fn zenoh_peer(endpoint: &str) -> zenoh::Session {
     let mut c = zenoh::Config::default();
     c.insert_json5("mode", "\"peer\"").unwrap();
     c.insert_json5("connect/endpoints", &format!("[\"{endpoint}\"]"))
         .unwrap();
     c.insert_json5("scouting/multicast/enabled", "false")
         .unwrap();
-    let z = zenoh::open(c).wait().unwrap();
-    let publisher = z.declare_publisher(services::BELIEF_STATE).wait().unwrap();
-    let good = envelope::attachment(services::topic(services::BELIEF_STATE).unwrap());
+    zenoh::open(c).wait().unwrap()
+}
 
-    // Until the route is up: well-formed samples, sequence 0, 1, ….
+/// Puts well-formed samples (sequence 0, 1, …) until one is published on
+/// `sub` (at most 20 s); returns what arrived and the next sequence.
+fn until_the_route_is_up(
+    publisher: &zenoh::pubsub::Publisher<'_>,
+    good: &str,
+    sub: &Subscriber<BeliefState>,
+    bridge: &Bridge,
+) -> (Received, u64) {
     let mut got = Vec::new();
     let end = Instant::now() + Duration::from_secs(20);
     let mut seq = 0;
@@ -158,19 +162,19 @@ fn foreign_samples_on_the_key_are_refused_counted_and_not_published() {
         );
         publisher
             .put(belief_bytes(seq, 5))
-            .attachment(good.as_str())
+            .attachment(good)
             .wait()
             .unwrap();
         seq += 1;
         sub.wait(Duration::from_millis(50)).unwrap();
         sub.drain(|h, b| got.push((*h, *b))).unwrap();
     }
-    assert_eq!(got[0].0, SampleHeader::new(got[0].0.sequence, 10, 20, 3));
-    assert_eq!(got[0].1.bytes(), BeliefState::new(5).bytes());
-    let before = bridge.counts()[0].clone();
-    assert_eq!(before.rejected, 0);
+    (got, seq)
+}
 
-    // The foreign ones.
+/// The foreign samples and their attachments: another type, too short, a
+/// wrong size, none, another wire version, not an envelope.
+fn foreign_samples(good: &str) -> Vec<(Vec<u8>, Option<String>)> {
     let hb = services::topic(services::CORE_HEARTBEAT).unwrap();
     let mut heartbeat = SampleHeader::new(0, 1, 2, 3).bytes().to_vec();
     heartbeat.extend_from_slice(Heartbeat::new(1, 2).bytes());
@@ -179,9 +183,9 @@ fn foreign_samples_on_the_key_are_refused_counted_and_not_published() {
         &format!(" {} ", size_of::<BeliefState>() + 8),
     );
     assert_ne!(wrong_size, good);
-    let foreign: Vec<(Vec<u8>, Option<String>)> = vec![
+    vec![
         (heartbeat, Some(envelope::attachment(hb))),
-        (belief_bytes(900, 1)[..100].to_vec(), Some(good.clone())),
+        (belief_bytes(900, 1)[..100].to_vec(), Some(good.to_string())),
         (belief_bytes(901, 1), Some(wrong_size)),
         (belief_bytes(902, 1), None),
         (
@@ -189,14 +193,62 @@ fn foreign_samples_on_the_key_are_refused_counted_and_not_published() {
             Some(good.replace("sge-bridge/1", "sge-bridge/2")),
         ),
         (belief_bytes(904, 1), Some("hello".into())),
-    ];
-    for (data, att) in &foreign {
+    ]
+}
+
+/// Puts every sample, with its attachment if it has one.
+fn put_all(publisher: &zenoh::pubsub::Publisher<'_>, samples: &[(Vec<u8>, Option<String>)]) {
+    for (data, att) in samples {
         let put = publisher.put(data.clone());
         match att {
             Some(a) => put.attachment(a.as_str()).wait().unwrap(),
             None => put.wait().unwrap(),
         }
     }
+}
+
+/// Receives on `sub` until the sample of sequence `last` is there (at
+/// most 20 s); returns everything received.
+fn receive_until(sub: &Subscriber<BeliefState>, last: u64) -> Received {
+    let mut after = Vec::new();
+    let end = Instant::now() + Duration::from_secs(20);
+    while !after
+        .iter()
+        .any(|(h, _): &(SampleHeader, BeliefState)| h.sequence == last)
+    {
+        assert!(Instant::now() < end, "the last good sample never came");
+        sub.wait(Duration::from_millis(50)).unwrap();
+        sub.drain(|h, b| after.push((*h, *b))).unwrap();
+    }
+    after
+}
+
+/// A foreign publisher on the importer's key: every sample of another
+/// type, size, length or wire version is refused and counted, none is
+/// published; a well-formed one is published byte for byte.
+#[test]
+fn foreign_samples_on_the_key_are_refused_counted_and_not_published() {
+    let t = TestPrefix::new();
+    let port = free_tcp_port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let bridge = start_importer(&t, &endpoint);
+    let node = sge_ipc::node("sge-bridge-test-sub", t.config()).unwrap();
+    let sub = Subscriber::create(&node, &topic::BELIEF_STATE).unwrap();
+
+    let z = zenoh_peer(&endpoint);
+    let publisher = z.declare_publisher(services::BELIEF_STATE).wait().unwrap();
+    let good = envelope::attachment(services::topic(services::BELIEF_STATE).unwrap());
+
+    // Until the route is up: well-formed samples, sequence 0, 1, ….
+    let (got, seq) = until_the_route_is_up(&publisher, &good, &sub, &bridge);
+    assert_eq!(got[0].0, SampleHeader::new(got[0].0.sequence, 10, 20, 3));
+    assert_eq!(got[0].1.bytes(), BeliefState::new(5).bytes());
+    let before = bridge.counts()[0].clone();
+    assert_eq!(before.rejected, 0);
+
+    // The foreign ones.
+    let foreign = foreign_samples(&good);
+    put_all(&publisher, &foreign);
     // Then a good one: zenoh keeps one publisher's order, so once it is
     // here every foreign one was seen.
     publisher
@@ -204,16 +256,7 @@ fn foreign_samples_on_the_key_are_refused_counted_and_not_published() {
         .attachment(good.as_str())
         .wait()
         .unwrap();
-    let mut after = Vec::new();
-    let end = Instant::now() + Duration::from_secs(20);
-    while !after
-        .iter()
-        .any(|(h, _): &(SampleHeader, BeliefState)| h.sequence == 999)
-    {
-        assert!(Instant::now() < end, "the last good sample never came");
-        sub.wait(Duration::from_millis(50)).unwrap();
-        sub.drain(|h, b| after.push((*h, *b))).unwrap();
-    }
+    let after = receive_until(&sub, 999);
     let published: Vec<u64> = after.iter().map(|(h, _)| h.sequence).collect();
     assert!(
         published.iter().all(|&s| s < seq || s == 999),

@@ -41,6 +41,7 @@
 //! let info = sge_console::info::BoxInfo::load(None, "Leo").unwrap();
 //! assert!(info.sentences.iter().any(|s| s.text == "Leo, try to press the button"));
 //! ```
+#![forbid(unsafe_code)]
 
 pub mod http;
 pub mod info;

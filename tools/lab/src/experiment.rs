@@ -13,9 +13,9 @@ use std::path::{Path, PathBuf};
 use sge_sim::calibration::calibration_table;
 use sge_sim::comparisons::{comparisons, Table};
 use sge_sim::experiment::{
-    experiment_goals, run_condition, suites, ExperimentError, ExperimentSpec,
+    experiment_goals, run_condition, suites, ExperimentError, ExperimentOutcome, ExperimentSpec,
 };
-use sge_sim::sweep::{run_sweep, summarize_sweep};
+use sge_sim::sweep::{run_sweep, summarize_sweep, SweepSummary};
 use sge_sim_teacher::TeacherStyle;
 
 use crate::inputs::{load_box, teacher_style, InputError};
@@ -256,6 +256,23 @@ pub fn run(
     b.finish_and_clear();
     let elapsed = t0.elapsed().as_secs_f64();
     let summary = summarize_sweep(ex, &runs);
+    print_passes(ex, seeds, &summary, elapsed);
+    let mut calib = None;
+    if report.is_some() && calibration {
+        calib = Some(calibration_sweep(ex, seeds)?);
+    }
+    if let Some(p) = json {
+        write_json(p, ex, seeds, &runs, &summary, calib.as_ref(), elapsed)?;
+    }
+    if let Some(dir) = report {
+        write_sweep_report(dir, ex, seeds, &runs, &summary, calib, t0)?;
+    }
+    Ok(())
+}
+
+/// Prints the sweep's size and, per measure, the pooled means, the effect
+/// sizes and the seeds passing.
+fn print_passes(ex: &ExperimentSpec, seeds: &[u64], summary: &SweepSummary, elapsed: f64) {
     println!(
         "{} seed(s) × {} SELF and {} GUIDE sessions of {} min in {elapsed:.1} s",
         seeds.len(),
@@ -278,72 +295,97 @@ pub fn run(
         );
     }
     println!("all six pass on {}/{} seeds", summary.all_pass, seeds.len());
-    let mut calib = None;
-    if report.is_some() && calibration {
-        let n = sge_sim::calibration::variants(ex).len();
-        let b = bar(
-            (n * seeds.len() * 2 * ex.sessions) as u64,
-            "calibration sweep",
-        );
-        calib = Some(calibration_table(ex, seeds, &|| b.inc(1))?);
-        b.finish_and_clear();
+}
+
+/// The calibration sweep's table, with its progress bar.
+fn calibration_sweep(ex: &ExperimentSpec, seeds: &[u64]) -> Result<Table, ExperimentError> {
+    let n = sge_sim::calibration::variants(ex).len();
+    let b = bar(
+        (n * seeds.len() * 2 * ex.sessions) as u64,
+        "calibration sweep",
+    );
+    let table = calibration_table(ex, seeds, &|| b.inc(1))?;
+    b.finish_and_clear();
+    Ok(table)
+}
+
+/// Writes the results as JSON to `p`: one seed's results, or the sweep's
+/// summary.
+fn write_json(
+    p: &Path,
+    ex: &ExperimentSpec,
+    seeds: &[u64],
+    runs: &[(u64, ExperimentOutcome)],
+    summary: &SweepSummary,
+    calib: Option<&Table>,
+    elapsed: f64,
+) -> Result<(), ExperimentCommandError> {
+    let text = if seeds.len() == 1 {
+        let j = crate::results::to_json(ex, &runs[0].1, elapsed);
+        serde_json::to_string_pretty(&j)?
+    } else {
+        let j = crate::results::sweep_json(ex, seeds, summary.clone(), calib.cloned(), elapsed);
+        serde_json::to_string_pretty(&j)?
+    };
+    std::fs::write(p, text).map_err(|source| ExperimentCommandError::Write {
+        path: p.to_path_buf(),
+        source,
+    })?;
+    println!("results written to {}", p.display());
+    Ok(())
+}
+
+/// Writes the report into `dir`: the sweep's tables, the generalization
+/// effect, the calibration sweep and the comparisons of the first seed.
+fn write_sweep_report(
+    dir: &Path,
+    ex: &ExperimentSpec,
+    seeds: &[u64],
+    runs: &[(u64, ExperimentOutcome)],
+    summary: &SweepSummary,
+    calib: Option<Table>,
+    t0: std::time::Instant,
+) -> Result<(), ExperimentCommandError> {
+    let first = ExperimentSpec {
+        seed: seeds[0],
+        ..ex.clone()
+    };
+    let mut tables = crate::results::sweep_tables(summary);
+    if seeds.len() == 1 {
+        tables.remove(0);
+        tables.remove(0);
     }
-    if let Some(p) = json {
-        let text = if seeds.len() == 1 {
-            let j = crate::results::to_json(ex, &runs[0].1, elapsed);
-            serde_json::to_string_pretty(&j)?
-        } else {
-            let j = crate::results::sweep_json(ex, seeds, summary.clone(), calib.clone(), elapsed);
-            serde_json::to_string_pretty(&j)?
-        };
-        std::fs::write(p, text).map_err(|source| ExperimentCommandError::Write {
-            path: p.to_path_buf(),
-            source,
-        })?;
-        println!("results written to {}", p.display());
+    tables.push(generalization_effect(&first)?);
+    tables.extend(calib);
+    let mut more = comparisons(&first)?;
+    for t in &mut more {
+        t.title = format!("{} (seed {})", t.title, seeds[0]);
     }
-    if let Some(dir) = report {
-        let first = ExperimentSpec {
-            seed: seeds[0],
-            ..ex.clone()
-        };
-        let mut tables = crate::results::sweep_tables(&summary);
-        if seeds.len() == 1 {
-            tables.remove(0);
-            tables.remove(0);
-        }
-        tables.push(generalization_effect(&first)?);
-        tables.extend(calib);
-        let mut more = comparisons(&first)?;
-        for t in &mut more {
-            t.title = format!("{} (seed {})", t.title, seeds[0]);
-        }
-        tables.extend(more);
-        let range = if seeds.len() == 1 {
-            format!("--seed {}", seeds[0])
-        } else {
-            format!("--seeds {}..{}", seeds[0], seeds[seeds.len() - 1])
-        };
-        let notes = vec![format!(
-            "Generated by `sge experiment --sessions {} {range} --minutes {} --teacher {} --report DIR` in {:.1} s \
-             (calibration sweep and comparisons included). Seconds per action {}, start {:?}, nudge probability {}. \
-             p is one-sided in the paper's direction (Welch's t-test).",
-            ex.sessions,
-            ex.minutes,
-            ex.teacher.name(),
-            t0.elapsed().as_secs_f64(),
-            ex.learner.action_seconds,
-            ex.initial,
-            ex.nudge.probability,
-        )];
-        let data = if seeds.len() == 1 {
-            crate::results::report_data(&first, &runs[0].1, tables, notes)
-        } else {
-            crate::results::sweep_report_data(ex, &runs, tables, notes)
-        };
-        for f in crate::report::write_report(dir, &data)? {
-            println!("report: {}", f.display());
-        }
+    tables.extend(more);
+    let range = if seeds.len() == 1 {
+        format!("--seed {}", seeds[0])
+    } else {
+        format!("--seeds {}..{}", seeds[0], seeds[seeds.len() - 1])
+    };
+    let notes = vec![format!(
+        "Generated by `sge experiment --sessions {} {range} --minutes {} --teacher {} --report DIR` in {:.1} s \
+         (calibration sweep and comparisons included). Seconds per action {}, start {:?}, nudge probability {}. \
+         p is one-sided in the paper's direction (Welch's t-test).",
+        ex.sessions,
+        ex.minutes,
+        ex.teacher.name(),
+        t0.elapsed().as_secs_f64(),
+        ex.learner.action_seconds,
+        ex.initial,
+        ex.nudge.probability,
+    )];
+    let data = if seeds.len() == 1 {
+        crate::results::report_data(&first, &runs[0].1, tables, notes)
+    } else {
+        crate::results::sweep_report_data(ex, runs, tables, notes)
+    };
+    for f in crate::report::write_report(dir, &data)? {
+        println!("report: {}", f.display());
     }
     Ok(())
 }

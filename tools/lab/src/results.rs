@@ -299,6 +299,16 @@ fn fmt_ci(e: Option<EffectSize>) -> String {
 /// seeds one by one, the teacher's realized behaviour against the paper's
 /// passages, and how much generalization happened.
 pub fn sweep_tables(s: &SweepSummary) -> Vec<Table> {
+    let pooled = pooled_table(s);
+    let per_seed = per_seed_table(s);
+    let teacher = teacher_table(s);
+    let generalization = generalization_table(s);
+    vec![pooled, per_seed, teacher, generalization]
+}
+
+/// The sweep's first table: per measure, the seeds passing and the pooled
+/// means and effect sizes against the paper's; then all six together.
+fn pooled_table(s: &SweepSummary) -> Table {
     let n = s.seeds.len();
     let mut rows: Vec<Vec<String>> = s
         .pooled
@@ -346,7 +356,7 @@ pub fn sweep_tables(s: &SweepSummary) -> Vec<Table> {
             s.all_pass, s.worst_window_12
         ),
     ]);
-    let pooled = Table {
+    Table {
         title: format!("Seed sweep: {n} seeds × {} sessions per condition", s.sessions),
         header: [
             "measure",
@@ -364,11 +374,15 @@ pub fn sweep_tables(s: &SweepSummary) -> Vec<Table> {
         .to_vec(),
         rows,
         note: Some("Pooled: all sessions of all seeds as one sample per condition. d is Cohen's d with the pooled sd, positive in the hypothesis's direction; the paper's d = |t(19)|·sqrt(1/10 + 1/9). \"none\": sessions without a value (a set reaching no suite state has no post-evaluation action count).".into()),
-    };
+    }
+}
+
+/// The sweep's per-seed table: each measure's one-sided p.
+fn per_seed_table(s: &SweepSummary) -> Table {
     let mut header = vec!["seed".to_string()];
     header.extend(s.pooled.iter().map(|r| r.def.name.clone()));
     header.push("all six".into());
-    let per_seed = Table {
+    Table {
         title: "Per seed: one-sided p (`*` = passes)".into(),
         header,
         rows: s
@@ -387,7 +401,12 @@ pub fn sweep_tables(s: &SweepSummary) -> Vec<Table> {
             })
             .collect(),
         note: None,
-    };
+    }
+}
+
+/// The sweep's teacher table: the simulated teacher's realized behaviour
+/// against the paper's passages and Tables 3–4.
+fn teacher_table(s: &SweepSummary) -> Table {
     let t = &s.teacher;
     let kinds = [
         "suggestions",
@@ -444,12 +463,17 @@ pub fn sweep_tables(s: &SweepSummary) -> Vec<Table> {
             "not reported (§5.2 describes no order beyond TBlue first)".into(),
         ]);
     }
-    let teacher = Table {
+    Table {
         title: "The simulated teacher against the paper (§5.1, §5.2, Tables 3–4)".into(),
         header: ["quantity", "simulated (all GUIDE sessions)", "paper"].map(String::from).to_vec(),
         rows: trows,
         note: Some("Contexts are shares of the utterances of each kind; Table 4's rows sum above 1 because an utterance could be coded in more than one context.".into()),
-    };
+    }
+}
+
+/// The sweep's generalization table: generalizations and table nudges per
+/// session, per condition.
+fn generalization_table(s: &SweepSummary) -> Table {
     let gen = |name: &str, g: &GeneralizationUse| {
         vec![
             name.into(),
@@ -458,15 +482,14 @@ pub fn sweep_tables(s: &SweepSummary) -> Vec<Table> {
             format!("{:.2}", g.nudges_per_session),
         ]
     };
-    let generalization = Table {
+    Table {
         title: "Generalization (R6) in the sessions".into(),
         header: ["condition", "generalizations per session", "sessions with one", "table nudges per session"]
             .map(String::from)
             .to_vec(),
         rows: vec![gen("SELF", &s.generalization[0]), gen("GUIDE", &s.generalization[1])],
         note: Some("In this box two goals with the same expectation can differ only in the objects' location (every other criterion percept is constant), so a generalization needs the box to have moved between two task creations.".into()),
-    };
-    vec![pooled, per_seed, teacher, generalization]
+    }
 }
 
 /// The JSON summary of a seed sweep.

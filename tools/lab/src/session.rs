@@ -52,7 +52,7 @@ pub struct SessionArgs {
     /// Minutes of simulated time.
     #[arg(long, default_value_t = 25.0)]
     pub minutes: f64,
-    /// A puzzle box file (TOML; see hal/boxes/README.md). Default: the paper's box.
+    /// A puzzle box file (TOML). Default: the paper's box.
     #[arg(long = "box")]
     pub box_file: Option<PathBuf>,
     /// A learner configuration file (TOML; every field of LearnerConfig).

@@ -37,7 +37,7 @@ use crate::{run_attached, Attachment, RunError, RunOptions, SummaryWriteError};
 /// The options of `sge run`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct RunArgs {
-    /// The process graph (TOML; default: the shipped tools/graph/default.toml).
+    /// The process graph: a TOML file, or `default` / `robot` (the shipped graphs; default: `default`).
     #[arg(long)]
     pub graph: Option<PathBuf>,
     /// SELF (the robot alone) or GUIDE (with the simulated teacher).
@@ -45,7 +45,7 @@ pub struct RunArgs {
     pub condition: Condition,
     /// Who teaches in GUIDE: `sim` (the graph's GUIDE-only processes, the
     /// simulated teacher) or `none` (leave those out: a person teaches
-    /// through `sge console` or `sge-speech`; docs/runtime.md).
+    /// through `sge console` or `sge-speech`).
     #[arg(long, value_enum, default_value = "sim")]
     pub teacher: TeacherMode,
     /// Stop after this many seconds (default: run until Ctrl-C or SIGTERM).
@@ -173,6 +173,8 @@ pub fn command(
     attachments: &mut [&mut dyn Attachment],
 ) -> Result<bool, RunCommandError> {
     let prefix = args.prefix.clone().unwrap_or_else(Prefix::default_text);
+    // A bad prefix is refused before anything is printed or started.
+    Prefix::new(&prefix)?;
     if args.print_iox2_config {
         print!("{}", sge_ipc::iox2_config_toml(&prefix)?);
         return Ok(true);
@@ -231,7 +233,7 @@ pub fn command(
 /// The options of `sge graph`: look at a process graph without running it.
 #[derive(Debug, Clone, clap::Args)]
 pub struct GraphArgs {
-    /// The process graph (TOML; default: the shipped tools/graph/default.toml).
+    /// The process graph: a TOML file, or `default` / `robot` (the shipped graphs; default: `default`).
     #[arg(long)]
     pub graph: Option<PathBuf>,
     /// Print the graph in Graphviz DOT (`sge graph --dot | dot -Tsvg > graph.svg`).

@@ -11,7 +11,7 @@ use crate::monitor;
 use crate::progress::Progress;
 use crate::reporter::{describe_with_cause, Reporter};
 use crate::summary::{self, RunSummary};
-use crate::supervise::{Event, Launch, Output, Supervisor};
+use crate::supervise::{Event, Launch, Output, ShutdownReport, Supervisor};
 use crate::{liveness, locate, lock};
 use sge_ipc::Stop;
 
@@ -164,11 +164,7 @@ pub fn run_attached(
     stop: &Stop,
     attachments: &mut [&mut dyn Attachment],
 ) -> Result<RunSummary, RunError> {
-    if let Some(s) = opts.seconds {
-        if !(s > 0.0 && s.is_finite()) {
-            return Err(RunError::Seconds(s));
-        }
-    }
+    check_seconds(opts.seconds)?;
     let mut reporter = Reporter {
         on: opts.progress,
         tty: std::io::stderr().is_terminal(),
@@ -185,33 +181,14 @@ pub fn run_attached(
     })?;
     let mut cleanup = claim_prefix(opts, &cfg, &selected, &mut reporter)?;
     // 2. Binaries, run folder, substitutions.
-    let plan = plan_launches(opts, &selected)?;
+    let mut plan = plan_launches(opts, &selected)?;
     // 3. Our own node first, then every process.
     let mut monitor = monitor::Monitor::new(&cfg)?;
     // Recorders and live views: right after the monitor created the
     // services (docs/introspection.md).
-    for a in attachments.iter_mut() {
-        a.start(&opts.prefix).map_err(|source| RunError::Attach {
-            name: a.name().to_string(),
-            source,
-        })?;
-    }
-    // Logs go to files: no ANSI colours (tracing-subscriber honours NO_COLOR).
-    let base_env = [
-        ("SGE_IOX2_PREFIX".to_string(), opts.prefix.clone()),
-        ("NO_COLOR".to_string(), "1".to_string()),
-    ];
-    let t0 = Instant::now();
-    let mut sup = Supervisor::start(plan.launches, &base_env)?;
-    let names: Vec<String> = sup.pids().into_iter().map(|(n, _)| n).collect();
-    reporter.event(&format!(
-        "{} processes started ({}), prefix {}, condition {}, logs in {}",
-        names.len(),
-        names.join(", "),
-        opts.prefix,
-        opts.condition.name(),
-        plan.run_dir.display()
-    ));
+    start_attachments(attachments, &opts.prefix)?;
+    let launches = std::mem::take(&mut plan.launches);
+    let (mut sup, t0) = start_processes(opts, launches, &plan.run_dir, &mut reporter)?;
 
     // 4. Supervise.
     let mut progress = Progress::default();
@@ -237,6 +214,88 @@ pub fn run_attached(
     if !monitor_failed {
         let _ = monitor.drain(&mut progress);
     }
+    let shutdown = shut_down(&mut sup, attachments, &mut reporter, opts, stop, stopped_by);
+    let samples: BTreeMap<String, u64> = monitor
+        .samples()
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+    drop(monitor);
+    clean_up_after(&cfg, &opts.prefix, &mut cleanup)?;
+    let elapsed_s = t0.elapsed().as_secs_f64();
+
+    let ended = Ended {
+        stopped_by,
+        elapsed_s,
+        shutdown,
+        samples,
+        topic_errors,
+        liveness,
+    };
+    Ok(summarize(opts, &plan, progress, &sup, &cleanup, ended))
+}
+
+/// Refuses a `--seconds` that is not a positive, finite number.
+fn check_seconds(seconds: Option<f64>) -> Result<(), RunError> {
+    if let Some(s) = seconds {
+        if !(s > 0.0 && s.is_finite()) {
+            return Err(RunError::Seconds(s));
+        }
+    }
+    Ok(())
+}
+
+/// Starts every attachment, in order, on the run's prefix.
+fn start_attachments(
+    attachments: &mut [&mut dyn Attachment],
+    prefix: &str,
+) -> Result<(), RunError> {
+    for a in attachments.iter_mut() {
+        a.start(prefix).map_err(|source| RunError::Attach {
+            name: a.name().to_string(),
+            source,
+        })?;
+    }
+    Ok(())
+}
+
+/// Step 3's second half: starts every process of `launches` and reports them;
+/// returns the supervisor and the time of the start.
+fn start_processes(
+    opts: &RunOptions,
+    launches: Vec<Launch>,
+    run_dir: &Path,
+    reporter: &mut Reporter,
+) -> Result<(Supervisor, Instant), RunError> {
+    // Logs go to files: no ANSI colours (tracing-subscriber honours NO_COLOR).
+    let base_env = [
+        ("SGE_IOX2_PREFIX".to_string(), opts.prefix.clone()),
+        ("NO_COLOR".to_string(), "1".to_string()),
+    ];
+    let t0 = Instant::now();
+    let sup = Supervisor::start(launches, &base_env)?;
+    let names: Vec<String> = sup.pids().into_iter().map(|(n, _)| n).collect();
+    reporter.event(&format!(
+        "{} processes started ({}), prefix {}, condition {}, logs in {}",
+        names.len(),
+        names.join(", "),
+        opts.prefix,
+        opts.condition.name(),
+        run_dir.display()
+    ));
+    Ok((sup, t0))
+}
+
+/// Step 5's shutdown: tells the attachments before and after, and stops
+/// every process (a further signal skips the grace period).
+fn shut_down(
+    sup: &mut Supervisor,
+    attachments: &mut [&mut dyn Attachment],
+    reporter: &mut Reporter,
+    opts: &RunOptions,
+    stop: &Stop,
+    stopped_by: &str,
+) -> ShutdownReport {
     // A recorder ends here, while every publisher is alive: iceoryx2 drops
     // the samples of a publisher that is gone which a subscriber has not
     // taken yet, so a recorder still behind (a loaded machine) would lose the
@@ -252,21 +311,46 @@ pub fn run_attached(
     for a in attachments.iter_mut() {
         a.after_shutdown();
     }
-    let samples: BTreeMap<String, u64> = monitor
-        .samples()
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), v))
-        .collect();
-    drop(monitor);
-    if let Ok(c) = sge_ipc::remove_stale_nodes(&cfg) {
+    shutdown
+}
+
+/// Step 5's cleanup: removes the stale nodes and, if nobody is left, the
+/// prefix's files, adding them to `cleanup`.
+fn clean_up_after(
+    cfg: &iceoryx2::config::Config,
+    prefix: &str,
+    cleanup: &mut Cleanup,
+) -> Result<(), RunError> {
+    if let Ok(c) = sge_ipc::remove_stale_nodes(cfg) {
         cleanup.stale += c;
     }
-    let nobody_left = sge_ipc::list_nodes(&cfg).is_ok_and(|v| v.iter().all(|n| !n.alive));
+    let nobody_left = sge_ipc::list_nodes(cfg).is_ok_and(|v| v.iter().all(|n| !n.alive));
     if nobody_left {
-        cleanup.files_removed += sge_ipc::remove_prefix_files(&opts.prefix)?.len();
+        cleanup.files_removed += sge_ipc::remove_prefix_files(prefix)?.len();
     }
-    let elapsed_s = t0.elapsed().as_secs_f64();
+    Ok(())
+}
 
+/// How the run ended: what steps 4 and 5 measured for the summary.
+struct Ended {
+    stopped_by: &'static str,
+    elapsed_s: f64,
+    shutdown: ShutdownReport,
+    samples: BTreeMap<String, u64>,
+    topic_errors: Vec<String>,
+    liveness: Vec<liveness::LivenessRecord>,
+}
+
+/// The run's summary: the progress counts, the processes' records, and
+/// the tasks of the checkpoint file the run left.
+fn summarize(
+    opts: &RunOptions,
+    plan: &LaunchPlan,
+    progress: Progress,
+    sup: &Supervisor,
+    cleanup: &Cleanup,
+    ended: Ended,
+) -> RunSummary {
     let checkpoint = &plan.checkpoint;
     let ckpt = sge_learner::checkpoint::TaskCheckpoint::load(checkpoint);
     let tasks = summary::merge_tasks(&progress.tasks, ckpt.as_ref().ok());
@@ -275,11 +359,11 @@ pub fn run_attached(
         .into_iter()
         .filter(|f| !plan.refused_before.contains(f))
         .collect();
-    Ok(RunSummary {
+    RunSummary {
         prefix: opts.prefix.clone(),
         condition: opts.condition.name(),
-        elapsed_s,
-        stopped_by,
+        elapsed_s: ended.elapsed_s,
+        stopped_by: ended.stopped_by,
         actions_executed: progress.actions_executed,
         actions_refused: progress.actions_refused,
         learner_actions: progress.learner_actions,
@@ -292,13 +376,13 @@ pub fn run_attached(
         last_cue: progress.last_cue.clone(),
         cues: progress.cues.clone(),
         processes: sup.records(),
-        samples,
+        samples: ended.samples,
         samples_note: "samples received by the supervisor's own subscribers (node sge-run); \
                        samples sent before they connected, or dropped from their buffers, are not counted",
         invalid_samples: progress.invalid_samples,
         stale_nodes_removed: cleanup.stale.removed,
         files_removed: cleanup.files_removed,
-        shutdown,
+        shutdown: ended.shutdown,
         checkpoint: checkpoint.display().to_string(),
         checkpoint_tasks: ckpt.as_ref().ok().map(|c| c.tasks.len()),
         checkpoint_error: ckpt.as_ref().err().map(|e| {
@@ -312,12 +396,12 @@ pub fn run_attached(
             }
         }),
         tasks_not_on_disk,
-        topic_errors,
-        liveness,
+        topic_errors: ended.topic_errors,
+        liveness: ended.liveness,
         checkpoints_refused,
         run_dir: plan.run_dir.display().to_string(),
         vicon_port: plan.vicon_port,
-    })
+    }
 }
 
 /// What the start-up cleanup removed.

@@ -272,8 +272,11 @@ mod tests {
 
     #[test]
     fn workspace_is_found_from_the_target_folder() {
-        // This crate's own workspace: tools/../Cargo.toml has [workspace].
-        let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
+        // This crate's own workspace: tools/launch/../../Cargo.toml has [workspace].
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .parent()
+            .and_then(Path::parent)
+            .unwrap();
         assert_eq!(
             workspace_of(&root.join("target").join("release")).as_deref(),
             Some(root)

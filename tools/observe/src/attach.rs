@@ -31,10 +31,10 @@ use crate::record::{RecordOptions, Recorder};
 /// The options of `sge run` that attach observers to the run.
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct AttachArgs {
-    /// Record every topic into this MCAP file (docs/introspection.md).
+    /// Record every topic into this MCAP file.
     #[arg(long, value_name = "OUT.mcap")]
     pub record: Option<PathBuf>,
-    /// Serve the live view for Foxglove over WebSocket (docs/introspection.md):
+    /// Serve the live view for Foxglove over WebSocket:
     /// in Foxglove, Open connection → ws://127.0.0.1:8765.
     #[arg(long)]
     pub foxglove: bool,

@@ -36,6 +36,9 @@
 //! sge_ipc::remove_prefix_files(&prefix).unwrap();
 //! assert!(sge_ipc::prefix_files(&prefix).is_empty());
 //! ```
+// Only the registry decoders read samples' bytes (`decode.rs`); each use is
+// marked `#[allow(unsafe_code)]` with its reason.
+#![deny(unsafe_code)]
 
 pub mod attach;
 pub mod decode;

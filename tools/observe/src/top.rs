@@ -42,7 +42,7 @@
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
-use ratatui::layout::{Constraint, Layout};
+use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Modifier, Style};
 use ratatui::text::Line;
 use ratatui::widgets::{Block, Borders, Paragraph, Row, Table};
@@ -151,6 +151,13 @@ pub fn render(f: &mut Frame<'_>, state: &TopState) {
         .style(Style::default().add_modifier(Modifier::BOLD)),
         head,
     );
+    render_processes(f, state, procs);
+    render_topics(f, state, topics);
+    render_learner(f, state, learner);
+}
+
+/// Draws the processes panel into `area`.
+fn render_processes(f: &mut Frame<'_>, state: &TopState, area: Rect) {
     let bold = Style::default().add_modifier(Modifier::BOLD);
     let rows = state.processes.iter().map(|p| {
         Row::new(vec![
@@ -174,8 +181,14 @@ pub fn render(f: &mut Frame<'_>, state: &TopState) {
         )
         .header(Row::new(["process", "pid", "CPU %", "RSS MiB", "restarts"]).style(bold))
         .block(Block::default().borders(Borders::ALL).title("processes")),
-        procs,
+        area,
     );
+}
+
+/// Draws the topics panel into `area`: a topic not shown has dashes and
+/// its note.
+fn render_topics(f: &mut Frame<'_>, state: &TopState, area: Rect) {
+    let bold = Style::default().add_modifier(Modifier::BOLD);
     let rows = state.topics.iter().map(|t| {
         if t.note.is_empty() {
             Row::new(vec![
@@ -227,8 +240,12 @@ pub fn render(f: &mut Frame<'_>, state: &TopState) {
                 .borders(Borders::ALL)
                 .title("topics (last 2 s)"),
         ),
-        topics,
+        area,
     );
+}
+
+/// Draws the learner panel into `area`, with the first three notes.
+fn render_learner(f: &mut Frame<'_>, state: &TopState, area: Rect) {
     let l = &state.learner;
     let mut lines = vec![
         Line::from(format!(
@@ -266,7 +283,7 @@ pub fn render(f: &mut Frame<'_>, state: &TopState) {
     );
     f.render_widget(
         Paragraph::new(lines).block(Block::default().borders(Borders::ALL).title("learner")),
-        learner,
+        area,
     );
 }
 

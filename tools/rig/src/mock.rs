@@ -25,7 +25,7 @@
 //! ```
 
 use std::net::{SocketAddr, UdpSocket};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use crate::error::{RigError, Step};
@@ -110,7 +110,7 @@ pub enum MockCommand {
         out: PathBuf,
     },
     /// A mock publisher (or never-reading subscriber) on any fixed-size topic
-    /// of the registry, with one misbehaviour (tools/src/mock/topic.rs).
+    /// of the registry, with one misbehaviour.
     Topic {
         /// The topic, e.g. sge/mocap/frame (`sge graph --topics` lists them).
         topic: String,
@@ -215,101 +215,20 @@ fn sender_for(to: SocketAddr) -> Result<UdpSocket> {
 /// Bad arguments, files or sockets.
 pub fn command(args: &MockArgs) -> Result<()> {
     match &args.command {
-        MockCommand::ViconReplay { file, to, speed } => {
-            if !(speed.is_finite() && *speed >= 0.0) {
-                return Err(RigError::Usage(format!(
-                    "--speed must be ≥ 0 (0 = as fast as possible), got {speed}"
-                )));
-            }
-            let f = std::fs::File::open(file)
-                .step(format!("cannot open the packet file {}", file.display()))?;
-            let reader = PacketReader::new(std::io::BufReader::new(f))
-                .step(format!("reading {}", file.display()))?;
-            let sock = sender_for(*to)?;
-            let s = record::replay(reader, &sock, *to, *speed, &|| false)
-                .step(format!("replaying {} to {to}", file.display()))?;
-            println!(
-                "vicon-replay: {} datagrams ({} bytes) to {to} in {:.3} s, at most {:.2} ms late",
-                s.packets, s.bytes, s.elapsed_s, s.max_late_ms
-            );
-        }
+        MockCommand::ViconReplay { file, to, speed } => vicon_replay(file, *to, *speed),
         MockCommand::ViconMalformed {
             kind,
             to,
             count,
             period_ms,
             first_frame,
-        } => {
-            let kinds = parse_kinds(kind)?;
-            let sock = sender_for(*to)?;
-            let r = faults::send_malformed(
-                &sock,
-                *to,
-                &kinds,
-                check_count(*count)?,
-                *first_frame,
-                Duration::from_millis(*period_ms),
-            )
-            .step(format!("sending to {to}"))?;
-            let per_kind: Vec<String> = Malformation::ALL
-                .iter()
-                .zip(r.bad_sent)
-                .filter(|(_, n)| *n > 0)
-                .map(|(m, n)| format!("{}={n}", m.kind_name()))
-                .collect();
-            println!(
-                "vicon-malformed: {} good and {} bad datagrams to {to} ({})",
-                r.good_sent,
-                r.bad_total(),
-                per_kind.join(" ")
-            );
-        }
+        } => vicon_malformed(kind, *to, *count, *period_ms, *first_frame),
         MockCommand::ViconFlood {
             rate_x,
             seconds,
             to,
-        } => {
-            if !(rate_x.is_finite() && *rate_x > 0.0 && *rate_x <= 1000.0) {
-                return Err(RigError::Usage(format!(
-                    "--rate-x must be in (0, 1000], got {rate_x}"
-                )));
-            }
-            let duration = check_seconds(*seconds)?;
-            let sock = sender_for(*to)?;
-            let r = faults::flood(
-                &sock,
-                *to,
-                rate_x * NOMINAL_RATE_HZ,
-                duration,
-                MAX_COUNT * 100,
-                1,
-            )
-            .step(format!("sending to {to}"))?;
-            println!(
-                "vicon-flood: {} datagrams (frames {}..={}) to {to} in {:.3} s = {:.0} Hz ({:.1}× nominal)",
-                r.sent,
-                r.first_frame,
-                r.last_frame,
-                r.elapsed_s,
-                r.achieved_hz,
-                r.achieved_hz / NOMINAL_RATE_HZ
-            );
-        }
-        MockCommand::ViconRecord { bind, seconds, out } => {
-            let duration = check_seconds(*seconds)?;
-            let source = ViconUdpSource::bind(*bind, Duration::from_millis(50))?;
-            let f = std::fs::File::create(out).step(format!("cannot create {}", out.display()))?;
-            let mut w = PacketWriter::new(std::io::BufWriter::new(f))?;
-            let s = record::record(&source, &mut w, duration, &|| false)
-                .step(format!("recording into {}", out.display()))?;
-            w.finish().step(format!("writing {}", out.display()))?;
-            println!(
-                "vicon-record: {} datagrams ({} bytes) from {bind} into {}",
-                s.packets,
-                s.bytes,
-                out.display()
-            );
-        }
+        } => vicon_flood(*rate_x, *seconds, *to),
+        MockCommand::ViconRecord { bind, seconds, out } => vicon_record(*bind, *seconds, out),
         MockCommand::Topic {
             topic,
             behavior,
@@ -332,11 +251,7 @@ pub fn command(args: &MockArgs) -> Result<()> {
                 node_name: node_name.clone(),
                 prefix: prefix.clone(),
             };
-            let r = topic::run(&m)?;
-            println!(
-                "topic {topic} ({behavior:?}): {} samples sent, {} failed",
-                r.sent, r.failed
-            );
+            topic_mock(&m)
         }
         MockCommand::Frames {
             width,
@@ -345,27 +260,158 @@ pub fn command(args: &MockArgs) -> Result<()> {
             period_ms,
             light,
             prefix,
-        } => {
-            let light = LedColour::from_name(light).ok_or_else(|| {
-                RigError::Usage(format!(
-                    "unknown --light {light:?}: white, red, yellow, green or blue"
-                ))
-            })?;
-            let n = publish_frames(
-                prefix.as_deref(),
-                *width,
-                *height,
-                check_count(*count)?,
-                Duration::from_millis(*period_ms),
-                Some(light),
-                Duration::from_millis(500),
-            )?;
-            println!(
-                "frames: {n} frames of {width}×{height} ({} bytes each) on sge/sim/camera_raw",
-                u64::from(*width) * u64::from(*height) * 3
-            );
-        }
+        } => frames_mock(
+            *width,
+            *height,
+            *count,
+            *period_ms,
+            light,
+            prefix.as_deref(),
+        ),
     }
+}
+
+/// `sge mock vicon-replay`: replays a packet file to `to`.
+fn vicon_replay(file: &Path, to: SocketAddr, speed: f64) -> Result<()> {
+    if !(speed.is_finite() && speed >= 0.0) {
+        return Err(RigError::Usage(format!(
+            "--speed must be ≥ 0 (0 = as fast as possible), got {speed}"
+        )));
+    }
+    let f = std::fs::File::open(file)
+        .step(format!("cannot open the packet file {}", file.display()))?;
+    let reader = PacketReader::new(std::io::BufReader::new(f))
+        .step(format!("reading {}", file.display()))?;
+    let sock = sender_for(to)?;
+    let s = record::replay(reader, &sock, to, speed, &|| false)
+        .step(format!("replaying {} to {to}", file.display()))?;
+    println!(
+        "vicon-replay: {} datagrams ({} bytes) to {to} in {:.3} s, at most {:.2} ms late",
+        s.packets, s.bytes, s.elapsed_s, s.max_late_ms
+    );
+    Ok(())
+}
+
+/// `sge mock vicon-malformed`: malformed datagrams of the kinds named, each
+/// after a good one.
+fn vicon_malformed(
+    kind: &str,
+    to: SocketAddr,
+    count: u64,
+    period_ms: u64,
+    first_frame: u32,
+) -> Result<()> {
+    let kinds = parse_kinds(kind)?;
+    let sock = sender_for(to)?;
+    let r = faults::send_malformed(
+        &sock,
+        to,
+        &kinds,
+        check_count(count)?,
+        first_frame,
+        Duration::from_millis(period_ms),
+    )
+    .step(format!("sending to {to}"))?;
+    let per_kind: Vec<String> = Malformation::ALL
+        .iter()
+        .zip(r.bad_sent)
+        .filter(|(_, n)| *n > 0)
+        .map(|(m, n)| format!("{}={n}", m.kind_name()))
+        .collect();
+    println!(
+        "vicon-malformed: {} good and {} bad datagrams to {to} ({})",
+        r.good_sent,
+        r.bad_total(),
+        per_kind.join(" ")
+    );
+    Ok(())
+}
+
+/// `sge mock vicon-flood`: good packets at `rate_x` × 100 Hz for `seconds`.
+fn vicon_flood(rate_x: f64, seconds: f64, to: SocketAddr) -> Result<()> {
+    if !(rate_x.is_finite() && rate_x > 0.0 && rate_x <= 1000.0) {
+        return Err(RigError::Usage(format!(
+            "--rate-x must be in (0, 1000], got {rate_x}"
+        )));
+    }
+    let duration = check_seconds(seconds)?;
+    let sock = sender_for(to)?;
+    let r = faults::flood(
+        &sock,
+        to,
+        rate_x * NOMINAL_RATE_HZ,
+        duration,
+        MAX_COUNT * 100,
+        1,
+    )
+    .step(format!("sending to {to}"))?;
+    println!(
+        "vicon-flood: {} datagrams (frames {}..={}) to {to} in {:.3} s = {:.0} Hz ({:.1}× nominal)",
+        r.sent,
+        r.first_frame,
+        r.last_frame,
+        r.elapsed_s,
+        r.achieved_hz,
+        r.achieved_hz / NOMINAL_RATE_HZ
+    );
+    Ok(())
+}
+
+/// `sge mock vicon-record`: the datagrams arriving on `bind` into `out`.
+fn vicon_record(bind: SocketAddr, seconds: f64, out: &Path) -> Result<()> {
+    let duration = check_seconds(seconds)?;
+    let source = ViconUdpSource::bind(bind, Duration::from_millis(50))?;
+    let f = std::fs::File::create(out).step(format!("cannot create {}", out.display()))?;
+    let mut w = PacketWriter::new(std::io::BufWriter::new(f))?;
+    let s = record::record(&source, &mut w, duration, &|| false)
+        .step(format!("recording into {}", out.display()))?;
+    w.finish().step(format!("writing {}", out.display()))?;
+    println!(
+        "vicon-record: {} datagrams ({} bytes) from {bind} into {}",
+        s.packets,
+        s.bytes,
+        out.display()
+    );
+    Ok(())
+}
+
+/// `sge mock topic`: runs the topic mock `m`.
+fn topic_mock(m: &topic::TopicMock) -> Result<()> {
+    let r = topic::run(m)?;
+    println!(
+        "topic {} ({:?}): {} samples sent, {} failed",
+        m.topic, m.behavior, r.sent, r.failed
+    );
+    Ok(())
+}
+
+/// `sge mock frames`: `count` rendered frames of `width × height`.
+fn frames_mock(
+    width: u32,
+    height: u32,
+    count: u64,
+    period_ms: u64,
+    light: &str,
+    prefix: Option<&str>,
+) -> Result<()> {
+    let light = LedColour::from_name(light).ok_or_else(|| {
+        RigError::Usage(format!(
+            "unknown --light {light:?}: white, red, yellow, green or blue"
+        ))
+    })?;
+    let n = publish_frames(
+        prefix,
+        width,
+        height,
+        check_count(count)?,
+        Duration::from_millis(period_ms),
+        Some(light),
+        Duration::from_millis(500),
+    )?;
+    println!(
+        "frames: {n} frames of {width}×{height} ({} bytes each) on sge/sim/camera_raw",
+        u64::from(width) * u64::from(height) * 3
+    );
     Ok(())
 }
 

@@ -104,7 +104,7 @@ fn a_user_error_is_one_line_with_its_fix_and_no_backtrace() {
         ),
         (vec!["run", "--prefix", "bad/prefix"], "ending in '_'"),
         (
-            vec!["session", "--minutes", "-1"],
+            vec!["session", "--minutes=-1"],
             "--minutes must be a positive number",
         ),
         (vec!["experiment", "--seeds", "5..3"], "empty seed range"),

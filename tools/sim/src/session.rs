@@ -17,10 +17,11 @@
 //! assert_eq!(serde_json::to_string(&a.log).unwrap(), serde_json::to_string(&b.log).unwrap());
 //! ```
 
+use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use sge_hal::puzzle_box::{ActionError, BoxSpec, BoxState, PuzzleBox};
+use sge_hal::puzzle_box::{ActionError, BoxSpec, BoxState, ObjectObservation, PuzzleBox};
 use sge_hal::speech::grammar::{Grammar, GrammarBuildError};
-use sge_learner::{Behavior, EventKind, Learner, LearnerConfig, LearnerEvent};
+use sge_learner::{Behavior, Decision, EventKind, Learner, LearnerConfig, LearnerEvent};
 
 use sge_sim_teacher::{Seen, SessionTeacher};
 use sge_step::glue;
@@ -280,170 +281,268 @@ pub struct SessionOutcome {
 /// Runs one session; `observer` sees every learner event as it happens.
 pub fn run_session(
     spec: &SessionSpec,
-    mut teacher: Option<&mut dyn SessionTeacher>,
-    mut observer: impl FnMut(TraceItem<'_>),
+    teacher: Option<&mut dyn SessionTeacher>,
+    observer: impl FnMut(TraceItem<'_>),
 ) -> Result<SessionOutcome, SessionError> {
-    let cfg = spec.learner.clone();
-    let mut leo = Learner::new(cfg.clone(), glue::actions(&spec.spec), spec.seed)?;
-    let grammar = Grammar::from_box(&spec.spec, "Leo")?;
-    let mut world = PuzzleBox::new(spec.spec.clone());
-    let mut table_rng =
-        <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(spec.seed ^ 0x7AB1E);
-    if spec.initial == InitialState::RandomNonGoal {
-        let pulses: Vec<usize> = (0..spec.spec.variables().len())
-            .filter(|&i| spec.spec.variables()[i].pulse)
-            .collect();
-        let candidates: Vec<BoxState> = spec
-            .spec
-            .reachable(&spec.spec.initial_state(), 32)?
-            .into_iter()
-            .map(|(s, _)| s)
-            .filter(|s| {
-                pulses
-                    .iter()
-                    .all(|&i| s.get(i) == Some(spec.spec.variables()[i].initial))
-            })
-            .filter(|s| {
-                spec.goals
-                    .iter()
-                    .all(|g| spec.spec.label_holds(g, s) != Some(true))
-            })
-            .collect();
-        if !candidates.is_empty() {
-            let i = rand::Rng::gen_range(&mut table_rng, 0..candidates.len());
-            world
-                .set_state(&candidates[i])
-                .map_err(|e| SessionError::Box(ActionError::InvalidState(e)))?;
-        }
-    }
-    let mut log = SessionLog {
-        condition: spec.condition.clone(),
-        seed: spec.seed,
-        box_name: spec.spec.name().to_owned(),
-        minutes: spec.minutes,
-        ..SessionLog::default()
-    };
-    let dt = cfg.tick_s;
+    let mut run = Running::start(spec, teacher, observer)?;
+    let dt = run.cfg.tick_s;
     let steps = (spec.minutes * 60.0 / dt).round() as u64;
     let sense_every = ((spec.sensor_period_s / dt).round() as u64).max(1);
-    let mut obs = Vec::new();
-    let mut acting: Option<(sge_learner::Decision, f64)> = None;
-    let mut said = Vec::new();
-    let mut events = Vec::new();
     for i in 0..=steps {
         let now = i as f64 * dt;
         // Finish the running action: the box changes, the robot senses, learns.
-        if let Some((d, end)) = acting.as_ref() {
-            if now >= *end {
-                let before = world.state();
-                let out = world.apply_index(d.action)?;
-                let placement = spec.nudge.next(world.placement_mm(), &mut table_rng);
-                log.nudges += u32::from(placement != world.placement_mm());
-                world.set_placement_mm(placement);
-                world.observe_into(&mut obs);
-                leo.perceive(now, &glue::readings(&obs));
-                leo.action_completed(now);
-                log.actions.push(ActionRecord {
-                    at: d.started_at,
-                    action: spec.spec.actions()[d.action].name.clone(),
-                    behavior: d.behavior,
-                    task: d.task.map(|t| t.0),
-                    suggested: d.suggested,
-                    changed: spec
-                        .spec
-                        .changed_names(out.changed)
-                        .into_iter()
-                        .map(str::to_owned)
-                        .collect(),
-                });
-                let after = world.state();
-                let name = &spec.spec.actions()[d.action].name;
-                observer(TraceItem::Box {
-                    at: now,
-                    action: name,
-                    before: &before,
-                    after: &after,
-                });
-                for g in &spec.goals {
-                    let holds = |s: &BoxState| spec.spec.label_holds(g, s).unwrap_or(false);
-                    if holds(&after) && !holds(&before) {
-                        log.goal_entries.push(GoalEntry {
-                            at: now,
-                            goal: g.clone(),
-                            actions: log.actions.len(),
-                        });
-                        if let Some(e) = log.goal_entries.last() {
-                            observer(TraceItem::Goal(e));
-                        }
-                    }
-                }
-                if let Some(t) = teacher.as_deref_mut() {
-                    t.see(
-                        now,
-                        &spec.spec,
-                        Seen::ActionEnded {
-                            action: d.action,
-                            before,
-                            after,
-                        },
-                    );
-                }
-                acting = None;
-            }
+        if let Some((d, _)) = run.acting.take_if(|(_, end)| now >= *end) {
+            run.finish_action(now, &d)?;
         }
         // What the completion showed (eye contact, expressions) is seen before the next decision.
-        events.clear();
-        events.extend(leo.drain_events());
-        for e in &events {
-            record(&mut log, e);
-            if let (Some(t), EventKind::Cue(c)) = (teacher.as_deref_mut(), &e.kind) {
+        run.pass_events();
+        if i % sense_every == 0 {
+            run.world.observe_into(&mut run.obs);
+            run.leo.perceive(now, &glue::readings(&run.obs));
+        }
+        run.hear_teacher(now);
+        run.decide(now);
+        run.pass_events();
+    }
+    Ok(run.finish())
+}
+
+/// A session as it runs: the learner, the box, the log so far, and who
+/// watches (the teacher, the observer).
+struct Running<'a, 't, O> {
+    spec: &'a SessionSpec,
+    teacher: Option<&'t mut dyn SessionTeacher>,
+    observer: O,
+    /// The learner's configuration.
+    cfg: LearnerConfig,
+    leo: Learner,
+    grammar: Grammar,
+    world: PuzzleBox,
+    /// Draws where the box starts and how the robot nudges it.
+    table_rng: ChaCha8Rng,
+    log: SessionLog,
+    /// The box's observations, reused.
+    obs: Vec<ObjectObservation>,
+    /// The action being performed, and when it ends (s).
+    acting: Option<(Decision, f64)>,
+    /// The teacher's sentences of one step, reused.
+    said: Vec<String>,
+    /// The learner's events of one step, reused.
+    events: Vec<LearnerEvent>,
+}
+
+impl<'a, 't, O: FnMut(TraceItem<'_>)> Running<'a, 't, O> {
+    /// The session before its first step: the learner, the grammar, the box
+    /// where it starts ([`InitialState`]), an empty log.
+    fn start(
+        spec: &'a SessionSpec,
+        teacher: Option<&'t mut dyn SessionTeacher>,
+        observer: O,
+    ) -> Result<Self, SessionError> {
+        let cfg = spec.learner.clone();
+        let leo = Learner::new(cfg.clone(), glue::actions(&spec.spec), spec.seed)?;
+        let grammar = Grammar::from_box(&spec.spec, "Leo")?;
+        let mut world = PuzzleBox::new(spec.spec.clone());
+        let mut table_rng = <ChaCha8Rng as rand::SeedableRng>::seed_from_u64(spec.seed ^ 0x7AB1E);
+        if spec.initial == InitialState::RandomNonGoal {
+            place_at_random_non_goal(spec, &mut world, &mut table_rng)?;
+        }
+        let log = SessionLog {
+            condition: spec.condition.clone(),
+            seed: spec.seed,
+            box_name: spec.spec.name().to_owned(),
+            minutes: spec.minutes,
+            ..SessionLog::default()
+        };
+        Ok(Self {
+            spec,
+            teacher,
+            observer,
+            cfg,
+            leo,
+            grammar,
+            world,
+            table_rng,
+            log,
+            obs: Vec::new(),
+            acting: None,
+            said: Vec::new(),
+            events: Vec::new(),
+        })
+    }
+
+    /// Ends the action `d`: the box changes (and may be nudged), the robot
+    /// senses and learns, the log, the observer and the teacher see it.
+    fn finish_action(&mut self, now: f64, d: &Decision) -> Result<(), SessionError> {
+        let spec = self.spec;
+        let before = self.world.state();
+        let out = self.world.apply_index(d.action)?;
+        let placement = spec
+            .nudge
+            .next(self.world.placement_mm(), &mut self.table_rng);
+        self.log.nudges += u32::from(placement != self.world.placement_mm());
+        self.world.set_placement_mm(placement);
+        self.world.observe_into(&mut self.obs);
+        self.leo.perceive(now, &glue::readings(&self.obs));
+        self.leo.action_completed(now);
+        self.log.actions.push(ActionRecord {
+            at: d.started_at,
+            action: spec.spec.actions()[d.action].name.clone(),
+            behavior: d.behavior,
+            task: d.task.map(|t| t.0),
+            suggested: d.suggested,
+            changed: spec
+                .spec
+                .changed_names(out.changed)
+                .into_iter()
+                .map(str::to_owned)
+                .collect(),
+        });
+        let after = self.world.state();
+        let name = &spec.spec.actions()[d.action].name;
+        (self.observer)(TraceItem::Box {
+            at: now,
+            action: name,
+            before: &before,
+            after: &after,
+        });
+        self.log_goal_entries(now, &before, &after);
+        if let Some(t) = self.teacher.as_deref_mut() {
+            t.see(
+                now,
+                &spec.spec,
+                Seen::ActionEnded {
+                    action: d.action,
+                    before,
+                    after,
+                },
+            );
+        }
+        Ok(())
+    }
+
+    /// Logs (and shows) each logged goal the box entered from `before` to
+    /// `after`.
+    fn log_goal_entries(&mut self, now: f64, before: &BoxState, after: &BoxState) {
+        let spec = self.spec;
+        for g in &spec.goals {
+            let holds = |s: &BoxState| spec.spec.label_holds(g, s).unwrap_or(false);
+            if holds(after) && !holds(before) {
+                self.log.goal_entries.push(GoalEntry {
+                    at: now,
+                    goal: g.clone(),
+                    actions: self.log.actions.len(),
+                });
+                if let Some(e) = self.log.goal_entries.last() {
+                    (self.observer)(TraceItem::Goal(e));
+                }
+            }
+        }
+    }
+
+    /// Takes the learner's new events: each is logged, a cue is shown to
+    /// the teacher, and the observer sees them all.
+    fn pass_events(&mut self) {
+        let spec = self.spec;
+        self.events.clear();
+        self.events.extend(self.leo.drain_events());
+        for e in &self.events {
+            record(&mut self.log, e);
+            if let (Some(t), EventKind::Cue(c)) = (self.teacher.as_deref_mut(), &e.kind) {
                 t.see(e.at, &spec.spec, Seen::Cue(c));
             }
-            observer(TraceItem::Learner(e));
+            (self.observer)(TraceItem::Learner(e));
         }
-        if i % sense_every == 0 {
-            world.observe_into(&mut obs);
-            leo.perceive(now, &glue::readings(&obs));
-        }
-        if let Some(t) = teacher.as_deref_mut() {
-            said.clear();
-            t.speak(now, &spec.spec, &world.state(), &mut said);
-            for text in &said {
-                let act = glue::scaffold(grammar.parse(text), text);
-                log.utterances.push(UtteranceRecord {
+    }
+
+    /// What the teacher says now: each sentence parsed, logged, shown and
+    /// heard by the learner.
+    fn hear_teacher(&mut self, now: f64) {
+        let spec = self.spec;
+        if let Some(t) = self.teacher.as_deref_mut() {
+            self.said.clear();
+            t.speak(now, &spec.spec, &self.world.state(), &mut self.said);
+            for text in &self.said {
+                let act = glue::scaffold(self.grammar.parse(text), text);
+                self.log.utterances.push(UtteranceRecord {
                     at: now,
                     text: text.clone(),
                     act: act.kind_name().to_owned(),
                 });
-                if let Some(u) = log.utterances.last() {
-                    observer(TraceItem::Said(u));
+                if let Some(u) = self.log.utterances.last() {
+                    (self.observer)(TraceItem::Said(u));
                 }
-                leo.hear(now, act);
+                self.leo.hear(now, act);
             }
-        }
-        if acting.is_none() {
-            if let Some(d) = leo.advance(now) {
-                if let Some(t) = teacher.as_deref_mut() {
-                    t.see(now, &spec.spec, Seen::ActionStarted { action: d.action });
-                }
-                acting = Some((d, now + cfg.action_seconds));
-            }
-        } else {
-            leo.advance(now);
-        }
-        events.clear();
-        events.extend(leo.drain_events());
-        for e in &events {
-            record(&mut log, e);
-            if let (Some(t), EventKind::Cue(c)) = (teacher.as_deref_mut(), &e.kind) {
-                t.see(e.at, &spec.spec, Seen::Cue(c));
-            }
-            observer(TraceItem::Learner(e));
         }
     }
-    log.final_tasks = final_tasks(&spec.spec, &spec.goals, &leo);
-    log.final_placement_mm = world.placement_mm();
-    Ok(SessionOutcome { log, learner: leo })
+
+    /// Advances the learner; when idle, the action it decides on starts
+    /// (the teacher sees it) and runs for `action_seconds`.
+    fn decide(&mut self, now: f64) {
+        if self.acting.is_none() {
+            if let Some(d) = self.leo.advance(now) {
+                if let Some(t) = self.teacher.as_deref_mut() {
+                    t.see(
+                        now,
+                        &self.spec.spec,
+                        Seen::ActionStarted { action: d.action },
+                    );
+                }
+                self.acting = Some((d, now + self.cfg.action_seconds));
+            }
+        } else {
+            self.leo.advance(now);
+        }
+    }
+
+    /// The finished session: its log with the final task set and the box's
+    /// placement, and the learner.
+    fn finish(self) -> SessionOutcome {
+        let mut log = self.log;
+        log.final_tasks = final_tasks(&self.spec.spec, &self.spec.goals, &self.leo);
+        log.final_placement_mm = self.world.placement_mm();
+        SessionOutcome {
+            log,
+            learner: self.leo,
+        }
+    }
+}
+
+/// [`InitialState::RandomNonGoal`]: puts the box in a state drawn with
+/// `table_rng` among the reachable ones where no logged goal holds and no
+/// pulse variable sounds (left as it is when there is none).
+fn place_at_random_non_goal(
+    spec: &SessionSpec,
+    world: &mut PuzzleBox,
+    table_rng: &mut ChaCha8Rng,
+) -> Result<(), SessionError> {
+    let pulses: Vec<usize> = (0..spec.spec.variables().len())
+        .filter(|&i| spec.spec.variables()[i].pulse)
+        .collect();
+    let candidates: Vec<BoxState> = spec
+        .spec
+        .reachable(&spec.spec.initial_state(), 32)?
+        .into_iter()
+        .map(|(s, _)| s)
+        .filter(|s| {
+            pulses
+                .iter()
+                .all(|&i| s.get(i) == Some(spec.spec.variables()[i].initial))
+        })
+        .filter(|s| {
+            spec.goals
+                .iter()
+                .all(|g| spec.spec.label_holds(g, s) != Some(true))
+        })
+        .collect();
+    if !candidates.is_empty() {
+        let i = rand::Rng::gen_range(table_rng, 0..candidates.len());
+        world
+            .set_state(&candidates[i])
+            .map_err(|e| SessionError::Box(ActionError::InvalidState(e)))?;
+    }
+    Ok(())
 }
 
 /// The session log's final task set (R10.6): every task of `leo` with the

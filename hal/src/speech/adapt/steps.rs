@@ -221,15 +221,72 @@ pub(super) fn run(
     request: &EnrollRequest,
     audio_in: &[Vec<i16>],
 ) -> Result<(Manifest, Vec<BwUtterance>), EnrollError> {
+    let (out, work) = make_work_folders(request)?;
+    let out = &out;
+
+    // Audio, control file and transcripts.
+    let prompts = write_prompts(&work, request, audio_in)?;
+
+    // 1. Features, with the model's front end.
+    extract_features(tools, base, &work)?;
+
+    // 2. An s3 model bw reads: text mdef, mixture_weights, the rest as is.
+    let s3 = work.join("s3");
+    make_s3_model(tools, base, &work, &s3)?;
+
+    // The dictionary of the prompts' words (bw loads it whole).
+    write_dictionary(base, &prompts.words, &work)?;
+
+    // 3. Baum-Welch counts, one pass, the model unchanged.
+    let (utterances, base_loglik_per_frame) = count_alignments(tools, base, request, &work)?;
+
+    // 4. One global MLLR transform and the means it gives, into a whole
+    //    model folder (copies: the folder stands alone, e.g. for deployment).
+    solve_mllr(tools, &work, &s3)?;
+    let hmm_out = copy_base_model(base, out)?;
+    let manifest = Manifest {
+        base_model: base.dir.canonicalize().unwrap_or_else(|_| base.dir.clone()),
+        source: source_name(&request.source),
+        sentences: request.prompts.len(),
+        aligned: request.prompts.len(),
+        audio_s: prompts.audio_s,
+        base_loglik_per_frame,
+        rejection: Some(request.rejection),
+        prompts: request.prompts.clone(),
+    };
+    write_manifest(&manifest, out)?;
+    // The means last: a folder with them is a finished model.
+    transform_means(tools, base, &hmm_out, &work)?;
+    Ok((manifest, utterances))
+}
+
+/// Makes the adapted model folder and its work folder (`enroll/` with
+/// `wav/`, `s3/`, `accum/`); returns both, absolute.
+fn make_work_folders(request: &EnrollRequest) -> Result<(PathBuf, PathBuf), EnrollError> {
     std::fs::create_dir_all(&request.out).map_err(io_err(&request.out))?;
     // Absolute: the tools run in the work folder.
-    let out = &request.out.canonicalize().map_err(io_err(&request.out))?;
+    let out = request.out.canonicalize().map_err(io_err(&request.out))?;
     let work = out.join("enroll");
     for d in [work.join("wav"), work.join("s3"), work.join("accum")] {
         std::fs::create_dir_all(&d).map_err(io_err(&d))?;
     }
+    Ok((out, work))
+}
 
-    // Audio, control file and transcripts.
+/// What the prompts' files hold: their words and their length.
+struct PromptFiles {
+    /// The transcripts' words (silences left out).
+    words: BTreeSet<String>,
+    /// Seconds of audio.
+    audio_s: f64,
+}
+
+/// Writes each prompt's WAV, the control file and the transcripts.
+fn write_prompts(
+    work: &Path,
+    request: &EnrollRequest,
+    audio_in: &[Vec<i16>],
+) -> Result<PromptFiles, EnrollError> {
     let (mut fileids, mut transcription) = (String::new(), String::new());
     let mut words = BTreeSet::new();
     let mut audio_s = 0.0;
@@ -244,8 +301,11 @@ pub(super) fn run(
     }
     write(&work.join("enroll.fileids"), &fileids)?;
     write(&work.join("enroll.transcription"), &transcription)?;
+    Ok(PromptFiles { words, audio_s })
+}
 
-    // 1. Features, with the model's front end.
+/// Step 1: the prompts' features (`sphinx_fe`), with the model's front end.
+fn extract_features(tools: &Tools, base: &BaseModel, work: &Path) -> Result<(), EnrollError> {
     let mut fe: Vec<String> = Vec::new();
     for key in ["lowerf", "upperf", "nfilt", "transform", "lifter"] {
         if let Some(v) = base.param(key) {
@@ -271,10 +331,17 @@ pub(super) fn run(
         ]
         .map(String::from),
     );
-    run_tool(&tools.sphinx_fe, &fe, &work, &work.join("sphinx_fe.log"))?;
+    run_tool(&tools.sphinx_fe, &fe, work, &work.join("sphinx_fe.log"))
+}
 
-    // 2. An s3 model bw reads: text mdef, mixture_weights, the rest as is.
-    let s3 = work.join("s3");
+/// Step 2: the s3 model `bw` reads, in `s3`: a text mdef, the mixture
+/// weights from `sendump`, the other files as they are.
+fn make_s3_model(
+    tools: &Tools,
+    base: &BaseModel,
+    work: &Path,
+    s3: &Path,
+) -> Result<(), EnrollError> {
     run_tool(
         &tools.mdef_convert,
         &[
@@ -282,7 +349,7 @@ pub(super) fn run(
             s(&base.hmm.join("mdef")),
             s(&s3.join("mdef.txt")),
         ],
-        &work,
+        work,
         &work.join("mdef_convert.log"),
     )?;
     sendump::convert(&base.hmm.join("sendump"), &s3.join("mixture_weights"))?;
@@ -290,10 +357,18 @@ pub(super) fn run(
         let to = s3.join(f);
         std::fs::copy(base.hmm.join(f), &to).map_err(io_err(&to))?;
     }
+    Ok(())
+}
 
-    // The dictionary of the prompts' words (bw loads it whole).
+/// Writes the dictionary of the prompts' words (`bw` loads it whole);
+/// fails naming the words the base dictionary lacks.
+fn write_dictionary(
+    base: &BaseModel,
+    words: &BTreeSet<String>,
+    work: &Path,
+) -> Result<(), EnrollError> {
     let (lines, missing) =
-        crate::speech::model::dictionary_entries(&base.dict, &words).map_err(io_err(&base.dict))?;
+        crate::speech::model::dictionary_entries(&base.dict, words).map_err(io_err(&base.dict))?;
     if !missing.is_empty() {
         return Err(EnrollError::Words {
             dict: base.dict.clone(),
@@ -301,10 +376,12 @@ pub(super) fn run(
         });
     }
     let dict: String = lines.iter().map(|l| format!("{l}\n")).collect();
-    write(&work.join("enroll.dict"), &dict)?;
+    write(&work.join("enroll.dict"), &dict)
+}
 
-    // 3. Baum-Welch counts, one pass, the model unchanged.
-    let bw_log = work.join("bw.log");
+/// `bw`'s arguments: the work folder's files, and the model's features
+/// (`feat.params`, else the defaults).
+fn bw_args(base: &BaseModel) -> Vec<String> {
     let mut bw: Vec<String> = [
         "-hmmdir",
         "s3",
@@ -344,7 +421,21 @@ pub(super) fn run(
             base.param(key).unwrap_or(default).to_string(),
         ]);
     }
-    run_tool(&tools.bw, &bw, &work, &bw_log)?;
+    bw
+}
+
+/// Step 3: one pass of Baum-Welch counts (`bw`), the model unchanged;
+/// returns its utterances and the base model's log-likelihood per frame.
+/// Fails naming the prompts `bw` did not align.
+fn count_alignments(
+    tools: &Tools,
+    base: &BaseModel,
+    request: &EnrollRequest,
+    work: &Path,
+) -> Result<(Vec<BwUtterance>, f64), EnrollError> {
+    let bw_log = work.join("bw.log");
+    let bw = bw_args(base);
+    run_tool(&tools.bw, &bw, work, &bw_log)?;
     let log = std::fs::read_to_string(&bw_log).map_err(io_err(&bw_log))?;
     let utterances = parse_bw_log(&log);
     let not_aligned: Vec<String> = request
@@ -366,9 +457,11 @@ pub(super) fn run(
         .filter_map(|u| u.loglik_per_frame.map(|l| l * f64::from(u.frames)))
         .sum::<f64>()
         / frames.max(1.0);
+    Ok((utterances, base_loglik_per_frame))
+}
 
-    // 4. One global MLLR transform and the means it gives, into a whole
-    //    model folder (copies: the folder stands alone, e.g. for deployment).
+/// Step 4: one global MLLR transform (`mllr_solve`) from the counts.
+fn solve_mllr(tools: &Tools, work: &Path, s3: &Path) -> Result<(), EnrollError> {
     run_tool(
         &tools.mllr_solve,
         &[
@@ -381,9 +474,14 @@ pub(super) fn run(
             "-accumdir".into(),
             "accum".into(),
         ],
-        &work,
+        work,
         &work.join("mllr_solve.log"),
-    )?;
+    )
+}
+
+/// Copies the base model's files but its means, and its dictionary, into
+/// the adapted model folder; returns its acoustic model folder.
+fn copy_base_model(base: &BaseModel, out: &Path) -> Result<PathBuf, EnrollError> {
     let hmm_out = out.join("en-us");
     std::fs::create_dir_all(&hmm_out).map_err(io_err(&hmm_out))?;
     for f in HMM_FILES.iter().filter(|f| **f != "means") {
@@ -392,22 +490,26 @@ pub(super) fn run(
     }
     let dict_out = out.join("cmudict-en-us.dict");
     std::fs::copy(&base.dict, &dict_out).map_err(io_err(&dict_out))?;
-    let manifest = Manifest {
-        base_model: base.dir.canonicalize().unwrap_or_else(|_| base.dir.clone()),
-        source: source_name(&request.source),
-        sentences: request.prompts.len(),
-        aligned: request.prompts.len(),
-        audio_s,
-        base_loglik_per_frame,
-        rejection: Some(request.rejection),
-        prompts: request.prompts.clone(),
-    };
-    let manifest_text = toml::to_string(&manifest).map_err(|e| EnrollError::Io {
+    Ok(hmm_out)
+}
+
+/// Writes the manifest ([`MANIFEST`]) into the adapted model folder.
+fn write_manifest(manifest: &Manifest, out: &Path) -> Result<(), EnrollError> {
+    let manifest_text = toml::to_string(manifest).map_err(|e| EnrollError::Io {
         path: out.join(MANIFEST),
         source: std::io::Error::other(e),
     })?;
-    write(&out.join(MANIFEST), &manifest_text)?;
-    // The means last: a folder with them is a finished model.
+    write(&out.join(MANIFEST), &manifest_text)
+}
+
+/// The adapted means (`mllr_transform`), written last: a folder with them
+/// is a finished model.
+fn transform_means(
+    tools: &Tools,
+    base: &BaseModel,
+    hmm_out: &Path,
+    work: &Path,
+) -> Result<(), EnrollError> {
     run_tool(
         &tools.mllr_transform,
         &[
@@ -418,8 +520,7 @@ pub(super) fn run(
             "-mllrmat".into(),
             "mllr_matrix".into(),
         ],
-        &work,
+        work,
         &work.join("mllr_transform.log"),
-    )?;
-    Ok((manifest, utterances))
+    )
 }

@@ -173,108 +173,24 @@ impl Grammar {
         if robot.keys.is_empty() {
             return Err(GrammarBuildError::EmptyRobotName);
         }
-        let mut action_entries: Vec<ActionEntry> = Vec::new();
-        for a in actions {
-            let phrase = Phrase::new(&a.phrase);
-            if phrase.keys.is_empty() {
-                return Err(GrammarBuildError::EmptyPhrase {
-                    what: format!("action `{}`", a.action),
-                });
-            }
-            if a.action.trim().is_empty() {
-                return Err(GrammarBuildError::EmptyActionName { phrase: a.phrase });
-            }
-            if action_entries.iter().any(|e| e.phrase.keys == phrase.keys) {
-                return Err(GrammarBuildError::DuplicatePhrase {
-                    kind: "action",
-                    phrase: phrase.keys.join(" "),
-                });
-            }
-            action_entries.push(ActionEntry {
-                phrase,
-                action: a.action,
-            });
-        }
-        let mut label_entries: Vec<LabelEntry> = Vec::new();
-        for l in labels {
-            let valid = !l.label.is_empty()
-                && l.label
-                    .chars()
-                    .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-' || c == '_');
-            if !valid {
-                return Err(GrammarBuildError::InvalidLabelName { label: l.label });
-            }
-            if label_entries.iter().any(|e| e.label == l.label) {
-                return Err(GrammarBuildError::DuplicateLabel { label: l.label });
-            }
-            let mut entry = LabelEntry {
-                label: l.label.clone(),
-                phrases: Vec::new(),
-                goals: Vec::new(),
-            };
-            for (kind, list) in [("label", &l.phrases), ("goal", &l.goal_phrases)] {
-                if list.is_empty() {
-                    return Err(GrammarBuildError::EmptyPhrase {
-                        what: format!("label `{}` ({kind} phrases)", l.label),
-                    });
-                }
-                for text in list {
-                    let phrase = Phrase::new(text);
-                    if phrase.keys.is_empty() {
-                        return Err(GrammarBuildError::EmptyPhrase {
-                            what: format!("label `{}`", l.label),
-                        });
-                    }
-                    let taken = label_entries
-                        .iter()
-                        .chain(std::iter::once(&entry))
-                        .any(|e| {
-                            let same = if kind == "label" {
-                                &e.phrases
-                            } else {
-                                &e.goals
-                            };
-                            same.iter().any(|p| p.keys == phrase.keys)
-                        });
-                    if taken {
-                        return Err(GrammarBuildError::DuplicatePhrase {
-                            kind,
-                            phrase: phrase.keys.join(" "),
-                        });
-                    }
-                    if kind == "label" {
-                        entry.phrases.push(phrase);
-                    } else {
-                        entry.goals.push(phrase);
-                    }
-                }
-            }
-            label_entries.push(entry);
-        }
-
-        let longest = |it: &mut dyn Iterator<Item = usize>| it.max().unwrap_or(0);
-        let a = longest(&mut action_entries.iter().map(|e| e.phrase.keys.len()));
-        let l = longest(
-            &mut label_entries
-                .iter()
-                .flat_map(|e| e.phrases.iter().map(|p| p.keys.len())),
-        );
-        let g = longest(
-            &mut label_entries
-                .iter()
-                .flat_map(|e| e.goals.iter().map(|p| p.keys.len())),
-        );
-        // An upper bound on the words of any accepted sentence (see parse).
-        let max_tokens = 8 + robot.keys.len() + MAX_LABELS * (l + 3) + a + g;
-
+        let action_entries = action_entries(actions)?;
+        let label_entries = label_entries(labels)?;
+        let max_tokens = max_tokens(&robot, &action_entries, &label_entries);
         let grammar = Grammar {
             robot,
             actions: action_entries,
             labels: label_entries,
             max_tokens,
         };
-        for s in grammar.sentences() {
-            match grammar.parse(&s.text) {
+        grammar.check_unambiguous()?;
+        Ok(grammar)
+    }
+
+    /// Fails unless every sentence of [`sentences`](Self::sentences)
+    /// parses back to its own act (the first one that does not is named).
+    fn check_unambiguous(&self) -> Result<(), GrammarBuildError> {
+        for s in self.sentences() {
+            match self.parse(&s.text) {
                 Ok(u) if u == s.utterance => {}
                 other => {
                     return Err(GrammarBuildError::Ambiguous {
@@ -288,7 +204,7 @@ impl Grammar {
                 }
             }
         }
-        Ok(grammar)
+        Ok(())
     }
 
     /// The grammar for a box: its actions' phrases and its labels
@@ -337,6 +253,122 @@ impl Grammar {
     pub fn labels(&self) -> impl Iterator<Item = &str> {
         self.labels.iter().map(|e| e.label.as_str())
     }
+}
+
+/// The action entries, in the order given; fails on an empty phrase or
+/// action name, or a phrase given twice.
+fn action_entries(
+    actions: impl IntoIterator<Item = ActionPhrase>,
+) -> Result<Vec<ActionEntry>, GrammarBuildError> {
+    let mut action_entries: Vec<ActionEntry> = Vec::new();
+    for a in actions {
+        let phrase = Phrase::new(&a.phrase);
+        if phrase.keys.is_empty() {
+            return Err(GrammarBuildError::EmptyPhrase {
+                what: format!("action `{}`", a.action),
+            });
+        }
+        if a.action.trim().is_empty() {
+            return Err(GrammarBuildError::EmptyActionName { phrase: a.phrase });
+        }
+        if action_entries.iter().any(|e| e.phrase.keys == phrase.keys) {
+            return Err(GrammarBuildError::DuplicatePhrase {
+                kind: "action",
+                phrase: phrase.keys.join(" "),
+            });
+        }
+        action_entries.push(ActionEntry {
+            phrase,
+            action: a.action,
+        });
+    }
+    Ok(action_entries)
+}
+
+/// The label entries, in the order given; fails on an invalid or repeated
+/// label name, or on a phrase that is empty or taken ([`label_entry`]).
+fn label_entries(
+    labels: impl IntoIterator<Item = LabelPhrases>,
+) -> Result<Vec<LabelEntry>, GrammarBuildError> {
+    let mut label_entries: Vec<LabelEntry> = Vec::new();
+    for l in labels {
+        let valid = !l.label.is_empty()
+            && l.label
+                .chars()
+                .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-' || c == '_');
+        if !valid {
+            return Err(GrammarBuildError::InvalidLabelName { label: l.label });
+        }
+        if label_entries.iter().any(|e| e.label == l.label) {
+            return Err(GrammarBuildError::DuplicateLabel { label: l.label });
+        }
+        let entry = label_entry(&l, &label_entries)?;
+        label_entries.push(entry);
+    }
+    Ok(label_entries)
+}
+
+/// One label's entry: its label phrases, then its goal phrases; fails when
+/// a list is empty, or a phrase is empty or taken by an earlier one of its
+/// kind (of `earlier` labels or of this one).
+fn label_entry(l: &LabelPhrases, earlier: &[LabelEntry]) -> Result<LabelEntry, GrammarBuildError> {
+    let mut entry = LabelEntry {
+        label: l.label.clone(),
+        phrases: Vec::new(),
+        goals: Vec::new(),
+    };
+    for (kind, list) in [("label", &l.phrases), ("goal", &l.goal_phrases)] {
+        if list.is_empty() {
+            return Err(GrammarBuildError::EmptyPhrase {
+                what: format!("label `{}` ({kind} phrases)", l.label),
+            });
+        }
+        for text in list {
+            let phrase = Phrase::new(text);
+            if phrase.keys.is_empty() {
+                return Err(GrammarBuildError::EmptyPhrase {
+                    what: format!("label `{}`", l.label),
+                });
+            }
+            let taken = earlier.iter().chain(std::iter::once(&entry)).any(|e| {
+                let same = if kind == "label" {
+                    &e.phrases
+                } else {
+                    &e.goals
+                };
+                same.iter().any(|p| p.keys == phrase.keys)
+            });
+            if taken {
+                return Err(GrammarBuildError::DuplicatePhrase {
+                    kind,
+                    phrase: phrase.keys.join(" "),
+                });
+            }
+            if kind == "label" {
+                entry.phrases.push(phrase);
+            } else {
+                entry.goals.push(phrase);
+            }
+        }
+    }
+    Ok(entry)
+}
+
+/// An upper bound on the words of any accepted sentence (see parse).
+fn max_tokens(robot: &Phrase, actions: &[ActionEntry], labels: &[LabelEntry]) -> usize {
+    let longest = |it: &mut dyn Iterator<Item = usize>| it.max().unwrap_or(0);
+    let a = longest(&mut actions.iter().map(|e| e.phrase.keys.len()));
+    let l = longest(
+        &mut labels
+            .iter()
+            .flat_map(|e| e.phrases.iter().map(|p| p.keys.len())),
+    );
+    let g = longest(
+        &mut labels
+            .iter()
+            .flat_map(|e| e.goals.iter().map(|p| p.keys.len())),
+    );
+    8 + robot.keys.len() + MAX_LABELS * (l + 3) + a + g
 }
 
 #[cfg(test)]

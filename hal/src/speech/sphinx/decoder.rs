@@ -130,6 +130,119 @@ fn path_arg(p: &Path) -> Result<String, RecognizerInitError> {
         .ok_or_else(|| RecognizerInitError::Config(vec![p.display().to_string()]))
 }
 
+/// The files a decoder reads: the grammar, the garbage grammar, the
+/// dictionary of their words and the filler dictionary.
+struct GrammarPaths {
+    jsgf: PathBuf,
+    garbage: PathBuf,
+    dict: PathBuf,
+    filler: PathBuf,
+}
+
+/// Checks every word of `jsgf` against the model's dictionary and writes
+/// the decoder's files to the temporary folder (removed with the returned
+/// [`TempFiles`] unless `options.keep_files`).
+fn write_grammar_files(
+    jsgf: &str,
+    model: &SphinxModel,
+    options: &SphinxOptions,
+) -> Result<(TempFiles, GrammarPaths), RecognizerInitError> {
+    let words = jsgf_words(jsgf);
+    let (mut dict_lines, missing) = dictionary_entries(&model.dict, &words).map_err(|source| {
+        RecognizerInitError::Dictionary {
+            path: model.dict.clone(),
+            source,
+        }
+    })?;
+    if !missing.is_empty() {
+        return Err(RecognizerInitError::MissingWords {
+            dict: model.dict.clone(),
+            words: missing,
+        });
+    }
+    for p in PHONES {
+        dict_lines.push(format!("{GARBAGE_PREFIX}{} {p}", p.to_lowercase()));
+    }
+    static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let stem = std::env::temp_dir().join(format!("sge-speech-{}-{n}", std::process::id()));
+    let jsgf_path = stem.with_extension("gram");
+    let garbage_path = stem.with_extension("garbage.gram");
+    let dict_path = stem.with_extension("dict");
+    let filler_path = stem.with_extension("filler");
+    let files = TempFiles {
+        paths: vec![
+            jsgf_path.clone(),
+            garbage_path.clone(),
+            dict_path.clone(),
+            filler_path.clone(),
+        ],
+        keep: options.keep_files,
+    };
+    std::fs::write(&jsgf_path, jsgf)?;
+    std::fs::write(&garbage_path, garbage_jsgf())?;
+    std::fs::write(&dict_path, dict_lines.join("\n") + "\n")?;
+    std::fs::write(&filler_path, "<s> SIL\n</s> SIL\n<sil> SIL\n")?;
+    if options.keep_files {
+        tracing::info!(jsgf = %jsgf_path.display(), dict = %dict_path.display(), "sphinx grammar files kept");
+    }
+    Ok((
+        files,
+        GrammarPaths {
+            jsgf: jsgf_path,
+            garbage: garbage_path,
+            dict: dict_path,
+            filler: filler_path,
+        },
+    ))
+}
+
+/// The decoder's command line for `model` and the files of `paths`.
+fn decoder_args(
+    model: &SphinxModel,
+    paths: &GrammarPaths,
+) -> Result<Vec<String>, RecognizerInitError> {
+    Ok(vec![
+        "sge-speech".into(),
+        "-hmm".into(),
+        path_arg(&model.hmm)?,
+        "-dict".into(),
+        path_arg(&paths.dict)?,
+        // Fillers: silence only. The model's [NOISE]/[SPEECH] fillers
+        // swallow whole words of synthetic speech ("let's make").
+        "-fdict".into(),
+        path_arg(&paths.filler)?,
+        "-jsgf".into(),
+        path_arg(&paths.jsgf)?,
+        "-samprate".into(),
+        "16000".into(),
+        // Wider beams than the defaults (1e-48, 1e-48, 7e-29): with them
+        // the grammar search loses "… make it <goal>" paths
+        // (docs/speech.md).
+        "-beam".into(),
+        "1e-80".into(),
+        "-pbeam".into(),
+        "1e-80".into(),
+        "-wbeam".into(),
+        "1e-60".into(),
+        // A bonus per phone (default 1: none). Without it the grammar
+        // search prefers short sentences whose optional silences swallow
+        // words ("leo, let's make it blue" heard as "leo is it blue":
+        // 95 % → 99 % right acts without rejection, docs/speech.md).
+        "-pip".into(),
+        "5".into(),
+        // No PocketSphinx voice-activity detection: our detector
+        // (`speech::vad`) cuts the stream, and every utterance is decoded
+        // whole. PocketSphinx's detector dropped silence frames from the
+        // grammar search only (the phone loop's frames no longer lined up:
+        // hidden speech read 0 or 1), and its streaming mode aborted on
+        // speech after 1.5 s of quiet (`acmod->n_feat_frame <=
+        // acmod->n_feat_alloc`, docs/speech.md).
+        "-remove_silence".into(),
+        "no".into(),
+    ])
+}
+
 impl SphinxRecognizer {
     /// Generates the JSGF from `grammar` ([`Grammar::to_jsgf`]), checks every
     /// word against the dictionary, writes the JSGF, the garbage JSGF and a
@@ -148,85 +261,8 @@ impl SphinxRecognizer {
         if !jsgf.contains("public <utterance>") {
             return Err(RecognizerInitError::Jsgf);
         }
-        let words = jsgf_words(&jsgf);
-        let (mut dict_lines, missing) =
-            dictionary_entries(&model.dict, &words).map_err(|source| {
-                RecognizerInitError::Dictionary {
-                    path: model.dict.clone(),
-                    source,
-                }
-            })?;
-        if !missing.is_empty() {
-            return Err(RecognizerInitError::MissingWords {
-                dict: model.dict.clone(),
-                words: missing,
-            });
-        }
-        for p in PHONES {
-            dict_lines.push(format!("{GARBAGE_PREFIX}{} {p}", p.to_lowercase()));
-        }
-        static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-        let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let stem = std::env::temp_dir().join(format!("sge-speech-{}-{n}", std::process::id()));
-        let jsgf_path = stem.with_extension("gram");
-        let garbage_path = stem.with_extension("garbage.gram");
-        let dict_path = stem.with_extension("dict");
-        let filler_path = stem.with_extension("filler");
-        let files = TempFiles {
-            paths: vec![
-                jsgf_path.clone(),
-                garbage_path.clone(),
-                dict_path.clone(),
-                filler_path.clone(),
-            ],
-            keep: options.keep_files,
-        };
-        std::fs::write(&jsgf_path, &jsgf)?;
-        std::fs::write(&garbage_path, garbage_jsgf())?;
-        std::fs::write(&dict_path, dict_lines.join("\n") + "\n")?;
-        std::fs::write(&filler_path, "<s> SIL\n</s> SIL\n<sil> SIL\n")?;
-        if options.keep_files {
-            tracing::info!(jsgf = %jsgf_path.display(), dict = %dict_path.display(), "sphinx grammar files kept");
-        }
-        let mut args: Vec<String> = vec![
-            "sge-speech".into(),
-            "-hmm".into(),
-            path_arg(&model.hmm)?,
-            "-dict".into(),
-            path_arg(&dict_path)?,
-            // Fillers: silence only. The model's [NOISE]/[SPEECH] fillers
-            // swallow whole words of synthetic speech ("let's make").
-            "-fdict".into(),
-            path_arg(&filler_path)?,
-            "-jsgf".into(),
-            path_arg(&jsgf_path)?,
-            "-samprate".into(),
-            "16000".into(),
-            // Wider beams than the defaults (1e-48, 1e-48, 7e-29): with them
-            // the grammar search loses "… make it <goal>" paths
-            // (docs/speech.md).
-            "-beam".into(),
-            "1e-80".into(),
-            "-pbeam".into(),
-            "1e-80".into(),
-            "-wbeam".into(),
-            "1e-60".into(),
-            // A bonus per phone (default 1: none). Without it the grammar
-            // search prefers short sentences whose optional silences swallow
-            // words ("leo, let's make it blue" heard as "leo is it blue":
-            // 95 % → 99 % right acts without rejection, docs/speech.md).
-            "-pip".into(),
-            "5".into(),
-            // No PocketSphinx voice-activity detection: our detector
-            // (`speech::vad`) cuts the stream, and every utterance is decoded
-            // whole. PocketSphinx's detector dropped silence frames from the
-            // grammar search only (the phone loop's frames no longer lined up:
-            // hidden speech read 0 or 1), and its streaming mode aborted on
-            // speech after 1.5 s of quiet (`acmod->n_feat_frame <=
-            // acmod->n_feat_alloc`, docs/speech.md).
-            "-remove_silence".into(),
-            "no".into(),
-        ];
+        let (files, paths) = write_grammar_files(&jsgf, model, options)?;
+        let mut args = decoder_args(model, &paths)?;
         let mut log = DECODER_INIT.lock().unwrap_or_else(PoisonError::into_inner);
         let silence_log = !options.decoder_log && *log == LogState::Stderr;
         if silence_log {
@@ -251,7 +287,7 @@ impl SphinxRecognizer {
             .ok_or_else(|| RecognizerInitError::Config(args.clone()))?;
         if options.rejection.is_some() {
             decoder
-                .set_jsgf_file(GARBAGE_SEARCH, garbage_path.as_os_str())
+                .set_jsgf_file(GARBAGE_SEARCH, paths.garbage.as_os_str())
                 .map_err(|_| RecognizerInitError::Config(args.clone()))?;
             // Adding a search does not switch to it; make sure.
             decoder

@@ -4,12 +4,13 @@
 //! publishing fails.
 
 use sge_ipc::PublishError;
+use sge_learner::transparency::TransparencyCue;
 use sge_learner::EventKind;
 use sge_types::learner::NO_TASK;
 use sge_types::{BeliefState, FaceCue, Heartbeat, LearnerEvent as WireEvent, LearnerEventKind};
 
 use super::Core;
-use sge_step::convert::{self, fit};
+use sge_step::wire::{self, fit};
 
 impl Core {
     pub(super) fn publish_failed(&mut self, topic: &str, e: &PublishError, now_ns: u64) {
@@ -19,6 +20,8 @@ impl Core {
         }
     }
 
+    /// Publishes the learner's new events, in order: each on
+    /// `sge/learner/event`, a cue on `sge/face/cue`.
     pub(super) fn publish_events(&mut self, now_ns: u64) {
         let born = self.schedule.observations().newest_born_ns().max(1);
         let mut events = std::mem::take(&mut self.event_buf);
@@ -35,102 +38,125 @@ impl Core {
                 novelty: novelty as f32,
                 mastery: mastery as f32,
                 task_count,
-                behavior: convert::behavior(self.schedule.behavior()).into(),
+                behavior: wire::behavior(self.schedule.behavior()).into(),
                 ..WireEvent::EMPTY
             };
-            let out = match &e.kind {
-                EventKind::Cue(cue) => {
-                    let face = FaceCue::new(
-                        convert::cue(cue.kind),
-                        cue.target.as_deref().map(fit).unwrap_or_default(),
-                        (cue.duration_s * 1000.0).clamp(0.0, u32::MAX as f64) as u32,
-                        self.schedule.clock_ns(cue.at),
-                    );
-                    match self.outputs.cue.send_copy(face, born) {
-                        Ok(_) | Err(PublishError::Notify { .. }) => self.counters.cues += 1,
-                        Err(err) => self.publish_failed("sge/face/cue", &err, now_ns),
-                    }
-                    None
-                }
-                EventKind::TaskCreated { task, label, .. } => {
-                    self.checkpoint_dirty = true;
-                    Some(WireEvent {
-                        kind: LearnerEventKind::TaskCreated.into(),
-                        task_id: task.0,
-                        label: label.as_deref().map(fit).unwrap_or_default(),
-                        ..base
-                    })
-                }
-                EventKind::TaskGeneralized { from, into, .. } => {
-                    self.checkpoint_dirty = true;
-                    Some(WireEvent {
-                        kind: LearnerEventKind::TaskGeneralized.into(),
-                        task_id: into.0,
-                        merged_from: [from[0].0, from[1].0],
-                        ..base
-                    })
-                }
-                EventKind::AttemptResult {
-                    task,
-                    success,
-                    confidence,
-                    ..
-                } => {
-                    self.checkpoint_dirty = true;
-                    Some(WireEvent {
-                        kind: LearnerEventKind::AttemptResult.into(),
-                        task_id: task.0,
-                        success: u8::from(*success),
-                        confidence: *confidence as f32,
-                        ..base
-                    })
-                }
-                EventKind::Drives { novelty, mastery } => Some(WireEvent {
-                    kind: LearnerEventKind::DriveValues.into(),
-                    novelty: *novelty as f32,
-                    mastery: *mastery as f32,
-                    ..base
-                }),
-                EventKind::BehaviorSelected { behavior, .. } => {
-                    self.schedule.set_behavior(*behavior);
-                    Some(WireEvent {
-                        kind: LearnerEventKind::BehaviorSelected.into(),
-                        behavior: convert::behavior(Some(*behavior)).into(),
-                        task_id: convert::task_id(self.schedule.learner().executing()),
-                        ..base
-                    })
-                }
-                EventKind::TaskLabelled { task, label } => {
-                    self.checkpoint_dirty = true;
-                    Some(WireEvent {
-                        kind: LearnerEventKind::TaskLabelled.into(),
-                        task_id: task.0,
-                        label: fit(label),
-                        ..base
-                    })
-                }
-                EventKind::ActionCompleted { action, .. } => Some(WireEvent {
-                    kind: LearnerEventKind::ActionCompleted.into(),
-                    action: self
-                        .schedule
-                        .learner()
-                        .actions()
-                        .get(*action)
-                        .map(|a| fit(&a.name))
-                        .unwrap_or_default(),
-                    task_id: self.schedule.learner().executing().map_or(NO_TASK, |t| t.0),
-                    ..base
-                }),
-                _ => None,
-            };
-            if let Some(ev) = out {
-                match self.outputs.event.send_copy(ev, born) {
-                    Ok(_) | Err(PublishError::Notify { .. }) => self.counters.events += 1,
-                    Err(err) => self.publish_failed("sge/learner/event", &err, now_ns),
-                }
+            if let Some(ev) = self.wire_event(&e.kind, base, born, now_ns) {
+                self.send_event(ev, born, now_ns);
             }
         }
         self.event_buf = events;
+    }
+
+    /// The wire event of one learner event (`base` filled in), with what
+    /// the event changes in the core (the checkpoint is due, the schedule's
+    /// behavior); `None` for a cue, which goes out on `sge/face/cue` here,
+    /// and for the events that are not sent.
+    fn wire_event(
+        &mut self,
+        kind: &EventKind,
+        base: WireEvent,
+        born: u64,
+        now_ns: u64,
+    ) -> Option<WireEvent> {
+        match kind {
+            EventKind::Cue(cue) => {
+                self.publish_cue(cue, born, now_ns);
+                None
+            }
+            EventKind::TaskCreated { task, label, .. } => {
+                self.checkpoint_dirty = true;
+                Some(WireEvent {
+                    kind: LearnerEventKind::TaskCreated.into(),
+                    task_id: task.0,
+                    label: label.as_deref().map(fit).unwrap_or_default(),
+                    ..base
+                })
+            }
+            EventKind::TaskGeneralized { from, into, .. } => {
+                self.checkpoint_dirty = true;
+                Some(WireEvent {
+                    kind: LearnerEventKind::TaskGeneralized.into(),
+                    task_id: into.0,
+                    merged_from: [from[0].0, from[1].0],
+                    ..base
+                })
+            }
+            EventKind::AttemptResult {
+                task,
+                success,
+                confidence,
+                ..
+            } => {
+                self.checkpoint_dirty = true;
+                Some(WireEvent {
+                    kind: LearnerEventKind::AttemptResult.into(),
+                    task_id: task.0,
+                    success: u8::from(*success),
+                    confidence: *confidence as f32,
+                    ..base
+                })
+            }
+            EventKind::Drives { novelty, mastery } => Some(WireEvent {
+                kind: LearnerEventKind::DriveValues.into(),
+                novelty: *novelty as f32,
+                mastery: *mastery as f32,
+                ..base
+            }),
+            EventKind::BehaviorSelected { behavior, .. } => {
+                self.schedule.set_behavior(*behavior);
+                Some(WireEvent {
+                    kind: LearnerEventKind::BehaviorSelected.into(),
+                    behavior: wire::behavior(Some(*behavior)).into(),
+                    task_id: wire::task_id(self.schedule.learner().executing()),
+                    ..base
+                })
+            }
+            EventKind::TaskLabelled { task, label } => {
+                self.checkpoint_dirty = true;
+                Some(WireEvent {
+                    kind: LearnerEventKind::TaskLabelled.into(),
+                    task_id: task.0,
+                    label: fit(label),
+                    ..base
+                })
+            }
+            EventKind::ActionCompleted { action, .. } => Some(WireEvent {
+                kind: LearnerEventKind::ActionCompleted.into(),
+                action: self
+                    .schedule
+                    .learner()
+                    .actions()
+                    .get(*action)
+                    .map(|a| fit(&a.name))
+                    .unwrap_or_default(),
+                task_id: self.schedule.learner().executing().map_or(NO_TASK, |t| t.0),
+                ..base
+            }),
+            _ => None,
+        }
+    }
+
+    /// Sends a transparency cue on `sge/face/cue` (counted, or warned of).
+    fn publish_cue(&mut self, cue: &TransparencyCue, born: u64, now_ns: u64) {
+        let face = FaceCue::new(
+            wire::cue(cue.kind),
+            cue.target.as_deref().map(fit).unwrap_or_default(),
+            (cue.duration_s * 1000.0).clamp(0.0, u32::MAX as f64) as u32,
+            self.schedule.clock_ns(cue.at),
+        );
+        match self.outputs.cue.send_copy(face, born) {
+            Ok(_) | Err(PublishError::Notify { .. }) => self.counters.cues += 1,
+            Err(err) => self.publish_failed("sge/face/cue", &err, now_ns),
+        }
+    }
+
+    /// Sends a learner event on `sge/learner/event` (counted, or warned of).
+    fn send_event(&mut self, ev: WireEvent, born: u64, now_ns: u64) {
+        match self.outputs.event.send_copy(ev, born) {
+            Ok(_) | Err(PublishError::Notify { .. }) => self.counters.events += 1,
+            Err(err) => self.publish_failed("sge/learner/event", &err, now_ns),
+        }
     }
 
     pub(super) fn publish_belief_state(&mut self, now_ns: u64) {
@@ -145,12 +171,12 @@ impl Core {
         let born = self.schedule.observations().newest_born_ns().max(1);
         // Built where it is sent: in the loaned shared memory, no copy.
         let learner = self.schedule.learner();
-        let mut stats = convert::SnapshotStats::default();
+        let mut stats = wire::SnapshotStats::default();
         let sent = self
             .outputs
             .belief
             .send_with(born, |out: &mut BeliefState| {
-                stats = convert::snapshot(learner, t, out);
+                stats = wire::snapshot(learner, t, out);
             });
         self.counters.snapshot_overflow +=
             u64::from(stats.beliefs_dropped) + u64::from(stats.percepts_dropped);

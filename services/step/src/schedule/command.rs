@@ -14,7 +14,7 @@ use sge_types::trace::input;
 use sge_types::{MotorCommand, MotorState, RejectReason};
 
 use super::{CommandSink, Feed, Schedule};
-use crate::convert::fit;
+use crate::wire::fit;
 
 /// The first delay before a command refused `Busy` is sent again.
 pub const BUSY_RETRY_FIRST_NS: u64 = 100_000_000;

@@ -26,7 +26,7 @@ use sge_learner::{Learner, Task};
 use sge_types::trace::MAX_TASK_LABELS;
 use sge_types::TaskSummary;
 
-use crate::convert::fit;
+use crate::wire::fit;
 
 /// A word-at-a-time mixing hash (stable: no per-process seed).
 #[derive(Debug, Clone, Copy)]

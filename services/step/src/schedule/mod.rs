@@ -70,8 +70,8 @@ use sge_types::{
     TaskSummary, Utterance,
 };
 
-use crate::convert;
 use crate::perception::{recycle, Observations, Perception, PerceptionStats};
+use crate::wire;
 
 use self::command::Pending;
 pub use self::command::{BUSY_GIVE_UP_NS, BUSY_RETRY_FIRST_NS, BUSY_RETRY_MAX_NS};
@@ -130,7 +130,7 @@ impl ScheduleOptions {
     /// Digest of what decides the learner's behavior besides its inputs:
     /// the learner configuration, the actions and the perception.
     pub fn config_digest(&self) -> u64 {
-        let mut h = convert::Fnv::default();
+        let mut h = wire::Fnv::default();
         h.write(format!("{:?}", self.learner_config).as_bytes());
         h.write(format!("{:?}", crate::glue::actions(&self.box_spec)).as_bytes());
         h.write(format!("{:?}", self.perception).as_bytes());
@@ -194,7 +194,7 @@ pub struct Schedule {
     settle_ns: u64,
     counters: ScheduleCounters,
     perception_stats: PerceptionStats,
-    warn_input: crate::convert::RateLimit,
+    warn_input: crate::wire::RateLimit,
     trace: CoreStep,
     sends_in_step: u32,
     tasks: digest::TaskDigests,
@@ -227,7 +227,7 @@ impl Schedule {
             settle_ns: u64::try_from(opts.settle.as_nanos()).unwrap_or(u64::MAX),
             counters: ScheduleCounters::default(),
             perception_stats: PerceptionStats::default(),
-            warn_input: crate::convert::RateLimit::default(),
+            warn_input: crate::wire::RateLimit::default(),
             trace: CoreStep {
                 start_ns,
                 seed: opts.seed,
@@ -384,7 +384,7 @@ impl Schedule {
         let slot = &mut self.trace.inputs[input::UTTERANCE];
         feed.utterances(&mut |h, u| {
             consumed(slot, h);
-            match convert::scaffold_of(u) {
+            match wire::scaffold_of(u) {
                 Ok((point, act)) => {
                     c.utterances += 1;
                     if let Some(object) = point {

@@ -100,12 +100,12 @@ impl Drop for Server {
     }
 }
 
-#[test]
-fn every_bad_input_is_refused_with_its_status_and_counted() {
-    let t = TestPrefix::new();
-    let server = Server::start(t.prefix().as_str(), None);
-    let c = &server.counters;
-    let cases: &[(&str, &str, &[u8], u16, Refusal)] = &[
+/// A refused request: path, content type, body, the status and the refusal counted.
+type RefusalCase = (&'static str, &'static str, &'static [u8], u16, Refusal);
+
+/// The bad requests, each with its status and refusal (too long a text is checked apart).
+fn refusal_cases() -> Vec<RefusalCase> {
+    vec![
         (
             "/api/say",
             "text/plain",
@@ -190,8 +190,16 @@ fn every_bad_input_is_refused_with_its_status_and_counted() {
             503,
             Refusal::AudioUnavailable,
         ),
-    ];
-    for (path, ct, body, status, refusal) in cases {
+    ]
+}
+
+#[test]
+fn every_bad_input_is_refused_with_its_status_and_counted() {
+    let t = TestPrefix::new();
+    let server = Server::start(t.prefix().as_str(), None);
+    let c = &server.counters;
+    let cases = refusal_cases();
+    for (path, ct, body, status, refusal) in &cases {
         let before = c.refused(*refusal);
         let (got, text) = server.request("POST", path, ct, body);
         assert_eq!(got, *status, "{path} {ct} {body:?}: {text}");

@@ -171,7 +171,7 @@ impl SessionRecorder {
 
     /// Takes one `sge/speech/utterance` sample, received at `at_ns`.
     pub fn utterance(&mut self, u: &Utterance, at_ns: u64) {
-        let act = match sge_step::convert::scaffold_of(u) {
+        let act = match sge_step::wire::scaffold_of(u) {
             Ok((_, s)) => s.kind_name().to_owned(),
             Err(_) => {
                 self.invalid_samples += 1;
@@ -245,11 +245,11 @@ impl SessionRecorder {
 }
 
 /// The learner's name of a wire cue, as the simulated session's cue counts
-/// name them (the inverse of [`sge_step::convert::cue`]).
+/// name them (the inverse of [`sge_step::wire::cue`]).
 fn cue_name(cue: TransparencyCue) -> &'static str {
     CueKind::ALL
         .into_iter()
-        .find(|k| sge_step::convert::cue(*k) == cue)
+        .find(|k| sge_step::wire::cue(*k) == cue)
         .map_or(cue.name(), CueKind::name)
 }
 

@@ -98,7 +98,7 @@ pub struct SessionArgs {
     pub listen: Option<String>,
     /// Push-to-talk in the console: the Unix socket where the graph's
     /// `sge-speech --backend sphinx --audio unix:PATH` reads audio (a graph
-    /// given with --graph; docs/console.md, "Push-to-talk").
+    /// given with --graph).
     #[arg(long, value_name = "PATH")]
     pub audio_socket: Option<PathBuf>,
     /// The learner's seed (the core's --seed).

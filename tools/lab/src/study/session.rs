@@ -29,7 +29,7 @@ use sge_sim::experiment::{
 };
 use sge_sim::session::{final_tasks, SessionLog};
 
-use super::capture::Capture;
+use super::capture::{Capture, Captured};
 use super::files::{self, names, NamedValue, ParticipantMeasures, SessionMeta};
 use super::log::SessionRecorder;
 use super::{check_participant, teacher_name, SessionArgs, StudyError, StudyTeacher};
@@ -211,22 +211,7 @@ pub fn run_session(args: &SessionArgs) -> Result<SessionOutcome, StudyError> {
     let participant = args.participant.clone().unwrap_or_default();
     check_participant(&participant)?;
     let seconds = args.seconds()?;
-    let out_root = args
-        .out
-        .clone()
-        .ok_or_else(|| StudyError::Usage("--out DIR is required".into()))?;
-    let dir = out_root.join(&participant);
-    if dir.join(names::META).exists() {
-        return Err(StudyError::Usage(format!(
-            "{} already holds a session of participant {participant}; \
-             pick another --participant or move the folder away",
-            dir.display()
-        )));
-    }
-    std::fs::create_dir_all(&dir).map_err(|source| files::StudyFileError::Io {
-        path: dir.clone(),
-        source,
-    })?;
+    let dir = participant_dir(args, &participant)?;
     let guided = args.condition == Condition::Guide;
     let teacher = if guided {
         args.teacher
@@ -234,30 +219,13 @@ pub fn run_session(args: &SessionArgs) -> Result<SessionOutcome, StudyError> {
         StudyTeacher::None
     };
     // 2. The graph.
-    let graph = match &args.graph {
-        Some(p) => sge_launch::deploy::load_graph(p).map_err(RunCommandError::from)?,
-        None => Graph::default_graph().map_err(RunCommandError::from)?,
-    };
-    let graph = study_graph(graph, teacher, args.seed);
-    let report = check(&graph);
-    if !report.is_ok() {
-        return Err(RunCommandError::Topology(report).into());
-    }
+    let graph = session_graph(args, teacher)?;
     let prefix = args
         .prefix
         .clone()
         .unwrap_or_else(sge_ipc::Prefix::default_text);
     let checkpoint = dir.join(names::CHECKPOINT);
-    let opts = RunOptions {
-        seconds: Some(seconds),
-        prefix: prefix.clone(),
-        vicon_port: 0,
-        checkpoint: Some(checkpoint.clone()),
-        run_dir: Some(dir.join(names::RUN_DIR)),
-        bin_dir: args.bin_dir.clone(),
-        progress: !args.quiet,
-        ..RunOptions::new(graph, args.condition)
-    };
+    let opts = run_options(args, graph, seconds, &prefix, &checkpoint, &dir);
     iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
     let stop = Stop::install_handlers().map_err(RunCommandError::Signals)?;
     let spec = BoxSpec::paper();
@@ -270,90 +238,29 @@ pub fn run_session(args: &SessionArgs) -> Result<SessionOutcome, StudyError> {
         &prefix,
         SessionRecorder::new(spec.clone(), goals.clone(), sge_ipc::now_ns()),
     );
-    let listen = match (teacher, &args.listen) {
-        (_, Some(a)) => Some(a.clone()),
-        (StudyTeacher::None, None) if guided => Some("127.0.0.1:8080".to_string()),
-        _ => None,
-    };
-    let mut console = match &listen {
-        Some(addr) => match start_console(
-            &prefix,
-            addr,
-            args.audio_socket.as_deref(),
-            &dir.join(names::CONSOLE_LOG),
-        ) {
-            Ok(c) => Some(c),
-            Err(e) => {
-                let _ = capture.finish();
-                return Err(e);
-            }
-        },
-        None => None,
+    let listen = console_address(args, teacher, guided);
+    let mut console = match start_console_at(args, &prefix, listen.as_deref(), &dir) {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = capture.finish();
+            return Err(e);
+        }
     };
     if !args.quiet {
-        eprintln!(
-            "sge study: participant {participant}, condition {}, teacher {}, {} min, prefix {prefix}{}",
-            args.condition.name(),
-            teacher_name(teacher),
-            args.minutes,
-            listen
-                .as_deref()
-                .map_or(String::new(), |a| format!(", console http://{a}/"))
-        );
+        announce(args, &participant, teacher, &prefix, listen.as_deref());
     }
     // 4. The graph.
     let mut recording = RecordAttachment::new(dir.join(names::RECORDING));
     let ran = run_attached(&opts, &stop, &mut [&mut recording]);
-    if let Some(c) = console.as_mut() {
-        let _ = c.kill();
-        let _ = c.wait();
-    }
-    let captured = capture.finish();
-    let cfg = sge_ipc::config_for(&prefix).map_err(RunCommandError::from)?;
-    let _ = sge_ipc::remove_stale_nodes(&cfg);
-    if sge_ipc::list_nodes(&cfg).is_ok_and(|v| v.iter().all(|n| !n.alive)) {
-        let _ = sge_ipc::remove_prefix_files(&prefix);
-    }
+    let captured = stop_console_and_capture(console.as_mut(), capture, &prefix)?;
     let summary = ran.map_err(RunCommandError::from)?;
     // 5. Measures and files.
     let mut problems: Vec<String> = summary.problems();
-    let (recorder, invalid) = match captured {
-        Ok(c) => {
-            problems.extend(c.problems);
-            let invalid = c.recorder.invalid_samples;
-            (Some(c.recorder), invalid)
-        }
-        Err(e) => {
-            problems.push(e);
-            (None, 0)
-        }
-    };
+    let (recorder, invalid) = take_recorder(captured, &mut problems);
     let complete = summary.stopped_by == "time" && recorder.is_some();
     let condition = args.condition.name();
-    let mut log = recorder.map_or_else(
-        || SessionLog {
-            condition: condition.to_owned(),
-            seed: args.seed,
-            box_name: spec.name().to_owned(),
-            minutes: args.minutes,
-            ..SessionLog::default()
-        },
-        |r| r.log(condition, args.seed, summary.elapsed_s / 60.0),
-    );
-    let ckpt = match TaskCheckpoint::load(&checkpoint) {
-        Ok(c) => Some(c),
-        Err(e) => {
-            if checkpoint.exists() {
-                problems.push(format!("checkpoint {}: {e}", checkpoint.display()));
-            } else if !log.tasks.is_empty() {
-                problems.push(format!(
-                    "{} not written although tasks were created",
-                    checkpoint.display()
-                ));
-            }
-            None
-        }
-    };
+    let mut log = session_log(recorder, args, &spec, summary.elapsed_s);
+    let ckpt = load_checkpoint(&checkpoint, &log, &mut problems);
     let result = evaluate(&spec, args.minutes, &mut log, ckpt, guided)?;
     files::write_atomic(&dir.join(names::LOG_BIN), &files::log_to_bytes(&log)?)?;
     files::write_json(&dir.join(names::LOG_JSON), &log)?;
@@ -383,6 +290,223 @@ pub fn run_session(args: &SessionArgs) -> Result<SessionOutcome, StudyError> {
     };
     // Written last: its presence marks a finished (if incomplete) session.
     files::write_json(&dir.join(names::META), &meta)?;
+    print_session(
+        &participant,
+        condition,
+        &log,
+        complete,
+        &measures,
+        &problems,
+        &dir,
+    );
+    Ok(SessionOutcome {
+        dir,
+        complete,
+        measures,
+    })
+}
+
+/// Step 1: the participant's folder `OUT/ID`, made; refused when it
+/// already holds a session.
+fn participant_dir(args: &SessionArgs, participant: &str) -> Result<PathBuf, StudyError> {
+    let out_root = args
+        .out
+        .clone()
+        .ok_or_else(|| StudyError::Usage("--out DIR is required".into()))?;
+    let dir = out_root.join(participant);
+    if dir.join(names::META).exists() {
+        return Err(StudyError::Usage(format!(
+            "{} already holds a session of participant {participant}; \
+             pick another --participant or move the folder away",
+            dir.display()
+        )));
+    }
+    std::fs::create_dir_all(&dir).map_err(|source| files::StudyFileError::Io {
+        path: dir.clone(),
+        source,
+    })?;
+    Ok(dir)
+}
+
+/// Step 2: the session's graph ([`study_graph`] of `--graph` or the
+/// default one), refused when its topology does not check.
+fn session_graph(args: &SessionArgs, teacher: StudyTeacher) -> Result<Graph, StudyError> {
+    let graph = match &args.graph {
+        Some(p) => sge_launch::deploy::load_graph(p).map_err(RunCommandError::from)?,
+        None => Graph::default_graph().map_err(RunCommandError::from)?,
+    };
+    let graph = study_graph(graph, teacher, args.seed);
+    let report = check(&graph);
+    if !report.is_ok() {
+        return Err(RunCommandError::Topology(report).into());
+    }
+    Ok(graph)
+}
+
+/// Where the console listens: `--listen`, else the default address when a
+/// person teaches a guided session; `None`: no console.
+fn console_address(args: &SessionArgs, teacher: StudyTeacher, guided: bool) -> Option<String> {
+    match (teacher, &args.listen) {
+        (_, Some(a)) => Some(a.clone()),
+        (StudyTeacher::None, None) if guided => Some("127.0.0.1:8080".to_string()),
+        _ => None,
+    }
+}
+
+/// Step 2's run options: the graph for `seconds`, on `prefix`, its
+/// checkpoint and run folder in the participant's folder.
+fn run_options(
+    args: &SessionArgs,
+    graph: Graph,
+    seconds: f64,
+    prefix: &str,
+    checkpoint: &Path,
+    dir: &Path,
+) -> RunOptions {
+    RunOptions {
+        seconds: Some(seconds),
+        prefix: prefix.to_owned(),
+        vicon_port: 0,
+        checkpoint: Some(checkpoint.to_path_buf()),
+        run_dir: Some(dir.join(names::RUN_DIR)),
+        bin_dir: args.bin_dir.clone(),
+        progress: !args.quiet,
+        ..RunOptions::new(graph, args.condition)
+    }
+}
+
+/// Step 3's console: started at `listen` (none without an address), its
+/// output into the participant's folder.
+fn start_console_at(
+    args: &SessionArgs,
+    prefix: &str,
+    listen: Option<&str>,
+    dir: &Path,
+) -> Result<Option<Child>, StudyError> {
+    match listen {
+        Some(addr) => start_console(
+            prefix,
+            addr,
+            args.audio_socket.as_deref(),
+            &dir.join(names::CONSOLE_LOG),
+        )
+        .map(Some),
+        None => Ok(None),
+    }
+}
+
+/// Says on stderr what session starts.
+fn announce(
+    args: &SessionArgs,
+    participant: &str,
+    teacher: StudyTeacher,
+    prefix: &str,
+    listen: Option<&str>,
+) {
+    eprintln!(
+        "sge study: participant {participant}, condition {}, teacher {}, {} min, prefix {prefix}{}",
+        args.condition.name(),
+        teacher_name(teacher),
+        args.minutes,
+        listen.map_or(String::new(), |a| format!(", console http://{a}/"))
+    );
+}
+
+/// Step 4's end: stops the console and the capture, then removes the
+/// prefix's stale nodes and, if nobody is left, its files; returns what
+/// the capture took.
+fn stop_console_and_capture(
+    console: Option<&mut Child>,
+    capture: Capture,
+    prefix: &str,
+) -> Result<Result<Captured, String>, StudyError> {
+    if let Some(c) = console {
+        let _ = c.kill();
+        let _ = c.wait();
+    }
+    let captured = capture.finish();
+    let cfg = sge_ipc::config_for(prefix).map_err(RunCommandError::from)?;
+    let _ = sge_ipc::remove_stale_nodes(&cfg);
+    if sge_ipc::list_nodes(&cfg).is_ok_and(|v| v.iter().all(|n| !n.alive)) {
+        let _ = sge_ipc::remove_prefix_files(prefix);
+    }
+    Ok(captured)
+}
+
+/// The capture's recorder and its invalid samples; its problems (or its
+/// failure) go to `problems`.
+fn take_recorder(
+    captured: Result<Captured, String>,
+    problems: &mut Vec<String>,
+) -> (Option<SessionRecorder>, u64) {
+    match captured {
+        Ok(c) => {
+            problems.extend(c.problems);
+            let invalid = c.recorder.invalid_samples;
+            (Some(c.recorder), invalid)
+        }
+        Err(e) => {
+            problems.push(e);
+            (None, 0)
+        }
+    }
+}
+
+/// The session's log: the recorder's over the `elapsed_s` the graph ran,
+/// or an empty one without a recorder.
+fn session_log(
+    recorder: Option<SessionRecorder>,
+    args: &SessionArgs,
+    spec: &BoxSpec,
+    elapsed_s: f64,
+) -> SessionLog {
+    let condition = args.condition.name();
+    recorder.map_or_else(
+        || SessionLog {
+            condition: condition.to_owned(),
+            seed: args.seed,
+            box_name: spec.name().to_owned(),
+            minutes: args.minutes,
+            ..SessionLog::default()
+        },
+        |r| r.log(condition, args.seed, elapsed_s / 60.0),
+    )
+}
+
+/// The core's checkpoint, if it can be read; a problem is noted when it
+/// cannot, or was not written although tasks were created.
+fn load_checkpoint(
+    checkpoint: &Path,
+    log: &SessionLog,
+    problems: &mut Vec<String>,
+) -> Option<TaskCheckpoint> {
+    match TaskCheckpoint::load(checkpoint) {
+        Ok(c) => Some(c),
+        Err(e) => {
+            if checkpoint.exists() {
+                problems.push(format!("checkpoint {}: {e}", checkpoint.display()));
+            } else if !log.tasks.is_empty() {
+                problems.push(format!(
+                    "{} not written although tasks were created",
+                    checkpoint.display()
+                ));
+            }
+            None
+        }
+    }
+}
+
+/// Prints the session's counts and measures (the problems on stderr), and
+/// where it was written.
+fn print_session(
+    participant: &str,
+    condition: &str,
+    log: &SessionLog,
+    complete: bool,
+    measures: &ParticipantMeasures,
+    problems: &[String],
+    dir: &Path,
+) {
     println!(
         "participant {participant} ({condition}): {} actions, {} utterances, {} tasks{}",
         log.actions.len(),
@@ -397,13 +521,8 @@ pub fn run_session(args: &SessionArgs) -> Result<SessionOutcome, StudyError> {
             m.value.map_or("n/a".into(), |v| format!("{v:.2}"))
         );
     }
-    for p in &problems {
+    for p in problems {
         eprintln!("sge study: {p}");
     }
     println!("written to {}", dir.display());
-    Ok(SessionOutcome {
-        dir,
-        complete,
-        measures,
-    })
 }

@@ -202,7 +202,44 @@ fn has_binary(procs: &[&ProcessSpec], binary: &str) -> bool {
 /// The checks `graph` calls for, in the order they are reported.
 fn plan(graph: &Graph, opts: &DoctorOptions) -> Result<Vec<Planned>, PlanError> {
     let procs: Vec<&ProcessSpec> = graph.processes_for(opts.condition).collect();
-    let vars = Vars {
+    let vars = run_vars(opts);
+    let simulated = has_binary(&procs, "sge-world");
+    let mut list = Checklist::default();
+    let core_args = core_args(&procs, &vars)?;
+    for p in &procs {
+        plan_process(&mut list, p, &vars, &core_args, simulated, opts)?;
+    }
+    plan_machine(&mut list, opts);
+    Ok(list.out)
+}
+
+/// The checks planned so far, in the order they are reported.
+#[derive(Default)]
+struct Checklist {
+    out: Vec<Planned>,
+}
+
+impl Checklist {
+    /// Appends a check named `name`.
+    fn add(
+        &mut self,
+        name: &str,
+        listens: Duration,
+        device: bool,
+        run: Box<dyn FnOnce() -> Check + Send>,
+    ) {
+        self.out.push(Planned {
+            name: name.to_string(),
+            listens,
+            device,
+            run,
+        });
+    }
+}
+
+/// The graph's substitution variables for the run `opts` describes.
+fn run_vars(opts: &DoctorOptions) -> Vars {
+    Vars {
         prefix: opts.prefix.clone(),
         vicon_port: opts.vicon_port,
         checkpoint: opts.checkpoint.display().to_string(),
@@ -211,245 +248,296 @@ fn plan(graph: &Graph, opts: &DoctorOptions) -> Result<Vec<Planned>, PlanError> 
             .checkpoint
             .parent()
             .map_or_else(|| ".".into(), |p| p.display().to_string()),
-    };
-    let simulated = has_binary(&procs, "sge-world");
-    let mut out: Vec<Planned> = Vec::new();
-    let mut add =
-        |name: &str, listens: Duration, device: bool, run: Box<dyn FnOnce() -> Check + Send>| {
-            out.push(Planned {
-                name: name.to_string(),
-                listens,
-                device,
-                run,
-            });
-        };
-    let core_args = procs
+    }
+}
+
+/// The expanded arguments of the graph's core process (none without one).
+fn core_args(procs: &[&ProcessSpec], vars: &Vars) -> Result<Vec<String>, PlanError> {
+    Ok(procs
         .iter()
         .find(|p| p.binary == "sge-core")
-        .map(|p| p.expand_args(&vars))
+        .map(|p| p.expand_args(vars))
         .transpose()
         .map_err(|source| PlanError::Substitute {
             process: "core".into(),
             source,
         })?
-        .unwrap_or_default();
-    for p in &procs {
-        let args = p
-            .expand_args(&vars)
-            .map_err(|source| PlanError::Substitute {
-                process: p.name.clone(),
-                source,
-            })?;
-        let get = |flag: &str| arg_value(&args, flag).map(String::from);
-        match p.binary.as_str() {
-            "sge-vicon" => {
-                let bind =
-                    get("--bind").unwrap_or_else(|| sge_hal::vicon::DEFAULT_VICON_ADDR.into());
-                if simulated {
-                    add(
-                        "vicon",
-                        Duration::ZERO,
-                        false,
-                        Box::new(move || checks::vicon_bindable(&bind)),
-                    );
-                } else {
-                    let bodies = perception_bodies(arg_value(&core_args, "--perception"))?;
-                    let listen = opts.listen;
-                    add(
-                        "vicon",
-                        listen,
-                        true,
-                        Box::new(move || checks::vicon_stream(&bind, listen, &bodies)),
-                    );
-                }
-            }
-            "sge-camera" => match get("--source").as_deref().unwrap_or("sim") {
-                "v4l" => {
-                    let num = |flag: &str, default: u32| -> Result<u32, PlanError> {
-                        get(flag).map_or(Ok(default), |v| {
-                            v.parse().map_err(|_| PlanError::NotANumber {
-                                process: p.name.clone(),
-                                flag: flag.to_string(),
-                                value: v,
-                            })
-                        })
-                    };
-                    let plan = CameraPlan {
-                        device: get("--device")
-                            .unwrap_or_else(|| "/dev/video0".into())
-                            .into(),
-                        width: num("--width", 320)?,
-                        height: num("--height", 240)?,
-                        pixel_format: get("--pixel-format").unwrap_or_else(|| "yuyv".into()),
-                        led_region: get("--led-region"),
-                    };
-                    add(
-                        "camera",
-                        Duration::ZERO,
-                        true,
-                        Box::new(move || checks::camera(&plan)),
-                    );
-                }
-                _ if simulated => add(
-                    "camera",
-                    Duration::ZERO,
-                    false,
-                    Box::new(|| Check::pass("camera", "simulated frames from the world")),
-                ),
-                _ => add(
-                    "camera",
-                    Duration::ZERO,
-                    true,
-                    Box::new(|| {
-                        Check::fail(
-                            "camera",
-                            "--source sim, but the graph has no world simulator",
-                            "set the camera process's args to --source v4l --device /dev/videoN",
-                        )
-                    }),
-                ),
-            },
-            "sge-speech" => {
-                if get("--backend").as_deref() == Some("sphinx") {
-                    let model = get("--model").map(PathBuf::from);
-                    add(
-                        "speech model",
-                        Duration::ZERO,
-                        true,
-                        Box::new(move || checks::sphinx_model(model.as_deref())),
-                    );
-                    match get("--audio").as_deref().unwrap_or("mic") {
-                        "mic" => add(
-                            "microphone",
-                            Duration::from_secs(6),
-                            true,
-                            Box::new(|| checks::microphone(1.0)),
-                        ),
-                        "-" | "stdin" => {}
-                        // Push-to-talk (`sge console --audio-socket`): the
-                        // speech service creates and listens on the socket;
-                        // its folder must exist and the path must not be a
-                        // file of another kind.
-                        socket if socket.starts_with("unix:") => {
-                            let path = PathBuf::from(&socket["unix:".len()..]);
-                            add(
-                                "speech audio",
-                                Duration::ZERO,
-                                true,
-                                Box::new(move || checks::audio_socket(&path)),
-                            );
-                        }
-                        file => {
-                            let file = file.to_string();
-                            add(
-                                "speech audio",
-                                Duration::ZERO,
-                                true,
-                                Box::new(move || {
-                                    match sge_hal::speech::audio::read_wav(std::path::Path::new(
-                                        &file,
-                                    )) {
-                                        Ok(s) => Check::pass(
-                                            "speech audio",
-                                            format!("{file}: {:.1} s", s.len() as f64 / 16_000.0),
-                                        ),
-                                        Err(e) => Check::fail(
-                                            "speech audio",
-                                            e.to_string(),
-                                            "set --audio to a readable WAV, or mic",
-                                        ),
-                                    }
-                                }),
-                            );
-                        }
-                    }
-                } else {
-                    add(
-                        "speech",
-                        Duration::ZERO,
-                        false,
-                        Box::new(|| {
-                            Check::pass("speech", "text input (topic and stdin); no microphone")
-                        }),
-                    );
-                }
-            }
-            "sge-motor" => match get("--driver").as_deref().unwrap_or("sim") {
-                "sim" if simulated => add(
-                    "motor driver",
-                    Duration::ZERO,
-                    false,
-                    Box::new(|| Check::pass("motor driver", "the simulated manipulator (world)")),
-                ),
-                "sim" => add(
-                    "motor driver",
-                    Duration::ZERO,
-                    true,
-                    Box::new(|| {
-                        Check::fail(
-                            "motor driver",
-                            "--driver sim, but the graph has no world simulator",
-                            "set the motor process's --driver to tcp:HOST:PORT of the robot controller",
-                        )
-                    }),
-                ),
-                d => {
-                    let d = d.to_string();
-                    let timeout = opts.timeout.min(Duration::from_secs(2));
-                    add(
-                        "motor driver",
-                        Duration::ZERO,
-                        true,
-                        Box::new(move || match d.strip_prefix("tcp:") {
-                            Some(hp) => checks::motor_driver(hp, timeout),
-                            None => Check::fail(
-                                "motor driver",
-                                format!("--driver {d:?}"),
-                                "use sim or tcp:HOST:PORT",
-                            ),
-                        }),
-                    );
-                }
-            },
-            _ => {}
-        }
-        if p.realtime.is_set() {
-            let (name, rt) = (p.name.clone(), p.realtime.clone());
-            add(
-                &format!("real-time ({name})"),
+        .unwrap_or_default())
+}
+
+/// Plans the device check of one process (by its binary), then its
+/// real-time check.
+fn plan_process(
+    list: &mut Checklist,
+    p: &ProcessSpec,
+    vars: &Vars,
+    core_args: &[String],
+    simulated: bool,
+    opts: &DoctorOptions,
+) -> Result<(), PlanError> {
+    let args = p
+        .expand_args(vars)
+        .map_err(|source| PlanError::Substitute {
+            process: p.name.clone(),
+            source,
+        })?;
+    match p.binary.as_str() {
+        "sge-vicon" => plan_vicon(list, &args, core_args, simulated, opts)?,
+        "sge-camera" => plan_camera(list, p, &args, simulated)?,
+        "sge-speech" => plan_speech(list, &args),
+        "sge-motor" => plan_motor(list, &args, simulated, opts),
+        _ => {}
+    }
+    if p.realtime.is_set() {
+        let (name, rt) = (p.name.clone(), p.realtime.clone());
+        list.add(
+            &format!("real-time ({name})"),
+            Duration::ZERO,
+            false,
+            Box::new(move || checks::realtime(&name, &rt)),
+        );
+    }
+    Ok(())
+}
+
+/// Plans the Vicon check: its socket when simulated, else its stream of
+/// the bodies the core's perception file names.
+fn plan_vicon(
+    list: &mut Checklist,
+    args: &[String],
+    core_args: &[String],
+    simulated: bool,
+    opts: &DoctorOptions,
+) -> Result<(), PlanError> {
+    let bind = arg_value(args, "--bind")
+        .map(String::from)
+        .unwrap_or_else(|| sge_hal::vicon::DEFAULT_VICON_ADDR.into());
+    if simulated {
+        list.add(
+            "vicon",
+            Duration::ZERO,
+            false,
+            Box::new(move || checks::vicon_bindable(&bind)),
+        );
+    } else {
+        let bodies = perception_bodies(arg_value(core_args, "--perception"))?;
+        let listen = opts.listen;
+        list.add(
+            "vicon",
+            listen,
+            true,
+            Box::new(move || checks::vicon_stream(&bind, listen, &bodies)),
+        );
+    }
+    Ok(())
+}
+
+/// Plans the camera check: the V4L device its arguments name, or the
+/// world's simulated frames (which fail without a world simulator).
+fn plan_camera(
+    list: &mut Checklist,
+    p: &ProcessSpec,
+    args: &[String],
+    simulated: bool,
+) -> Result<(), PlanError> {
+    let get = |flag: &str| arg_value(args, flag).map(String::from);
+    match get("--source").as_deref().unwrap_or("sim") {
+        "v4l" => {
+            let plan = camera_plan(p, args)?;
+            list.add(
+                "camera",
                 Duration::ZERO,
-                false,
-                Box::new(move || checks::realtime(&name, &rt)),
+                true,
+                Box::new(move || checks::camera(&plan)),
+            );
+        }
+        _ if simulated => list.add(
+            "camera",
+            Duration::ZERO,
+            false,
+            Box::new(|| Check::pass("camera", "simulated frames from the world")),
+        ),
+        _ => list.add(
+            "camera",
+            Duration::ZERO,
+            true,
+            Box::new(|| {
+                Check::fail(
+                    "camera",
+                    "--source sim, but the graph has no world simulator",
+                    "set the camera process's args to --source v4l --device /dev/videoN",
+                )
+            }),
+        ),
+    }
+    Ok(())
+}
+
+/// The V4L camera a camera process's arguments describe.
+fn camera_plan(p: &ProcessSpec, args: &[String]) -> Result<CameraPlan, PlanError> {
+    let get = |flag: &str| arg_value(args, flag).map(String::from);
+    let num = |flag: &str, default: u32| -> Result<u32, PlanError> {
+        get(flag).map_or(Ok(default), |v| {
+            v.parse().map_err(|_| PlanError::NotANumber {
+                process: p.name.clone(),
+                flag: flag.to_string(),
+                value: v,
+            })
+        })
+    };
+    Ok(CameraPlan {
+        device: get("--device")
+            .unwrap_or_else(|| "/dev/video0".into())
+            .into(),
+        width: num("--width", 320)?,
+        height: num("--height", 240)?,
+        pixel_format: get("--pixel-format").unwrap_or_else(|| "yuyv".into()),
+        led_region: get("--led-region"),
+    })
+}
+
+/// Plans the speech checks: the Sphinx model and its audio source, or
+/// nothing to check for text input.
+fn plan_speech(list: &mut Checklist, args: &[String]) {
+    let get = |flag: &str| arg_value(args, flag).map(String::from);
+    if get("--backend").as_deref() == Some("sphinx") {
+        let model = get("--model").map(PathBuf::from);
+        list.add(
+            "speech model",
+            Duration::ZERO,
+            true,
+            Box::new(move || checks::sphinx_model(model.as_deref())),
+        );
+        plan_speech_audio(list, get("--audio").as_deref().unwrap_or("mic"));
+    } else {
+        list.add(
+            "speech",
+            Duration::ZERO,
+            false,
+            Box::new(|| Check::pass("speech", "text input (topic and stdin); no microphone")),
+        );
+    }
+}
+
+/// Plans the check of the Sphinx backend's `--audio` source: the
+/// microphone, a push-to-talk socket or a WAV file (stdin needs none).
+fn plan_speech_audio(list: &mut Checklist, audio: &str) {
+    match audio {
+        "mic" => list.add(
+            "microphone",
+            Duration::from_secs(6),
+            true,
+            Box::new(|| checks::microphone(1.0)),
+        ),
+        "-" | "stdin" => {}
+        // Push-to-talk (`sge console --audio-socket`): the
+        // speech service creates and listens on the socket;
+        // its folder must exist and the path must not be a
+        // file of another kind.
+        socket if socket.starts_with("unix:") => {
+            let path = PathBuf::from(&socket["unix:".len()..]);
+            list.add(
+                "speech audio",
+                Duration::ZERO,
+                true,
+                Box::new(move || checks::audio_socket(&path)),
+            );
+        }
+        file => {
+            let file = file.to_string();
+            list.add(
+                "speech audio",
+                Duration::ZERO,
+                true,
+                Box::new(move || {
+                    match sge_hal::speech::audio::read_wav(std::path::Path::new(&file)) {
+                        Ok(s) => Check::pass(
+                            "speech audio",
+                            format!("{file}: {:.1} s", s.len() as f64 / 16_000.0),
+                        ),
+                        Err(e) => Check::fail(
+                            "speech audio",
+                            e.to_string(),
+                            "set --audio to a readable WAV, or mic",
+                        ),
+                    }
+                }),
             );
         }
     }
+}
+
+/// Plans the motor driver check: the world's simulated manipulator (which
+/// fails without a world simulator), or the robot controller's TCP port.
+fn plan_motor(list: &mut Checklist, args: &[String], simulated: bool, opts: &DoctorOptions) {
+    match arg_value(args, "--driver").unwrap_or("sim") {
+        "sim" if simulated => list.add(
+            "motor driver",
+            Duration::ZERO,
+            false,
+            Box::new(|| Check::pass("motor driver", "the simulated manipulator (world)")),
+        ),
+        "sim" => list.add(
+            "motor driver",
+            Duration::ZERO,
+            true,
+            Box::new(|| {
+                Check::fail(
+                    "motor driver",
+                    "--driver sim, but the graph has no world simulator",
+                    "set the motor process's --driver to tcp:HOST:PORT of the robot controller",
+                )
+            }),
+        ),
+        d => {
+            let d = d.to_string();
+            let timeout = opts.timeout.min(Duration::from_secs(2));
+            list.add(
+                "motor driver",
+                Duration::ZERO,
+                true,
+                Box::new(move || match d.strip_prefix("tcp:") {
+                    Some(hp) => checks::motor_driver(hp, timeout),
+                    None => Check::fail(
+                        "motor driver",
+                        format!("--driver {d:?}"),
+                        "use sim or tcp:HOST:PORT",
+                    ),
+                }),
+            );
+        }
+    }
+}
+
+/// Plans the machine's checks, made for every graph: the iceoryx2 prefix,
+/// `/dev/shm`, `ulimit -n`, the checkpoint folder.
+fn plan_machine(list: &mut Checklist, opts: &DoctorOptions) {
     let prefix = opts.prefix.clone();
-    add(
+    list.add(
         "iceoryx2 prefix",
         Duration::ZERO,
         false,
         Box::new(move || checks::prefix_free(&prefix)),
     );
-    add(
+    list.add(
         "shared memory",
         Duration::ZERO,
         false,
         Box::new(|| checks::shm(std::path::Path::new("/dev/shm"), 64 << 20)),
     );
-    add(
+    list.add(
         "open files",
         Duration::ZERO,
         false,
         Box::new(|| checks::open_files(1024, 4096)),
     );
     let cp = opts.checkpoint.clone();
-    add(
+    list.add(
         "checkpoint folder",
         Duration::ZERO,
         false,
         Box::new(move || checks::checkpoint_dir(&cp, 100 << 20)),
     );
-    Ok(out)
 }
 
 /// Whether the graph uses a real device (not only the simulator).

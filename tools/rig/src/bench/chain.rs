@@ -30,8 +30,8 @@ use crate::error::{OrFailed, RigError, Step};
 
 use serde::Serialize;
 use sge_hal::vicon::{encode, ViconObject, ViconPacket};
-use sge_ipc::{topic, IpcNode, Publisher, Subscriber};
-use sge_types::{FixedStr, TextLine, TransparencyCue};
+use sge_ipc::{topic, IpcNode, Poll, Publisher, Subscriber};
+use sge_types::{BeliefState, FaceCue, FixedStr, MocapFrame, TextLine, TransparencyCue};
 
 use super::hop::{self, HopRow, Plan};
 use super::stats::{ratio, Series};
@@ -231,107 +231,164 @@ fn row(name: &str, s: &Series, raw_path: String, sum: (f64, f64), lost: u64) -> 
     }
 }
 
-/// Runs the chain suite; `hops` are this run's hop rows (for the raw sums).
-///
-/// # Errors
-/// A service binary is missing or ends, or nothing arrives in time.
-pub fn run(
-    node: &IpcNode,
-    prefix: &str,
-    quick: bool,
-    hops: &[HopRow],
-) -> Result<Vec<(ChainRow, Series)>> {
-    let n = if quick { 200 } else { 3000 };
-    let udp = udp_loopback(prefix, n)?;
-    let (udp50, udp99) = (udp.quantile_us(0.5), udp.quantile_us(0.99));
-    let mocap_poll = raw_hop(node, prefix, hops, "sge/mocap/frame", Mode::Poll)?;
-    let mocap_event = raw_hop(node, prefix, hops, "sge/mocap/frame", Mode::Event)?;
-    let text_event = raw_hop(node, prefix, hops, "sge/speech/text", Mode::Event)?;
-    let utt_event = raw_hop(node, prefix, hops, "sge/speech/utterance", Mode::Event)?;
-    let cue_poll = raw_hop(node, prefix, hops, "sge/face/cue", Mode::Poll)?;
+/// The raw iceoryx2 and UDP figures the chain rows stand next to.
+struct RawPaths {
+    /// Raw UDP loopback (also a row of its own).
+    udp: Series,
+    udp50: f64,
+    udp99: f64,
+    mocap_poll: (f64, f64),
+    mocap_event: (f64, f64),
+    text_event: (f64, f64),
+    utt_event: (f64, f64),
+    cue_poll: (f64, f64),
+}
 
-    let dir = std::env::temp_dir().join(format!("{prefix}bench_chain"));
-    std::fs::create_dir_all(&dir)?;
-    let port = free_udp_port()?;
-    let p = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
-    // Subscribers first: nothing the services publish is missed.
-    let frames = Subscriber::create_polling(node, &topic::MOCAP_FRAME)?;
-    let beliefs = Subscriber::create_polling(node, &topic::BELIEF_STATE)?;
-    let cues = Subscriber::create_polling(node, &topic::FACE_CUE)?;
-    let mut vicon = Proc::start(
-        "sge-vicon",
-        &p(&["--prefix", prefix, "--bind", &format!("127.0.0.1:{port}")]),
-    )?;
-    let ckpt = dir.join("core.ckpt");
-    let mut core = Proc::start(
-        "sge-core",
-        &p(&["--prefix", prefix, "--checkpoint", &ckpt.to_string_lossy()]),
-    )?;
-    let mut speech = Proc::start("sge-speech", &p(&["--prefix", prefix]))?;
-    let sock = UdpSocket::bind("127.0.0.1:0")?;
-    let target = format!("127.0.0.1:{port}");
+impl RawPaths {
+    /// UDP loopback measured now, and the raw hops of the chain's paths.
+    fn measure(node: &IpcNode, prefix: &str, hops: &[HopRow], n: usize) -> Result<Self> {
+        let udp = udp_loopback(prefix, n)?;
+        let (udp50, udp99) = (udp.quantile_us(0.5), udp.quantile_us(0.99));
+        let mocap_poll = raw_hop(node, prefix, hops, "sge/mocap/frame", Mode::Poll)?;
+        let mocap_event = raw_hop(node, prefix, hops, "sge/mocap/frame", Mode::Event)?;
+        let text_event = raw_hop(node, prefix, hops, "sge/speech/text", Mode::Event)?;
+        let utt_event = raw_hop(node, prefix, hops, "sge/speech/utterance", Mode::Event)?;
+        let cue_poll = raw_hop(node, prefix, hops, "sge/face/cue", Mode::Poll)?;
+        Ok(Self {
+            udp,
+            udp50,
+            udp99,
+            mocap_poll,
+            mocap_event,
+            text_event,
+            utt_event,
+            cue_poll,
+        })
+    }
+}
 
-    // Warm-up: until the core publishes a belief state for our frames.
-    let deadline = Instant::now() + Duration::from_secs(30);
-    let mut frame = 0u32;
-    let mut warm = false;
-    while !warm {
-        if Instant::now() > deadline {
-            return Err(RigError::Failed(
-                "no belief state from sge-core within 30 s of Vicon datagrams".into(),
-            ));
-        }
-        vicon.check("sge-vicon")?;
-        core.check("sge-core")?;
-        frame += 1;
-        sock.send_to(&datagram(frame, frame.is_multiple_of(2))?, &target)?;
-        std::thread::sleep(Duration::from_millis(10));
-        let _ = frames.drain(|_, _| {});
-        warm = beliefs.drain(|_, _| {}).unwrap_or(0) > 0;
+/// The service binaries under test (stopped in this order when dropped).
+struct Services {
+    vicon: Proc,
+    core: Proc,
+    speech: Proc,
+}
+
+impl Services {
+    /// Starts `sge-vicon` on `port`, `sge-core` (its checkpoint in `dir`)
+    /// and `sge-speech` on `prefix`.
+    fn start(prefix: &str, port: u16, dir: &std::path::Path) -> Result<Self> {
+        let p = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        let vicon = Proc::start(
+            "sge-vicon",
+            &p(&["--prefix", prefix, "--bind", &format!("127.0.0.1:{port}")]),
+        )?;
+        let ckpt = dir.join("core.ckpt");
+        let core = Proc::start(
+            "sge-core",
+            &p(&["--prefix", prefix, "--checkpoint", &ckpt.to_string_lossy()]),
+        )?;
+        let speech = Proc::start("sge-speech", &p(&["--prefix", prefix]))?;
+        Ok(Self {
+            vicon,
+            core,
+            speech,
+        })
     }
 
-    // Ingest: n datagrams at 100 Hz, polling the topics in between.
-    let first = frame + 1;
-    let mut sent: HashMap<u32, u64> = HashMap::new();
-    let mut frame_by_born: HashMap<u64, u32> = HashMap::new();
-    let mut frame_lat = Series::new();
-    let mut belief_stamps: Vec<(u64, u64)> = Vec::new();
-    let period = Duration::from_millis(10).as_nanos() as u64;
-    let mut next = sge_ipc::now_ns();
-    for i in 0..n as u32 {
-        let f = first + i;
-        let bytes = datagram(f, f.is_multiple_of(2))?;
-        let t = sge_ipc::now_ns();
-        sock.send_to(&bytes, &target)?;
-        sent.insert(f, t);
-        next += period;
-        while sge_ipc::now_ns() < next {
-            let _ = frames.drain(|h, m| {
-                let now = sge_ipc::now_ns();
-                if let Some(t0) = sent.get(&m.frame_number) {
-                    frame_lat.record(now.saturating_sub(*t0));
-                    frame_by_born.insert(h.born_at_ns, m.frame_number);
-                }
-            });
-            let _ = beliefs.drain(|h, _| belief_stamps.push((h.born_at_ns, h.published_at_ns)));
-            std::hint::spin_loop();
-        }
-        if i.is_multiple_of(100) {
-            vicon.check("sge-vicon")?;
-            core.check("sge-core")?;
-        }
+    /// Fails if `sge-vicon` or `sge-core` has ended.
+    fn check_ingest(&mut self) -> Result<()> {
+        self.vicon.check("sge-vicon")?;
+        self.core.check("sge-core")
     }
-    let mut belief_lat = Series::new();
-    for (born, published) in &belief_stamps {
-        if let Some(t0) = frame_by_born.get(born).and_then(|f| sent.get(f)) {
-            belief_lat.record(published.saturating_sub(*t0));
+}
+
+/// The ports of the ingest paths: the Vicon datagrams sent, the frames
+/// and belief states received.
+struct Ingest<'a> {
+    sock: &'a UdpSocket,
+    target: &'a str,
+    frames: &'a Subscriber<MocapFrame, Poll>,
+    beliefs: &'a Subscriber<BeliefState, Poll>,
+}
+
+impl Ingest<'_> {
+    /// Sends datagrams until the core publishes a belief state for our
+    /// frames (at most 30 s); returns the last frame number sent.
+    fn warm_up(&self, services: &mut Services) -> Result<u32> {
+        let deadline = Instant::now() + Duration::from_secs(30);
+        let mut frame = 0u32;
+        let mut warm = false;
+        while !warm {
+            if Instant::now() > deadline {
+                return Err(RigError::Failed(
+                    "no belief state from sge-core within 30 s of Vicon datagrams".into(),
+                ));
+            }
+            services.check_ingest()?;
+            frame += 1;
+            self.sock
+                .send_to(&datagram(frame, frame.is_multiple_of(2))?, self.target)?;
+            std::thread::sleep(Duration::from_millis(10));
+            let _ = self.frames.drain(|_, _| {});
+            warm = self.beliefs.drain(|_, _| {}).unwrap_or(0) > 0;
         }
+        Ok(frame)
     }
 
-    // Reaction: spoken pre-labels at 20 Hz; the core's nod is the answer.
-    let mut text = Publisher::create(node, &topic::SPEECH_TEXT, 0)?;
+    /// Sends `n` datagrams from frame `first` at 100 Hz, polling the topics
+    /// in between; returns the latencies to the frame and to the belief
+    /// state.
+    fn measure(&self, services: &mut Services, first: u32, n: usize) -> Result<(Series, Series)> {
+        let mut sent: HashMap<u32, u64> = HashMap::new();
+        let mut frame_by_born: HashMap<u64, u32> = HashMap::new();
+        let mut frame_lat = Series::new();
+        let mut belief_stamps: Vec<(u64, u64)> = Vec::new();
+        let period = Duration::from_millis(10).as_nanos() as u64;
+        let mut next = sge_ipc::now_ns();
+        for i in 0..n as u32 {
+            let f = first + i;
+            let bytes = datagram(f, f.is_multiple_of(2))?;
+            let t = sge_ipc::now_ns();
+            self.sock.send_to(&bytes, self.target)?;
+            sent.insert(f, t);
+            next += period;
+            while sge_ipc::now_ns() < next {
+                let _ = self.frames.drain(|h, m| {
+                    let now = sge_ipc::now_ns();
+                    if let Some(t0) = sent.get(&m.frame_number) {
+                        frame_lat.record(now.saturating_sub(*t0));
+                        frame_by_born.insert(h.born_at_ns, m.frame_number);
+                    }
+                });
+                let _ = self
+                    .beliefs
+                    .drain(|h, _| belief_stamps.push((h.born_at_ns, h.published_at_ns)));
+                std::hint::spin_loop();
+            }
+            if i.is_multiple_of(100) {
+                services.check_ingest()?;
+            }
+        }
+        let mut belief_lat = Series::new();
+        for (born, published) in &belief_stamps {
+            if let Some(t0) = frame_by_born.get(born).and_then(|f| sent.get(f)) {
+                belief_lat.record(published.saturating_sub(*t0));
+            }
+        }
+        Ok((frame_lat, belief_lat))
+    }
+}
+
+/// Spoken pre-labels at 20 Hz (10 unmeasured, then `m`), each answered by
+/// the core's nod on `cues`; returns the reaction times and the answers.
+fn reaction(
+    text: &mut Publisher<TextLine>,
+    cues: &Subscriber<FaceCue, Poll>,
+    speech: &mut Proc,
+    m: u64,
+) -> Result<(Series, u64)> {
     let line = FixedStr::new("lets make it blue").step("drawing the chart")?;
-    let m = if quick { 40 } else { 400 };
     let mut react = Series::new();
     let mut answered = 0u64;
     for i in 0..m + 10 {
@@ -353,12 +410,33 @@ pub fn run(
             std::hint::spin_loop();
         }
     }
-    drop((vicon, core, speech));
-    let _ = std::fs::remove_dir_all(&dir);
+    Ok((react, answered))
+}
 
+/// The chain rows: ingest to the frame and to the belief state, reaction,
+/// raw UDP loopback; each next to its raw sum.
+fn rows(
+    raw: RawPaths,
+    n: usize,
+    m: u64,
+    frame_lat: Series,
+    belief_lat: Series,
+    react: Series,
+    answered: u64,
+) -> Vec<(ChainRow, Series)> {
+    let RawPaths {
+        udp,
+        udp50,
+        udp99,
+        mocap_poll,
+        mocap_event,
+        text_event,
+        utt_event,
+        cue_poll,
+    } = raw;
     let lost_frames = (n as u64).saturating_sub(frame_lat.len());
     let lost_beliefs = (n as u64).saturating_sub(belief_lat.len());
-    let rows = vec![
+    vec![
         (
             row(
                 "ingest: Vicon datagram → sge/mocap/frame",
@@ -389,7 +467,7 @@ pub fn run(
                     text_event.0 + utt_event.0 + cue_poll.0,
                     text_event.1 + utt_event.1 + cue_poll.1,
                 ),
-                (m as u64).saturating_sub(answered),
+                m.saturating_sub(answered),
             ),
             react,
         ),
@@ -403,8 +481,52 @@ pub fn run(
             ),
             udp,
         ),
-    ];
-    Ok(rows)
+    ]
+}
+
+/// Runs the chain suite; `hops` are this run's hop rows (for the raw sums).
+///
+/// # Errors
+/// A service binary is missing or ends, or nothing arrives in time.
+pub fn run(
+    node: &IpcNode,
+    prefix: &str,
+    quick: bool,
+    hops: &[HopRow],
+) -> Result<Vec<(ChainRow, Series)>> {
+    let n = if quick { 200 } else { 3000 };
+    let raw = RawPaths::measure(node, prefix, hops, n)?;
+
+    let dir = std::env::temp_dir().join(format!("{prefix}bench_chain"));
+    std::fs::create_dir_all(&dir)?;
+    let port = free_udp_port()?;
+    // Subscribers first: nothing the services publish is missed.
+    let frames = Subscriber::create_polling(node, &topic::MOCAP_FRAME)?;
+    let beliefs = Subscriber::create_polling(node, &topic::BELIEF_STATE)?;
+    let cues = Subscriber::create_polling(node, &topic::FACE_CUE)?;
+    let mut services = Services::start(prefix, port, &dir)?;
+    let sock = UdpSocket::bind("127.0.0.1:0")?;
+    let target = format!("127.0.0.1:{port}");
+    let ingest = Ingest {
+        sock: &sock,
+        target: &target,
+        frames: &frames,
+        beliefs: &beliefs,
+    };
+
+    // Warm-up: until the core publishes a belief state for our frames.
+    let frame = ingest.warm_up(&mut services)?;
+    // Ingest: n datagrams at 100 Hz, polling the topics in between.
+    let (frame_lat, belief_lat) = ingest.measure(&mut services, frame + 1, n)?;
+
+    // Reaction: spoken pre-labels at 20 Hz; the core's nod is the answer.
+    let mut text = Publisher::create(node, &topic::SPEECH_TEXT, 0)?;
+    let m = if quick { 40 } else { 400 };
+    let (react, answered) = reaction(&mut text, &cues, &mut services.speech, m)?;
+    drop(services);
+    let _ = std::fs::remove_dir_all(&dir);
+
+    Ok(rows(raw, n, m, frame_lat, belief_lat, react, answered))
 }
 
 #[cfg(test)]

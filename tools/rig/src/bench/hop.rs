@@ -23,11 +23,12 @@ use crate::error::{OrFailed, RigError, Step};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::*;
 use serde::{Deserialize, Serialize};
-use sge_ipc::topic::{self, Topic, SAMPLE_EVENT};
+use sge_ipc::frame::ReceivedFrame;
+use sge_ipc::topic::{self, FrameTopic, Topic, SAMPLE_EVENT};
 use sge_ipc::{FrameInfo, FramePublisher, FrameSubscriber, IpcNode, Publisher, Subscriber};
 use sge_types::{CameraFrameHeader, SampleHeader};
 
-use super::raw::{bench_frame_topic, raw_event, raw_frames, raw_name, raw_pubsub};
+use super::anchor::{bench_frame_topic, raw_event, raw_frames, raw_name, raw_pubsub};
 use super::stats::{ratio, Series, Summary};
 use super::Mode;
 
@@ -308,6 +309,14 @@ fn peer_hop_typed<T: Debug + ZeroCopySend + 'static>(
     }
 }
 
+/// The raw side's frame subscriber of the payload suite.
+type RawFrameSubscriber =
+    iceoryx2::port::subscriber::Subscriber<ipc::Service, [u8], CameraFrameHeader>;
+
+/// The raw side's frame publisher of the payload suite.
+type RawFramePublisher =
+    iceoryx2::port::publisher::Publisher<ipc::Service, [u8], CameraFrameHeader>;
+
 /// `sge bench-peer payload`: subscribes to the frame topics (raw, sge-ipc).
 pub fn peer_frames(node: &IpcNode, mode: Mode, warmup: u64) -> Result<()> {
     let t = bench_frame_topic();
@@ -318,94 +327,107 @@ pub fn peer_frames(node: &IpcNode, mode: Mode, warmup: u64) -> Result<()> {
         .buffer_size(t.qos.subscriber_max_buffer_size)
         .create()
         .step("iceoryx2")?;
-    let mut report = PeerReport::default();
-    // The frame is checked (length) and touched (first and last byte): a
-    // receiver that reads nothing would measure nothing.
-    let take = |h: &CameraFrameHeader, payload: &[u8], out: &mut Vec<u64>, bad: &mut u64| {
+    match mode {
+        Mode::Poll => peer_frames_poll(node, &t, &raw_sub, warmup),
+        Mode::Event => peer_frames_event(node, &t, &raw_name, &raw_sub, warmup),
+    }
+}
+
+/// Takes every frame `receive` has waiting: each checked (length) and
+/// touched (first and last byte; a receiver that reads nothing would
+/// measure nothing), its latency into `out` from sequence `warmup` on; a
+/// frame of the wrong length counts as `bad`.
+fn take_frames<E>(
+    mut receive: impl FnMut() -> std::result::Result<Option<ReceivedFrame>, E>,
+    warmup: u64,
+    out: &mut Vec<u64>,
+    bad: &mut u64,
+) {
+    while let Ok(Some(s)) = receive() {
+        let (h, payload) = (s.user_header(), s.payload());
         let now = sge_ipc::now_ns();
         if payload.len() as u64 != h.frame_len() || payload.is_empty() {
             *bad += 1;
-            return;
+            continue;
         }
         std::hint::black_box((payload[0], payload[payload.len() - 1]));
         if h.header.sequence >= warmup {
             out.push(now.saturating_sub(h.header.published_at_ns));
         }
-    };
-    match mode {
-        Mode::Poll => {
-            let sub = FrameSubscriber::create_polling(node, &t)?;
-            ready_and_report(|done| {
-                let mut spins = 0u32;
-                loop {
-                    while let Ok(Some(s)) = raw_sub.receive() {
-                        take(
-                            s.user_header(),
-                            s.payload(),
+    }
+}
+
+/// The payload peer in poll mode: spins over both subscribers until the
+/// driver is done.
+fn peer_frames_poll(
+    node: &IpcNode,
+    t: &FrameTopic,
+    raw_sub: &RawFrameSubscriber,
+    warmup: u64,
+) -> Result<()> {
+    let mut report = PeerReport::default();
+    let sub = FrameSubscriber::create_polling(node, t)?;
+    ready_and_report(|done| {
+        let mut spins = 0u32;
+        loop {
+            take_frames(
+                || raw_sub.receive(),
+                warmup,
+                &mut report.raw,
+                &mut report.bad,
+            );
+            take_frames(|| sub.receive(), warmup, &mut report.sge, &mut report.bad);
+            spins = spins.wrapping_add(1);
+            if spins.is_multiple_of(1024) && done.load(Ordering::Relaxed) {
+                return Ok(report);
+            }
+            std::hint::spin_loop();
+        }
+    })
+}
+
+/// The payload peer in event mode: a WaitSet on both sides' events, each
+/// side served when it woke us, until the driver is done.
+fn peer_frames_event(
+    node: &IpcNode,
+    t: &FrameTopic,
+    raw_name: &str,
+    raw_sub: &RawFrameSubscriber,
+    warmup: u64,
+) -> Result<()> {
+    let mut report = PeerReport::default();
+    let raw_ev = raw_event(node, raw_name, &t.qos)?;
+    let raw_listener = raw_ev.listener_builder().create().step("iceoryx2")?;
+    let sub = FrameSubscriber::create(node, t)?;
+    let ws = WaitSetBuilder::new()
+        .create::<ipc::Service>()
+        .step("iceoryx2")?;
+    let g_raw = ws.attach_notification(&raw_listener).step("iceoryx2")?;
+    let g_sge = ws.attach_notification(sub.listener()).step("iceoryx2")?;
+    ready_and_report(|done| {
+        while !done.load(Ordering::Relaxed) {
+            let _ = ws.wait_and_process_once_with_timeout(
+                |id| {
+                    if id.has_event_from(&g_raw) {
+                        let _ = raw_listener.try_wait(|_| {});
+                        take_frames(
+                            || raw_sub.receive(),
+                            warmup,
                             &mut report.raw,
                             &mut report.bad,
                         );
                     }
-                    while let Ok(Some(s)) = sub.receive() {
-                        take(
-                            s.user_header(),
-                            s.payload(),
-                            &mut report.sge,
-                            &mut report.bad,
-                        );
+                    if id.has_event_from(&g_sge) {
+                        sub.clear_events();
+                        take_frames(|| sub.receive(), warmup, &mut report.sge, &mut report.bad);
                     }
-                    spins = spins.wrapping_add(1);
-                    if spins.is_multiple_of(1024) && done.load(Ordering::Relaxed) {
-                        return Ok(report);
-                    }
-                    std::hint::spin_loop();
-                }
-            })
+                    CallbackProgression::Continue
+                },
+                Duration::from_millis(20),
+            );
         }
-        Mode::Event => {
-            let raw_ev = raw_event(node, &raw_name, &t.qos)?;
-            let raw_listener = raw_ev.listener_builder().create().step("iceoryx2")?;
-            let sub = FrameSubscriber::create(node, &t)?;
-            let ws = WaitSetBuilder::new()
-                .create::<ipc::Service>()
-                .step("iceoryx2")?;
-            let g_raw = ws.attach_notification(&raw_listener).step("iceoryx2")?;
-            let g_sge = ws.attach_notification(sub.listener()).step("iceoryx2")?;
-            ready_and_report(|done| {
-                while !done.load(Ordering::Relaxed) {
-                    let _ = ws.wait_and_process_once_with_timeout(
-                        |id| {
-                            if id.has_event_from(&g_raw) {
-                                let _ = raw_listener.try_wait(|_| {});
-                                while let Ok(Some(s)) = raw_sub.receive() {
-                                    take(
-                                        s.user_header(),
-                                        s.payload(),
-                                        &mut report.raw,
-                                        &mut report.bad,
-                                    );
-                                }
-                            }
-                            if id.has_event_from(&g_sge) {
-                                sub.clear_events();
-                                while let Ok(Some(s)) = sub.receive() {
-                                    take(
-                                        s.user_header(),
-                                        s.payload(),
-                                        &mut report.sge,
-                                        &mut report.bad,
-                                    );
-                                }
-                            }
-                            CallbackProgression::Continue
-                        },
-                        Duration::from_millis(20),
-                    );
-                }
-                Ok(report)
-            })
-        }
-    }
+        Ok(report)
+    })
 }
 
 // ----- the driver (publisher) -----
@@ -570,11 +592,7 @@ fn run_hop_typed<T: Debug + ZeroCopySend + Default + Copy + 'static>(
         }
     }
     // Let the last sample arrive before the peer is told to stop.
-    std::thread::sleep(plan.pace.max(Duration::from_millis(20)));
-    let report = peer.finish()?;
-    let expected = (plan.blocks * plan.per_block) as u64;
-    let (raw_s, sge_s) = (series(&report.raw), series(&report.sge));
-    let lost = expected.saturating_sub(raw_s.len()) + expected.saturating_sub(sge_s.len());
+    let (raw_s, sge_s, lost) = collect(peer, plan)?;
     let (r, s) = (raw_s.summary(), sge_s.summary());
     Ok::<_, RigError>(HopRow {
         topic: t.name.to_string(),
@@ -590,7 +608,7 @@ fn run_hop_typed<T: Debug + ZeroCopySend + Default + Copy + 'static>(
         sge_send_p50_us: sge_send.quantile_us(0.5),
         raw: r,
         sge: s,
-        lost: lost + report.bad,
+        lost,
     })
     .map(|row| (row, raw_s, sge_s))
 }
@@ -601,6 +619,102 @@ fn series(values: &[u64]) -> Series {
         s.record(*v);
     }
     s
+}
+
+/// One raw frame of `bytes`: loaned, written in place, its header written
+/// by hand, sent (and notified in event mode).
+fn send_raw_frame(
+    raw_pub: &RawFramePublisher,
+    raw_notifier: &Notifier<ipc::Service>,
+    info: &FrameInfo,
+    bytes: usize,
+    mode: Mode,
+    seq: u64,
+) -> Result<()> {
+    let born = sge_ipc::now_ns();
+    let s = raw_pub.loan_slice_uninit(bytes).step("iceoryx2")?;
+    let k = seq as u8;
+    let mut s = s.write_from_fn(|i| (i as u8) ^ k);
+    *s.user_header_mut() = CameraFrameHeader {
+        header: SampleHeader::new(seq, born, sge_ipc::now_ns(), 0),
+        width: info.width,
+        height: info.height,
+        stride: info.stride,
+        pixel_format: info.pixel_format,
+        frame_number: seq,
+    };
+    s.send().step("iceoryx2")?;
+    if mode == Mode::Event {
+        raw_notifier.notify().step("iceoryx2")?;
+    }
+    Ok(())
+}
+
+/// One `sge-ipc` frame of `bytes`: loaned, written in place (the fill
+/// timed into `fill`), sent.
+fn send_sge_frame(
+    sge_pub: &mut FramePublisher,
+    info: FrameInfo,
+    bytes: usize,
+    seq: u64,
+    fill: &mut Series,
+) -> Result<()> {
+    let born = sge_ipc::now_ns();
+    let s = sge_pub.loan(bytes).step("iceoryx2")?;
+    let k = seq as u8;
+    let s = s.write_from_fn(|i| (i as u8) ^ k);
+    fill.record(sge_ipc::now_ns() - born);
+    sge_pub.send(
+        s,
+        FrameInfo {
+            frame_number: seq,
+            ..info
+        },
+        born,
+    )?;
+    Ok(())
+}
+
+/// The payload suite's sends, `plan.pace` apart: the warm-up (raw, sge in
+/// turn), then the blocks interleaved raw, sge, sge, raw, …; returns the
+/// fill times of the blocks' `sge-ipc` frames.
+fn drive_frames(
+    plan: Plan,
+    mut send_raw: impl FnMut() -> Result<()>,
+    mut send_sge: impl FnMut(&mut Series) -> Result<()>,
+) -> Result<Series> {
+    let mut next = 0u64;
+    let mut fill = Series::new();
+    for _ in 0..plan.warmup {
+        pace(&mut next, plan.pace);
+        send_raw()?;
+        pace(&mut next, plan.pace);
+        send_sge(&mut fill)?;
+    }
+    let mut fill = Series::new();
+    for block in 0..plan.blocks * 2 {
+        let raw_turn = (block % 4 == 0) || (block % 4 == 3);
+        for _ in 0..plan.per_block {
+            pace(&mut next, plan.pace);
+            if raw_turn {
+                send_raw()?;
+            } else {
+                send_sge(&mut fill)?;
+            }
+        }
+    }
+    Ok(fill)
+}
+
+/// Lets the last sample arrive, then stops the peer: its series (raw,
+/// sge) and the samples lost (not received, or failing a check).
+fn collect(peer: Peer, plan: Plan) -> Result<(Series, Series, u64)> {
+    std::thread::sleep(plan.pace.max(Duration::from_millis(20)));
+    let report = peer.finish()?;
+    let expected = (plan.blocks * plan.per_block) as u64;
+    let (raw_s, sge_s) = (series(&report.raw), series(&report.sge));
+    let lost = expected.saturating_sub(raw_s.len()) + expected.saturating_sub(sge_s.len());
+    Ok((raw_s, sge_s, lost + report.bad))
 }
 
 /// The payload suite for one frame size and mode; also returns the CDFs
@@ -647,70 +761,21 @@ pub fn run_payload(
         pixel_format: sge_types::camera::PIXEL_FORMAT_RGB3,
         frame_number: 0,
     };
-    let mut raw_seq = 0u64;
-    let mut fill = Series::new();
-    let mut next = 0u64;
-    let mut send_raw = |_: &mut Series| -> Result<()> {
-        let born = sge_ipc::now_ns();
-        let s = raw_pub.loan_slice_uninit(bytes).step("iceoryx2")?;
-        let k = raw_seq as u8;
-        let mut s = s.write_from_fn(|i| (i as u8) ^ k);
-        *s.user_header_mut() = CameraFrameHeader {
-            header: SampleHeader::new(raw_seq, born, sge_ipc::now_ns(), 0),
-            width: info.width,
-            height: info.height,
-            stride: info.stride,
-            pixel_format: info.pixel_format,
-            frame_number: raw_seq,
-        };
-        s.send().step("iceoryx2")?;
-        if mode == Mode::Event {
-            raw_notifier.notify().step("iceoryx2")?;
-        }
-        raw_seq += 1;
-        Ok(())
-    };
-    let mut sge_seq = 0u64;
-    let mut send_sge = |fill: &mut Series| -> Result<()> {
-        let born = sge_ipc::now_ns();
-        let s = sge_pub.loan(bytes).step("iceoryx2")?;
-        let k = sge_seq as u8;
-        let s = s.write_from_fn(|i| (i as u8) ^ k);
-        fill.record(sge_ipc::now_ns() - born);
-        sge_pub.send(
-            s,
-            FrameInfo {
-                frame_number: sge_seq,
-                ..info
-            },
-            born,
-        )?;
-        sge_seq += 1;
-        Ok(())
-    };
-    for _ in 0..plan.warmup {
-        pace(&mut next, plan.pace);
-        send_raw(&mut fill)?;
-        pace(&mut next, plan.pace);
-        send_sge(&mut fill)?;
-    }
-    let mut fill = Series::new();
-    for block in 0..plan.blocks * 2 {
-        let raw_turn = (block % 4 == 0) || (block % 4 == 3);
-        for _ in 0..plan.per_block {
-            pace(&mut next, plan.pace);
-            if raw_turn {
-                send_raw(&mut fill)?;
-            } else {
-                send_sge(&mut fill)?;
-            }
-        }
-    }
-    std::thread::sleep(plan.pace.max(Duration::from_millis(20)));
-    let report = peer.finish()?;
-    let expected = (plan.blocks * plan.per_block) as u64;
-    let (raw_s, sge_s) = (series(&report.raw), series(&report.sge));
-    let lost = expected.saturating_sub(raw_s.len()) + expected.saturating_sub(sge_s.len());
+    let (mut raw_seq, mut sge_seq) = (0u64, 0u64);
+    let fill = drive_frames(
+        plan,
+        || {
+            send_raw_frame(&raw_pub, &raw_notifier, &info, bytes, mode, raw_seq)?;
+            raw_seq += 1;
+            Ok(())
+        },
+        |fill| {
+            send_sge_frame(&mut sge_pub, info, bytes, sge_seq, fill)?;
+            sge_seq += 1;
+            Ok(())
+        },
+    )?;
+    let (raw_s, sge_s, lost) = collect(peer, plan)?;
     let (r, s) = (raw_s.summary(), sge_s.summary());
     let row = PayloadRow {
         bytes,
@@ -724,7 +789,7 @@ pub fn run_payload(
         fill_p50_us: fill.quantile_us(0.5),
         raw: r,
         sge: s,
-        lost: lost + report.bad,
+        lost,
     };
     Ok((row, raw_s, sge_s))
 }

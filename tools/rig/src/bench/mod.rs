@@ -31,10 +31,10 @@
 //! assert_eq!(Suite::ALL.len(), 5);
 //! ```
 
+mod anchor;
 pub mod chain;
 pub mod hop;
 pub mod procs;
-mod raw;
 pub mod report;
 pub mod stats;
 

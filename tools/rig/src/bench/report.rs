@@ -9,14 +9,33 @@ use crate::error::{RigError, Step};
 
 use plotters::prelude::*;
 
+use super::chain::ChainRow;
+use super::hop::HopRow;
+use super::procs::{IdleSuite, MemorySuite};
 use super::stats::Series;
-use super::{BenchReport, Cdfs, Mode};
+use super::{BenchReport, Cdfs, Mode, Suites};
 
 type Result<T, E = RigError> = std::result::Result<T, E>;
 
 /// The console table of every suite that ran.
 pub fn table(r: &BenchReport) -> String {
     let mut o = String::new();
+    machine_line(&mut o, r);
+    let s = &r.suites;
+    hop_table(&mut o, &s.hop);
+    payload_table(&mut o, s);
+    chain_table(&mut o, &s.chain);
+    if let Some(mem) = &s.memory {
+        memory_table(&mut o, mem);
+    }
+    if let Some(idle) = &s.idle {
+        idle_table(&mut o, idle);
+    }
+    o
+}
+
+/// The machine, its load at the start and end, and the `--quick` mark.
+fn machine_line(o: &mut String, r: &BenchReport) {
     let m = &r.machine;
     let _ = writeln!(
         o,
@@ -36,105 +55,123 @@ pub fn table(r: &BenchReport) -> String {
             ""
         }
     );
-    let s = &r.suites;
-    if !s.hop.is_empty() {
+}
+
+/// The hop suite's rows (nothing if it did not run).
+fn hop_table(o: &mut String, hop: &[HopRow]) {
+    if hop.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        o,
+        "\nhop (one-way µs)        mode    bytes   raw p50   sge p50  ×p50   raw p99   sge p99  ×p99  send raw/sge p50  lost"
+    );
+    for h in hop {
         let _ = writeln!(
             o,
-            "\nhop (one-way µs)        mode    bytes   raw p50   sge p50  ×p50   raw p99   sge p99  ×p99  send raw/sge p50  lost"
+            "{:<23} {:<6} {:>6} {:>9.2} {:>9.2} {:>5.2} {:>9.2} {:>9.2} {:>5.2} {:>8.2}/{:<8.2} {:>4}",
+            h.topic,
+            h.mode.as_str(),
+            h.bytes,
+            h.raw_p50_us,
+            h.sge_p50_us,
+            h.ratio_p50,
+            h.raw_p99_us,
+            h.sge_p99_us,
+            h.ratio_p99,
+            h.raw_send_p50_us,
+            h.sge_send_p50_us,
+            h.lost
         );
-        for h in &s.hop {
-            let _ = writeln!(
-                o,
-                "{:<23} {:<6} {:>6} {:>9.2} {:>9.2} {:>5.2} {:>9.2} {:>9.2} {:>5.2} {:>8.2}/{:<8.2} {:>4}",
-                h.topic,
-                h.mode.as_str(),
-                h.bytes,
-                h.raw_p50_us,
-                h.sge_p50_us,
-                h.ratio_p50,
-                h.raw_p99_us,
-                h.sge_p99_us,
-                h.ratio_p99,
-                h.raw_send_p50_us,
-                h.sge_send_p50_us,
-                h.lost
-            );
-        }
     }
-    if !s.payload.is_empty() {
+}
+
+/// The payload suite's rows and its 6 MB / 64 B ratios (nothing if it did
+/// not run).
+fn payload_table(o: &mut String, s: &Suites) {
+    if s.payload.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        o,
+        "\npayload [u8]    mode    raw p50   sge p50  ×p50   raw p99   sge p99  ×p99  fill p50  lost"
+    );
+    for p in &s.payload {
         let _ = writeln!(
             o,
-            "\npayload [u8]    mode    raw p50   sge p50  ×p50   raw p99   sge p99  ×p99  fill p50  lost"
+            "{:>12} B  {:<6} {:>9.2} {:>9.2} {:>5.2} {:>9.2} {:>9.2} {:>5.2} {:>9.1} {:>5}",
+            p.bytes,
+            p.mode.as_str(),
+            p.raw_p50_us,
+            p.sge_p50_us,
+            p.ratio_p50,
+            p.raw_p99_us,
+            p.sge_p99_us,
+            p.ratio_p99,
+            p.fill_p50_us,
+            p.lost
         );
-        for p in &s.payload {
-            let _ = writeln!(
-                o,
-                "{:>12} B  {:<6} {:>9.2} {:>9.2} {:>5.2} {:>9.2} {:>9.2} {:>5.2} {:>9.1} {:>5}",
-                p.bytes,
-                p.mode.as_str(),
-                p.raw_p50_us,
-                p.sge_p50_us,
-                p.ratio_p50,
-                p.raw_p99_us,
-                p.sge_p99_us,
-                p.ratio_p99,
-                p.fill_p50_us,
-                p.lost
-            );
-        }
-        for (mode, ratio) in &s.payload_ratio_6mb_64b {
-            let _ = writeln!(
-                o,
-                "6,220,800 B / 64 B send→receive p50 ({}): {ratio:.2}×",
-                mode.as_str()
-            );
-        }
     }
-    if !s.chain.is_empty() {
+    for (mode, ratio) in &s.payload_ratio_6mb_64b {
         let _ = writeln!(
             o,
-            "\nchain (µs)                                                   n      p50      p90      p99    p99.9      max  raw-sum p99  ×p99"
+            "6,220,800 B / 64 B send→receive p50 ({}): {ratio:.2}×",
+            mode.as_str()
         );
-        for c in &s.chain {
+    }
+}
+
+/// The chain suite's rows (nothing if it did not run).
+fn chain_table(o: &mut String, chain: &[ChainRow]) {
+    if chain.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        o,
+        "\nchain (µs)                                                   n      p50      p90      p99    p99.9      max  raw-sum p99  ×p99"
+    );
+    for c in chain {
+        let _ = writeln!(
+            o,
+            "{:<58} {:>5} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>12.1} {:>5.2}",
+            c.name,
+            c.n,
+            c.p50_us,
+            c.p90_us,
+            c.p99_us,
+            c.p999_us,
+            c.max_us,
+            c.raw_sum_p99_us,
+            c.ratio_p99
+        );
+    }
+}
+
+/// The memory suite: per camera size, the total and each process.
+fn memory_table(o: &mut String, mem: &MemorySuite) {
+    let _ = writeln!(o, "\nmemory (MB)");
+    for size in &mem.sizes {
+        let _ = writeln!(
+            o,
+            "  {}×{}: total {:.1} (shared memory {:.1} once + private)",
+            size.width, size.height, size.total_mb, size.shm_total_mb
+        );
+        for p in &size.per_process {
             let _ = writeln!(
                 o,
-                "{:<58} {:>5} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>12.1} {:>5.2}",
-                c.name,
-                c.n,
-                c.p50_us,
-                c.p90_us,
-                c.p99_us,
-                c.p999_us,
-                c.max_us,
-                c.raw_sum_p99_us,
-                c.ratio_p99
+                "    {:<14} rss {:>7.1}  pss {:>7.1}  private {:>7.1}  shm mapped {:>7.1}",
+                p.name, p.rss_mb, p.pss_mb, p.private_mb, p.shm_mapped_mb
             );
         }
     }
-    if let Some(mem) = &s.memory {
-        let _ = writeln!(o, "\nmemory (MB)");
-        for size in &mem.sizes {
-            let _ = writeln!(
-                o,
-                "  {}×{}: total {:.1} (shared memory {:.1} once + private)",
-                size.width, size.height, size.total_mb, size.shm_total_mb
-            );
-            for p in &size.per_process {
-                let _ = writeln!(
-                    o,
-                    "    {:<14} rss {:>7.1}  pss {:>7.1}  private {:>7.1}  shm mapped {:>7.1}",
-                    p.name, p.rss_mb, p.pss_mb, p.private_mb, p.shm_mapped_mb
-                );
-            }
-        }
+}
+
+/// The idle suite: CPU per process.
+fn idle_table(o: &mut String, idle: &IdleSuite) {
+    let _ = writeln!(o, "\nidle CPU over {:.1} s ({}):", idle.seconds, idle.graph);
+    for p in &idle.cpu_percent {
+        let _ = writeln!(o, "    {:<14} {:>6.2} %", p.name, p.cpu_percent);
     }
-    if let Some(idle) = &s.idle {
-        let _ = writeln!(o, "\nidle CPU over {:.1} s ({}):", idle.seconds, idle.graph);
-        for p in &idle.cpu_percent {
-            let _ = writeln!(o, "    {:<14} {:>6.2} %", p.name, p.cpu_percent);
-        }
-    }
-    o
 }
 
 const COLORS: [RGBColor; 8] = [

@@ -29,7 +29,7 @@ use std::time::{Duration, Instant};
 use crate::error::{RigError, Step};
 
 use clap::ValueEnum;
-use iceoryx2::prelude::ZeroCopySend;
+use iceoryx2::prelude::{Config, ZeroCopySend};
 use sge_ipc::topic::{self as t, Topic};
 use sge_types::trace::{input, ConsumedInput, MAX_TASK_LABELS};
 use sge_types::{
@@ -465,49 +465,20 @@ pub fn run(m: &TopicMock) -> Result<MockReport> {
 
 fn run_typed<T: Mockable>(m: &TopicMock, topic: Topic<T>) -> Result<MockReport> {
     let seconds = super::check_seconds(m.seconds)?;
-    if !(m.rate_x.is_finite() && m.rate_x > 0.0 && m.rate_x <= 1000.0) {
-        return Err(RigError::Usage(format!(
-            "--rate-x must be in (0, 1000], got {}",
-            m.rate_x
-        )));
-    }
+    check_rate_x(m.rate_x)?;
     let prefix = sge_ipc::Prefix::resolve(m.prefix.as_deref())?;
     let cfg = prefix.config();
-    // A dead publisher's slot is freed here, so a mock can take it.
-    let _ = sge_ipc::remove_stale_nodes(&cfg);
-    let default_name = format!("sge-mock-{}", behavior_name(m.behavior));
-    let name = m.node_name.as_deref().unwrap_or(&default_name);
-    let node = sge_ipc::node(name, &cfg).step(format!("creating node {name}"))?;
+    let node = mock_node(m, &cfg)?;
     let end = Instant::now() + seconds;
-    let mut report = MockReport::default();
     if m.behavior == Behavior::SlowConsumer {
         let _sub = sge_ipc::Subscriber::create(&node, &topic)
             .step(format!("subscribing to {}", topic.name))?;
         println!("slow-consumer: subscribed to {}, never reading", topic.name);
-        while Instant::now() < end {
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        return Ok(report);
+        sleep_until(end);
+        return Ok(MockReport::default());
     }
-    let mut publisher = sge_ipc::Publisher::create(&node, &topic, 0xB0C).map_err(|e| {
-        let live: Vec<String> = sge_ipc::list_nodes(&cfg)
-            .unwrap_or_default()
-            .into_iter()
-            .filter(|n| n.alive)
-            .map(|n| match n.pid {
-                Some(pid) => format!("{} (pid {pid})", n.name),
-                None => n.name,
-            })
-            .collect();
-        RigError::Failed(format!(
-            "cannot publish on {}: {e}. All {} publisher slots are taken by live nodes of prefix {} \
-             ({}); stop the real publisher (its process must end) and run the mock again",
-            topic.name,
-            topic.qos.max_publishers,
-            prefix,
-            live.join(", ")
-        ))
-    })?;
+    let mut publisher = sge_ipc::Publisher::create(&node, &topic, 0xB0C)
+        .map_err(|e| slots_taken(&topic, &cfg, &prefix, &e))?;
     if m.behavior == Behavior::IgnoreSigterm {
         ignore_sigterm();
     }
@@ -516,11 +487,75 @@ fn run_typed<T: Mockable>(m: &TopicMock, topic: Topic<T>) -> Result<MockReport> 
             "hang-after-init: publisher on {} created; not publishing",
             topic.name
         );
-        while Instant::now() < end {
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        return Ok(report);
+        sleep_until(end);
+        return Ok(MockReport::default());
     }
+    Ok(publish(m, &topic, &mut publisher, end))
+}
+
+/// `--rate-x` must be in (0, 1000].
+fn check_rate_x(rate_x: f64) -> Result<()> {
+    if !(rate_x.is_finite() && rate_x > 0.0 && rate_x <= 1000.0) {
+        return Err(RigError::Usage(format!(
+            "--rate-x must be in (0, 1000], got {rate_x}"
+        )));
+    }
+    Ok(())
+}
+
+/// The mock's node (`--node-name`, else `sge-mock-<behavior>`), after the
+/// prefix's stale nodes are removed.
+fn mock_node(m: &TopicMock, cfg: &Config) -> Result<sge_ipc::IpcNode> {
+    // A dead publisher's slot is freed here, so a mock can take it.
+    let _ = sge_ipc::remove_stale_nodes(cfg);
+    let default_name = format!("sge-mock-{}", behavior_name(m.behavior));
+    let name = m.node_name.as_deref().unwrap_or(&default_name);
+    sge_ipc::node(name, cfg).step(format!("creating node {name}"))
+}
+
+/// Sleeps (in 50 ms steps) until `end`.
+fn sleep_until(end: Instant) {
+    while Instant::now() < end {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// The error of a publisher that could not be created: every slot is taken
+/// by the live nodes of the prefix, named.
+fn slots_taken<T: Mockable>(
+    topic: &Topic<T>,
+    cfg: &Config,
+    prefix: &sge_ipc::Prefix,
+    e: &sge_ipc::PublisherOpenError,
+) -> RigError {
+    let live: Vec<String> = sge_ipc::list_nodes(cfg)
+        .unwrap_or_default()
+        .into_iter()
+        .filter(|n| n.alive)
+        .map(|n| match n.pid {
+            Some(pid) => format!("{} (pid {pid})", n.name),
+            None => n.name,
+        })
+        .collect();
+    RigError::Failed(format!(
+        "cannot publish on {}: {e}. All {} publisher slots are taken by live nodes of prefix {} \
+         ({}); stop the real publisher (its process must end) and run the mock again",
+        topic.name,
+        topic.qos.max_publishers,
+        prefix,
+        live.join(", ")
+    ))
+}
+
+/// Publishes until `end` (or SIGTERM, unless ignored) at the behaviour's
+/// rate: nominal or garbage samples, a silence, an abort after `--count`.
+fn publish<T: Mockable>(
+    m: &TopicMock,
+    topic: &Topic<T>,
+    publisher: &mut sge_ipc::Publisher<T>,
+    end: Instant,
+) -> MockReport {
+    let mut report = MockReport::default();
     let rate = nominal_rate_hz(topic.name)
         * if m.behavior == Behavior::Flood {
             m.rate_x
@@ -570,7 +605,7 @@ fn run_typed<T: Mockable>(m: &TopicMock, topic: Topic<T>) -> Result<MockReport> 
             next = now; // fell behind: no catch-up burst
         }
     }
-    Ok(report)
+    report
 }
 
 fn behavior_name(b: Behavior) -> String {

@@ -8,7 +8,7 @@
 //! # Examples
 //!
 //! ```
-//! use sge_step::convert::scaffold_of;
+//! use sge_step::wire::scaffold_of;
 //! use sge_learner::Scaffold;
 //! use sge_types::{FixedStr, ScaffoldAct, ScaffoldKind, Utterance};
 //!
