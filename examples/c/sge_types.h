@@ -36,6 +36,15 @@
 #define sge_MAX_BODIES 32
 
 /**
+ * The most commands a second a core sends and a motor accepts (over any
+ * 1 s window): the core holds a decision that would pass it, the motor
+ * refuses a command over it as [`RejectReason::RateLimited`]. Actions take
+ * seconds (R7.5), so only a storm reaches it: a device that refuses every
+ * command, or a foreign publisher.
+ */
+#define sge_MAX_COMMANDS_PER_SECOND 5
+
+/**
  * Capacity of [`ScaffoldAct::labels`].
  */
 #define sge_MAX_LABELS 4
@@ -81,7 +90,7 @@
  * [`CameraFrameHeader`](crate::CameraFrameHeader)).
  *
  * Layout (size 32, align 8): `sequence` @0, `born_at_ns` @8,
- * `published_at_ns` @16, `source_id` @24, `_pad` @28.
+ * `published_at_ns` @16, `source_id` @24, `run_id` @28.
  */
 typedef struct {
   /**
@@ -105,9 +114,12 @@ typedef struct {
    */
   uint32_t source_id;
   /**
-   * Always 0; makes the padding explicit.
+   * The run of the graph that published the sample: the `SGE_RUN_ID`
+   * that `sge run` gives each of its processes (0: a process started on
+   * its own, a mock, a foreign client). The supervisor and the core count
+   * only the samples of their own run; the others are foreign.
    */
-  uint32_t _pad;
+  uint32_t run_id;
 } sge_SampleHeader;
 
 /**
@@ -501,7 +513,7 @@ typedef struct {
  *
  * Layout (size 64, align 8): `command_seq` @0, `started_at_ns` @8,
  * `finished_at_ns` @16, `state` @24, `reject_reason` @25, `_pad` @26,
- * `action` @32.
+ * `command_run_id` @28, `action` @32.
  */
 typedef struct {
   /**
@@ -529,7 +541,13 @@ typedef struct {
   /**
    * Always 0; makes the padding explicit.
    */
-  uint8_t _pad[6];
+  uint8_t _pad[2];
+  /**
+   * The `run_id` of the command this status answers (from the command's
+   * [`SampleHeader`](crate::SampleHeader)): a core counts only the
+   * statuses of its own commands.
+   */
+  uint32_t command_run_id;
   /**
    * Action name of the command (copied from it).
    */
@@ -965,6 +983,7 @@ enum {
   sge_RejectReason_Busy = 4,
   sge_RejectReason_EmergencyStop = 5,
   sge_RejectReason_HeartbeatLost = 6,
+  sge_RejectReason_RateLimited = 7,
 };
 /* The name of a RejectReason value, or NULL if unknown. */
 static inline const char *sge_RejectReason_name(uint8_t v) {
@@ -976,6 +995,7 @@ static inline const char *sge_RejectReason_name(uint8_t v) {
     case 4: return "Busy";
     case 5: return "EmergencyStop";
     case 6: return "HeartbeatLost";
+    case 7: return "RateLimited";
     default: return NULL;
   }
 }
@@ -1073,7 +1093,7 @@ SGE_STATIC_ASSERT(offsetof(sge_SampleHeader, sequence) == 0, "offsetof sge_Sampl
 SGE_STATIC_ASSERT(offsetof(sge_SampleHeader, born_at_ns) == 8, "offsetof sge_SampleHeader.born_at_ns");
 SGE_STATIC_ASSERT(offsetof(sge_SampleHeader, published_at_ns) == 16, "offsetof sge_SampleHeader.published_at_ns");
 SGE_STATIC_ASSERT(offsetof(sge_SampleHeader, source_id) == 24, "offsetof sge_SampleHeader.source_id");
-SGE_STATIC_ASSERT(offsetof(sge_SampleHeader, _pad) == 28, "offsetof sge_SampleHeader._pad");
+SGE_STATIC_ASSERT(offsetof(sge_SampleHeader, run_id) == 28, "offsetof sge_SampleHeader.run_id");
 SGE_STATIC_ASSERT(sizeof(sge_MocapFrame) == 3592, "sizeof sge_MocapFrame");
 SGE_STATIC_ASSERT(SGE_ALIGNOF(sge_MocapFrame) == 8, "alignof sge_MocapFrame");
 SGE_STATIC_ASSERT(offsetof(sge_MocapFrame, frame_number) == 0, "offsetof sge_MocapFrame.frame_number");
@@ -1155,6 +1175,7 @@ SGE_STATIC_ASSERT(offsetof(sge_MotorStatus, finished_at_ns) == 16, "offsetof sge
 SGE_STATIC_ASSERT(offsetof(sge_MotorStatus, state) == 24, "offsetof sge_MotorStatus.state");
 SGE_STATIC_ASSERT(offsetof(sge_MotorStatus, reject_reason) == 25, "offsetof sge_MotorStatus.reject_reason");
 SGE_STATIC_ASSERT(offsetof(sge_MotorStatus, _pad) == 26, "offsetof sge_MotorStatus._pad");
+SGE_STATIC_ASSERT(offsetof(sge_MotorStatus, command_run_id) == 28, "offsetof sge_MotorStatus.command_run_id");
 SGE_STATIC_ASSERT(offsetof(sge_MotorStatus, action) == 32, "offsetof sge_MotorStatus.action");
 SGE_STATIC_ASSERT(sizeof(sge_FaceCue) == 40, "sizeof sge_FaceCue");
 SGE_STATIC_ASSERT(SGE_ALIGNOF(sge_FaceCue) == 8, "alignof sge_FaceCue");

@@ -53,7 +53,7 @@ def main() -> int:
         sample = publisher.loan_uninit()
         header = sample.user_header().contents
         header.sequence, header.born_at_ns, header.published_at_ns = sequence, now, now
-        header.source_id, header._pad = a.source_id, 0
+        header.source_id, header.run_id = a.source_id, 0
         del header
         sample = sample.write_payload(sge_types.TextLine(text=text, spoken_at_ns=now))
         sample.send()

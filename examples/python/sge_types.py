@@ -19,6 +19,7 @@ COUNT = 5
 DETECTIONS = 1
 MAX_BELIEFS = 16
 MAX_BODIES = 32
+MAX_COMMANDS_PER_SECOND = 5
 MAX_DETECTIONS = 16
 MAX_LABELS = 4
 MAX_PERCEPTS = 16
@@ -39,7 +40,7 @@ class SampleHeader(ctypes.Structure):
         ("born_at_ns", ctypes.c_uint64),
         ("published_at_ns", ctypes.c_uint64),
         ("source_id", ctypes.c_uint32),
-        ("_pad", ctypes.c_uint32),
+        ("run_id", ctypes.c_uint32),
     ]
 
     @staticmethod
@@ -240,7 +241,8 @@ class MotorStatus(ctypes.Structure):
         ("finished_at_ns", ctypes.c_uint64),
         ("state", ctypes.c_uint8),
         ("reject_reason", ctypes.c_uint8),
-        ("_pad", ctypes.c_uint8 * 6),
+        ("_pad", ctypes.c_uint8 * 2),
+        ("command_run_id", ctypes.c_uint32),
         ("action", ctypes.c_char * 32),
     ]
 
@@ -456,6 +458,7 @@ class RejectReason(enum.IntEnum):
     Busy = 4
     EmergencyStop = 5
     HeartbeatLost = 6
+    RateLimited = 7
 
     @classmethod
     def parse(cls, value: int) -> Optional["RejectReason"]:
@@ -563,7 +566,7 @@ TOPICS = {
 
 # (size, alignment, {field: offset}) of each type, from docs/topics.md.
 _LAYOUT = {
-    "SampleHeader": (32, 8, {"sequence": 0, "born_at_ns": 8, "published_at_ns": 16, "source_id": 24, "_pad": 28}),
+    "SampleHeader": (32, 8, {"sequence": 0, "born_at_ns": 8, "published_at_ns": 16, "source_id": 24, "run_id": 28}),
     "MocapFrame": (3592, 8, {"frame_number": 0, "body_count": 4, "bodies": 8}),
     "RigidBody": (112, 8, {"name": 0, "translation_mm": 24, "rotation_quat": 48, "euler_xyz_rad": 80, "valid": 104, "_pad": 105}),
     "Utterance": (264, 8, {"spoken_at_ns": 0, "confidence": 8, "act": 12, "text": 136}),
@@ -575,7 +578,7 @@ _LAYOUT = {
     "BeliefSnapshot": (528, 4, {"belief_id": 0, "percept_count": 4, "stale": 8, "_pad": 9, "percepts": 16}),
     "PerceptValue": (32, 1, {"name": 0, "value": 16}),
     "MotorCommand": (88, 8, {"command_seq": 0, "issued_at_ns": 8, "deadline_ns": 16, "duration_ns": 24, "action": 32, "target_object": 64}),
-    "MotorStatus": (64, 8, {"command_seq": 0, "started_at_ns": 8, "finished_at_ns": 16, "state": 24, "reject_reason": 25, "_pad": 26, "action": 32}),
+    "MotorStatus": (64, 8, {"command_seq": 0, "started_at_ns": 8, "finished_at_ns": 16, "state": 24, "reject_reason": 25, "_pad": 26, "command_run_id": 28, "action": 32}),
     "FaceCue": (40, 8, {"emitted_at_ns": 0, "duration_ms": 8, "cue": 12, "_pad": 13, "target_object": 16}),
     "LearnerEvent": (88, 8, {"at_ns": 0, "task_id": 8, "merged_from": 12, "novelty": 20, "mastery": 24, "confidence": 28, "task_count": 32, "kind": 36, "behavior": 37, "success": 38, "_pad": 39, "label": 40, "action": 56}),
     "Heartbeat": (16, 8, {"at_ns": 0, "sequence": 8}),

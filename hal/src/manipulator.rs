@@ -246,3 +246,74 @@ mod tests {
         assert_eq!(m.stops(), 1);
     }
 }
+
+/// The command rate ceiling of a manipulator: at most `N` commands begin
+/// within any second (`sge_types::motor::MAX_COMMANDS_PER_SECOND`). The core
+/// holds a decision until [`CommandCeiling::next_allowed`]; the motor
+/// refuses a command that [`CommandCeiling::admit`] does not admit. Time is
+/// passed in (ns); the ceiling reads no clock.
+///
+/// ```
+/// use sge_hal::manipulator::CommandCeiling;
+/// let mut c = CommandCeiling::<3>::new();
+/// let ms = 1_000_000;
+/// assert!(c.admit(0) && c.admit(10 * ms) && c.admit(20 * ms));
+/// assert!(!c.admit(30 * ms)); // a fourth within the second
+/// assert_eq!(c.next_allowed(30 * ms), 1_000 * ms);
+/// assert!(c.admit(1_000 * ms));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CommandCeiling<const N: usize> {
+    /// When the last `N` admitted commands began (the first `filled`).
+    times: [u64; N],
+    /// How many of `times` hold a command (at most `N`).
+    filled: usize,
+    /// Where the next admitted command goes: the oldest once full.
+    next: usize,
+}
+
+/// The ceiling's window.
+const CEILING_WINDOW_NS: u64 = 1_000_000_000;
+
+impl<const N: usize> CommandCeiling<N> {
+    /// No command yet.
+    pub const fn new() -> Self {
+        Self {
+            times: [0; N],
+            filled: 0,
+            next: 0,
+        }
+    }
+
+    /// The earliest time from `now_ns` at which a command may begin: `now_ns`
+    /// unless `N` began within the last second.
+    pub fn next_allowed(&self, now_ns: u64) -> u64 {
+        if self.filled < N {
+            return now_ns;
+        }
+        let oldest = self.times[self.next];
+        if now_ns.saturating_sub(oldest) < CEILING_WINDOW_NS {
+            oldest.saturating_add(CEILING_WINDOW_NS)
+        } else {
+            now_ns
+        }
+    }
+
+    /// Records a command beginning at `now_ns` if the ceiling allows it;
+    /// `false` (nothing recorded) if `N` began within the last second.
+    pub fn admit(&mut self, now_ns: u64) -> bool {
+        if N == 0 || self.next_allowed(now_ns) > now_ns {
+            return false;
+        }
+        self.times[self.next] = now_ns;
+        self.next = (self.next + 1) % N;
+        self.filled = (self.filled + 1).min(N);
+        true
+    }
+}
+
+impl<const N: usize> Default for CommandCeiling<N> {
+    fn default() -> Self {
+        Self::new()
+    }
+}

@@ -68,8 +68,9 @@ use crate::vocab::{Symbol, Vocabulary};
 
 /// The first eight bytes of a checkpoint file.
 pub const CHECKPOINT_MAGIC: [u8; 8] = *b"SGECKPT\0";
-/// The format version this build writes and reads.
-pub const CHECKPOINT_VERSION: u32 = 2;
+/// The format version this build writes and reads (versions 1 and 2, which
+/// record no [`CheckpointContext`], are still read).
+pub const CHECKPOINT_VERSION: u32 = 3;
 /// Checkpoints larger than this are refused (a corrupt length field must not
 /// make the decoder allocate without bound).
 pub const MAX_CHECKPOINT_BYTES: usize = 256 << 20;
@@ -91,6 +92,33 @@ pub struct TaskCheckpoint {
     pub tasks: Vec<Task>,
     /// The id the exporting learner would give its next task.
     pub next_task_id: u32,
+    /// Where the tasks were learned (empty in a version 1 or 2 file).
+    pub context: CheckpointContext,
+}
+
+/// Where a task set was learned: what a learner must share to import it.
+/// The learner fills `config_digest` ([`Learner::export_tasks`]); the
+/// program that knows the domain (the core knows its box) sets `domain` and
+/// `percepts` before it saves, and checks them with
+/// [`TaskCheckpoint::check_context`] before it imports.
+#[derive(Debug, Clone, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct CheckpointContext {
+    /// The domain's name (the puzzle box's), empty if not recorded.
+    pub domain: String,
+    /// The percept names the domain shows, sorted and unique.
+    pub percepts: Vec<String>,
+    /// [`LearnerConfig::digest`](crate::LearnerConfig::digest) of the
+    /// learner that wrote the file, empty if not recorded.
+    pub config_digest: String,
+}
+
+/// The body of a version 1 or 2 file (no context).
+#[derive(serde::Deserialize)]
+struct TaskCheckpointV2 {
+    vocabulary: Vec<String>,
+    actions: Vec<String>,
+    tasks: Vec<Task>,
+    next_task_id: u32,
 }
 
 /// Reading or importing a checkpoint failed.
@@ -135,6 +163,21 @@ pub enum CheckpointLoadError {
     /// vocabulary, a Q table of the wrong size, trailing bytes).
     #[error("inconsistent checkpoint: {0}")]
     Invalid(String),
+    /// The tasks were learned elsewhere: another box (actions, percepts) or
+    /// another learner configuration. They are not imported.
+    #[error(
+        "the checkpoint was learned with another {what}: it records {recorded}, this learner \
+         has {expected}; pass the checkpoint of this box and configuration, or start without \
+         one (a new --checkpoint path)"
+    )]
+    OtherContext {
+        /// `box`, `actions`, `percepts` or `learner configuration`.
+        what: &'static str,
+        /// What the file records.
+        recorded: String,
+        /// What the importing learner has.
+        expected: String,
+    },
 }
 
 /// Writing a checkpoint failed (the previous file, if any, is intact).
@@ -197,13 +240,28 @@ impl TaskCheckpoint {
         let mut v = [0u8; 4];
         v.copy_from_slice(version);
         let found = u32::from_le_bytes(v);
-        let payload = match found {
-            1 => &bytes[HEADER_LEN..],
-            CHECKPOINT_VERSION => Self::checked_body(bytes)?,
+        let (payload, with_context) = match found {
+            1 => (&bytes[HEADER_LEN..], false),
+            2 => (Self::checked_body(bytes)?, false),
+            CHECKPOINT_VERSION => (Self::checked_body(bytes)?, true),
             _ => return Err(CheckpointLoadError::UnsupportedVersion { found }),
         };
-        let (ckpt, read): (TaskCheckpoint, usize) =
-            bincode::serde::decode_from_slice(payload, bincode_config())?;
+        let (ckpt, read) = if with_context {
+            bincode::serde::decode_from_slice::<TaskCheckpoint, _>(payload, bincode_config())?
+        } else {
+            let (old, read) = bincode::serde::decode_from_slice::<TaskCheckpointV2, _>(
+                payload,
+                bincode_config(),
+            )?;
+            let ckpt = TaskCheckpoint {
+                vocabulary: old.vocabulary,
+                actions: old.actions,
+                tasks: old.tasks,
+                next_task_id: old.next_task_id,
+                context: CheckpointContext::default(),
+            };
+            (ckpt, read)
+        };
         if read != payload.len() {
             return Err(CheckpointLoadError::Invalid(format!(
                 "{} trailing bytes after the checkpoint",
@@ -249,6 +307,57 @@ impl TaskCheckpoint {
             return Err(CheckpointLoadError::Checksum { stored, computed });
         }
         Ok(body)
+    }
+
+    /// Whether these tasks may be imported by a learner with `actions` in
+    /// `expected`: the same box (its name, when both record one), the same
+    /// action names, the same percepts and the same configuration digest
+    /// (each when the file records it: version 1 and 2 files record only
+    /// the actions).
+    ///
+    /// # Errors
+    /// [`CheckpointLoadError::OtherContext`] naming the first difference.
+    pub fn check_context(
+        &self,
+        actions: &[String],
+        expected: &CheckpointContext,
+    ) -> Result<(), CheckpointLoadError> {
+        let other = |what, recorded: String, expected: String| {
+            Err(CheckpointLoadError::OtherContext {
+                what,
+                recorded,
+                expected,
+            })
+        };
+        let recorded = &self.context;
+        if !recorded.domain.is_empty() && recorded.domain != expected.domain {
+            return other(
+                "box",
+                format!("{:?}", recorded.domain),
+                format!("{:?}", expected.domain),
+            );
+        }
+        let (mut a, mut b) = (self.actions.clone(), actions.to_vec());
+        a.sort();
+        b.sort();
+        if a != b {
+            return other("box's actions", a.join(", "), b.join(", "));
+        }
+        if !recorded.domain.is_empty() && recorded.percepts != expected.percepts {
+            return other(
+                "box's percepts",
+                recorded.percepts.join(", "),
+                expected.percepts.join(", "),
+            );
+        }
+        if !recorded.config_digest.is_empty() && recorded.config_digest != expected.config_digest {
+            return other(
+                "learner configuration",
+                format!("digest {}", recorded.config_digest),
+                format!("digest {}", expected.config_digest),
+            );
+        }
+        Ok(())
     }
 
     /// Reads a checkpoint file.
@@ -360,6 +469,10 @@ impl Learner {
             actions: self.actions().iter().map(|a| a.name.clone()).collect(),
             tasks: self.tasks().to_vec(),
             next_task_id: self.task_set().next_id().0,
+            context: CheckpointContext {
+                config_digest: self.config().digest(),
+                ..CheckpointContext::default()
+            },
         }
     }
 

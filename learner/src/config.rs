@@ -156,6 +156,30 @@ pub enum ConfigLoadError {
 }
 
 impl LearnerConfig {
+    /// A digest of every field (FNV-1a 64 of the bincode encoding, as 16 hex
+    /// digits): two configurations with the same digest learn alike. A
+    /// checkpoint records the digest of the learner that wrote it
+    /// ([`crate::checkpoint::CheckpointContext`]).
+    ///
+    /// ```
+    /// use sge_learner::LearnerConfig;
+    /// let a = LearnerConfig::default();
+    /// let mut b = a.clone();
+    /// assert_eq!(a.digest(), b.digest());
+    /// b.initial_q += 0.5;
+    /// assert_ne!(a.digest(), b.digest());
+    /// ```
+    pub fn digest(&self) -> String {
+        let bytes =
+            bincode::serde::encode_to_vec(self, bincode::config::standard()).unwrap_or_default();
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for b in bytes {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+        format!("{h:016x}")
+    }
+
     /// Parses a TOML document; missing fields keep their defaults.
     pub fn from_toml_str(s: &str) -> Result<Self, ConfigLoadError> {
         let cfg: Self = toml::from_str(s)?;

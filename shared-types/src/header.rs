@@ -14,7 +14,7 @@
 //! // The Vicon packet arrived at t = 1.000 s, was published 20 µs later.
 //! let header = SampleHeader::new(7, 1_000_000_000, 1_000_020_000, 1);
 //! assert_eq!(header.published_at_ns - header.born_at_ns, 20_000);
-//! assert_eq!(header._pad, 0);
+//! assert_eq!(header.run_id, 0); // a sample of no run (a standalone process)
 //! ```
 
 use crate::ZeroCopySend;
@@ -24,7 +24,7 @@ use crate::ZeroCopySend;
 /// [`CameraFrameHeader`](crate::CameraFrameHeader)).
 ///
 /// Layout (size 32, align 8): `sequence` @0, `born_at_ns` @8,
-/// `published_at_ns` @16, `source_id` @24, `_pad` @28.
+/// `published_at_ns` @16, `source_id` @24, `run_id` @28.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, ZeroCopySend)]
 #[type_name("sge::SampleHeader")]
 #[repr(C)]
@@ -41,8 +41,11 @@ pub struct SampleHeader {
     /// Identifies the publishing instance (e.g. one per camera or per process
     /// restart), chosen by the service's configuration.
     pub source_id: u32,
-    /// Always 0; makes the padding explicit.
-    pub _pad: u32,
+    /// The run of the graph that published the sample: the `SGE_RUN_ID`
+    /// that `sge run` gives each of its processes (0: a process started on
+    /// its own, a mock, a foreign client). The supervisor and the core count
+    /// only the samples of their own run; the others are foreign.
+    pub run_id: u32,
 }
 
 impl SampleHeader {
@@ -52,7 +55,7 @@ impl SampleHeader {
         born_at_ns: 0,
         published_at_ns: 0,
         source_id: 0,
-        _pad: 0,
+        run_id: 0,
     };
 
     /// A header with the padding zeroed.
@@ -62,7 +65,7 @@ impl SampleHeader {
             born_at_ns,
             published_at_ns,
             source_id,
-            _pad: 0,
+            run_id: 0,
         }
     }
 }

@@ -71,8 +71,18 @@ wire_enum! {
         EmergencyStop = 5,
         /// The core's heartbeat stopped arriving (robot stopped).
         HeartbeatLost = 6,
+        /// More than [`MAX_COMMANDS_PER_SECOND`] commands arrived within
+        /// 1 s: refused unexecuted (a storm, or a foreign publisher).
+        RateLimited = 7,
     }
 }
+
+/// The most commands a second a core sends and a motor accepts (over any
+/// 1 s window): the core holds a decision that would pass it, the motor
+/// refuses a command over it as [`RejectReason::RateLimited`]. Actions take
+/// seconds (R7.5), so only a storm reaches it: a device that refuses every
+/// command, or a foreign publisher.
+pub const MAX_COMMANDS_PER_SECOND: u32 = 5;
 
 /// A request to perform one primitive action.
 ///
@@ -113,7 +123,7 @@ impl MotorCommand {
 ///
 /// Layout (size 64, align 8): `command_seq` @0, `started_at_ns` @8,
 /// `finished_at_ns` @16, `state` @24, `reject_reason` @25, `_pad` @26,
-/// `action` @32.
+/// `command_run_id` @28, `action` @32.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, ZeroCopySend)]
 #[type_name("sge::MotorStatus")]
 #[repr(C)]
@@ -131,7 +141,11 @@ pub struct MotorStatus {
     /// [`MotorStatus::reject_reason`].
     pub reject_reason: u8,
     /// Always 0; makes the padding explicit.
-    pub _pad: [u8; 6],
+    pub _pad: [u8; 2],
+    /// The `run_id` of the command this status answers (from the command's
+    /// [`SampleHeader`](crate::SampleHeader)): a core counts only the
+    /// statuses of its own commands.
+    pub command_run_id: u32,
     /// Action name of the command (copied from it).
     pub action: FixedStr<32>,
 }
@@ -144,7 +158,8 @@ impl MotorStatus {
         finished_at_ns: 0,
         state: MotorState::Accepted.as_u8(),
         reject_reason: RejectReason::None.as_u8(),
-        _pad: [0; 6],
+        _pad: [0; 2],
+        command_run_id: 0,
         action: FixedStr::EMPTY,
     };
 
@@ -182,7 +197,7 @@ mod tests {
         }
         for b in 0..=255u8 {
             assert_eq!(MotorState::try_from(b).is_ok(), b <= 4);
-            assert_eq!(RejectReason::try_from(b).is_ok(), b <= 6);
+            assert_eq!(RejectReason::try_from(b).is_ok(), b <= 7);
         }
         let garbage = MotorStatus {
             state: 77,

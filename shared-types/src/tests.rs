@@ -80,7 +80,7 @@ fn sample_and_sensor_layouts() -> Vec<Layout> {
             born_at_ns: "uint64_t" @ 8,
             published_at_ns: "uint64_t" @ 16,
             source_id: "uint32_t" @ 24,
-            _pad: "uint32_t" @ 28,
+            run_id: "uint32_t" @ 28,
         }),
         layout!(MocapFrame, size 3592, align 8, {
             frame_number: "uint32_t" @ 0,
@@ -167,7 +167,8 @@ fn belief_motor_and_face_layouts() -> Vec<Layout> {
             finished_at_ns: "uint64_t" @ 16,
             state: "uint8_t" @ 24,
             reject_reason: "uint8_t" @ 25,
-            _pad: "uint8_t[6]" @ 26,
+            _pad: "uint8_t[2]" @ 26,
+            command_run_id: "uint32_t" @ 28,
             action: "char[32]" @ 32,
         }),
         layout!(FaceCue, size 40, align 8, {

@@ -280,3 +280,72 @@ fn run_check_passes_the_shipped_graph_and_names_a_dangling_subscription() {
         assert!(dot.contains(&format!("\"p:{p}\" [shape=box")), "{p}: {dot}");
     }
 }
+
+/// `sge run --check` names a graph's binaries that cannot run: missing, a
+/// directory, not executable; a sound one passes.
+#[test]
+fn check_names_unusable_binaries() {
+    let g = Graph::new("sup_binaries");
+    let dir = g.path("bins");
+    std::fs::create_dir_all(dir.join("a-directory")).unwrap();
+    let plain = dir.join("not-executable");
+    std::fs::write(&plain, "#!/bin/sh\nexit 0\n").unwrap();
+    let graph = format!(
+        "[[process]]\nname = \"gone\"\nbinary = \"{d}/missing\"\n\
+         [[process]]\nname = \"folder\"\nbinary = \"{d}/a-directory\"\n\
+         [[process]]\nname = \"plain\"\nbinary = \"{d}/not-executable\"\n\
+         [[process]]\nname = \"fine\"\nbinary = \"/bin/sh\"\n",
+        d = dir.display()
+    );
+    let path = g.path("graph.toml");
+    std::fs::write(&path, graph).unwrap();
+    let (ok, text) = sge_output(&["run", "--check", "--graph", path.to_str().unwrap()]);
+    assert!(!ok, "{text}");
+    assert!(
+        text.contains("process gone") && text.contains("does not exist"),
+        "{text}"
+    );
+    assert!(
+        text.contains("process folder") && text.contains("is a directory"),
+        "{text}"
+    );
+    assert!(
+        text.contains("process plain") && text.contains("not executable"),
+        "{text}"
+    );
+    assert!(!text.contains("process fine"), "{text}");
+}
+
+/// A start that fails half-way (the second process cannot be spawned: an
+/// executable file the kernel cannot run) leaves no process, node or file
+/// of the prefix behind.
+#[test]
+fn a_failed_start_leaves_nothing_behind() {
+    use std::os::unix::fs::PermissionsExt;
+    let mut g = Graph::new("sup_failstart");
+    // Executable, so `sge run`'s checks pass, but its interpreter does not
+    // exist: the exec fails (ENOENT) when the process is spawned, after the
+    // first process started.
+    let plain = g.path("no-interpreter");
+    std::fs::write(&plain, "#!/nonexistent/sge-no-interpreter\n").unwrap();
+    std::fs::set_permissions(&plain, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let graph = format!(
+        "[[process]]\nname = \"first\"\nbinary = \"/bin/sh\"\nargs = [\"-c\", \"exec sleep 60\"]\n\
+         [[process]]\nname = \"second\"\nbinary = \"{}\"\n",
+        plain.display()
+    );
+    g.start_run(&graph, &[]);
+    let status = g
+        .wait("run", Duration::from_secs(15))
+        .expect("sge run ended");
+    assert!(!status.success());
+    let log = g.log("run");
+    assert!(log.contains("second"), "{log}");
+    let nodes = g.nodes();
+    assert!(nodes.alive.is_empty() && nodes.dead.is_empty(), "{nodes:?}");
+    assert!(
+        sge_ipc::prefix_files(g.prefix()).is_empty(),
+        "{:?}",
+        sge_ipc::prefix_files(g.prefix())
+    );
+}

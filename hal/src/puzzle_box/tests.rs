@@ -920,3 +920,42 @@ proptest! {
         prop_assert_eq!(spec.state_from_map(&map).unwrap(), s);
     }
 }
+
+/// A name longer than its wire field is refused at load, naming the field;
+/// one that just fits loads (the boundary of `MotorCommand.action`, 32
+/// bytes, and of a label, 16).
+#[test]
+fn names_that_do_not_fit_the_wire_are_refused_at_load() {
+    let fits = "A".repeat(32);
+    let text = PAPER_BOX_TOML.replace("name = \"Button-Press\"", &format!("name = \"{fits}\""));
+    assert!(BoxSpec::from_toml_str(&text).is_ok());
+    let long = "A".repeat(33);
+    let text = PAPER_BOX_TOML.replace("name = \"Button-Press\"", &format!("name = \"{long}\""));
+    let e = BoxSpec::from_toml_str(&text).unwrap_err();
+    assert!(
+        matches!(
+            &e,
+            BoxLoadError::DoesNotFitTheWire {
+                kind: "action",
+                bytes: 33,
+                max: 32,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert!(e.to_string().contains("sge::MotorCommand.action"), "{e}");
+    let text = PAPER_BOX_TOML.replacen("name = \"blue\"", "name = \"a-very-long-label-x\"", 1);
+    let e = BoxSpec::from_toml_str(&text).unwrap_err();
+    assert!(
+        matches!(
+            &e,
+            BoxLoadError::DoesNotFitTheWire {
+                kind: "label",
+                max: 16,
+                ..
+            }
+        ),
+        "{e}"
+    );
+}

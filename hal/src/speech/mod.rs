@@ -30,6 +30,7 @@
 //! - [`adapt`]: MLLR speaker adaptation of the Sphinx model from enrolment
 //!   sentences (`sge speech enroll`; runs Debian's SphinxTrain tools).
 //! - [`model`]: where the Sphinx model folder is, its dictionary.
+//! - [`sentence`]: the one rule for a typed sentence (console, stdin, topic).
 //! - `sphinx` (feature `sphinx`): the PocketSphinx recognizer.
 
 pub mod act;
@@ -39,6 +40,7 @@ pub mod grammar;
 pub mod model;
 pub mod recognizer;
 pub mod reject;
+pub mod sentence;
 #[cfg(feature = "sphinx")]
 pub mod sphinx;
 pub mod synth;

@@ -84,7 +84,9 @@ mod udp;
 mod tests;
 
 pub use capture::{MocapEvent, MocapRead, MotionCapture, ViconCapture};
-pub use receiver::{ViconErrorCounts, ViconReceiver, ViconStats, DEFAULT_RESTART_WINDOW};
+pub use receiver::{
+    ViconErrorCounts, ViconReceiver, ViconStats, DEFAULT_RESTART_WINDOW, SUSPECT_JUMP,
+};
 pub use udp::{ViconBindError, ViconUdpSource, DEFAULT_VICON_ADDR, MAX_DATAGRAM};
 
 use nalgebra::{Rotation3, UnitQuaternion};
@@ -197,11 +199,21 @@ pub enum ViconParseError {
         /// The last accepted frame number.
         last: u32,
     },
+    /// The frame number jumps more than [`SUSPECT_JUMP`]
+    /// frames ahead of the last one: held until the next frame confirms it
+    /// ([`ViconReceiver`] only).
+    #[error("Vicon frame {frame} jumps ahead of frame {last}: held until the next frame confirms it (a bad datagram costs one frame, not the stream)")]
+    FrameJump {
+        /// The frame number of this packet.
+        frame: u32,
+        /// The last accepted frame number.
+        last: u32,
+    },
 }
 
 impl ViconParseError {
     /// Every kind, for counters, in [`ViconParseError::kind_index`] order.
-    pub const KIND_NAMES: [&'static str; 8] = [
+    pub const KIND_NAMES: [&'static str; 9] = [
         "truncated",
         "size_mismatch",
         "unknown_item_id",
@@ -210,9 +222,10 @@ impl ViconParseError {
         "too_many_items",
         "trailing_bytes",
         "stale_frame",
+        "frame_jump",
     ];
 
-    /// A stable index of the error kind in `0..8` (see
+    /// A stable index of the error kind in `0..9` (see
     /// [`KIND_NAMES`](Self::KIND_NAMES)).
     pub fn kind_index(&self) -> usize {
         match self {
@@ -224,6 +237,7 @@ impl ViconParseError {
             ViconParseError::TooManyItems { .. } => 5,
             ViconParseError::TrailingBytes { .. } => 6,
             ViconParseError::StaleFrame { .. } => 7,
+            ViconParseError::FrameJump { .. } => 8,
         }
     }
 

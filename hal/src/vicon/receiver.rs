@@ -10,10 +10,20 @@ use super::{parse, ViconPacket, ViconParseError};
 /// 100 Hz — far beyond any reordering on a LAN or loopback.
 pub const DEFAULT_RESTART_WINDOW: u32 = 1000;
 
+/// **\[decision\]** A frame number more than this many frames *ahead* of
+/// the last is a suspect jump (100 frames: 1 s at 100 Hz). It is held, not
+/// accepted: if the next newer frame continues from it, the jump was real
+/// (the sender skipped, or a 1 s outage) and the stream moves on, having
+/// lost that one frame; if the stream continues from before it, it was one
+/// bad datagram, dropped and counted as `frame_jump`. Without this, a single
+/// datagram numbered up to [`DEFAULT_RESTART_WINDOW`] frames ahead made
+/// every real frame after it stale.
+pub const SUSPECT_JUMP: u32 = 100;
+
 /// Errors counted per kind, indexed like
 /// [`ViconParseError::KIND_NAMES`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct ViconErrorCounts(pub [u64; 8]);
+pub struct ViconErrorCounts(pub [u64; 9]);
 
 impl ViconErrorCounts {
     /// The count of the kind named `name` (see
@@ -73,6 +83,9 @@ pub struct ViconStats {
 #[derive(Debug, Clone)]
 pub struct ViconReceiver {
     last_frame: Option<u32>,
+    /// A frame that jumped more than [`SUSPECT_JUMP`] ahead, held until the
+    /// next newer frame says whether the stream follows it.
+    suspect: Option<u32>,
     last_arrival_ns: Option<u64>,
     interval_ewma_ns: f64,
     restart_window: u32,
@@ -96,6 +109,7 @@ impl ViconReceiver {
     pub fn with_restart_window(window: u32) -> Self {
         Self {
             last_frame: None,
+            suspect: None,
             last_arrival_ns: None,
             interval_ewma_ns: 0.0,
             restart_window: window,
@@ -136,6 +150,20 @@ impl ViconReceiver {
 
     fn order(&mut self, p: ViconPacket, arrival_ns: u64) -> Result<ViconPacket, ViconParseError> {
         let frame = p.frame_number;
+        if let Some(suspect) = self.suspect.take() {
+            // The next frame decides: newer than the suspect and within
+            // reach of it, the stream jumped; otherwise the suspect was one
+            // bad datagram and the stream goes on from `last_frame`.
+            let from_suspect = frame.wrapping_sub(suspect);
+            if from_suspect != 0 && from_suspect <= SUSPECT_JUMP {
+                if let Some(last) = self.last_frame {
+                    // Lost: the frames up to the suspect, and the suspect
+                    // itself (held and dropped).
+                    self.count_gap(u64::from(suspect.wrapping_sub(last)));
+                }
+                self.last_frame = Some(suspect);
+            }
+        }
         match self.last_frame {
             None => self.new_frame(frame, arrival_ns, 0),
             Some(last) if frame == last => {} // the same frame, continued
@@ -144,6 +172,10 @@ impl ViconReceiver {
                 let ahead = frame.wrapping_sub(last);
                 if back <= self.restart_window && back < ahead {
                     return Err(ViconParseError::StaleFrame { frame, last });
+                }
+                if ahead > SUSPECT_JUMP && ahead < (1u32 << 31) {
+                    self.suspect = Some(frame);
+                    return Err(ViconParseError::FrameJump { frame, last });
                 }
                 if ahead < (1u32 << 31) {
                     self.new_frame(frame, arrival_ns, u64::from(ahead - 1));
@@ -159,14 +191,19 @@ impl ViconReceiver {
         Ok(p)
     }
 
-    fn new_frame(&mut self, frame: u32, arrival_ns: u64, missed: u64) {
-        self.last_frame = Some(frame);
-        self.stats.frames += 1;
+    /// Counts `missed` frames skipped in one gap.
+    fn count_gap(&mut self, missed: u64) {
         if missed > 0 {
             self.stats.missed_frames += missed;
             self.stats.gap_events += 1;
             self.stats.largest_gap = self.stats.largest_gap.max(missed);
         }
+    }
+
+    fn new_frame(&mut self, frame: u32, arrival_ns: u64, missed: u64) {
+        self.last_frame = Some(frame);
+        self.stats.frames += 1;
+        self.count_gap(missed);
         if let Some(prev) = self.last_arrival_ns {
             let dt = arrival_ns.saturating_sub(prev) as f64;
             self.interval_ewma_ns = if self.interval_ewma_ns == 0.0 {

@@ -207,8 +207,17 @@ fn receiver_rejects_stale_frames_and_counts_gaps_and_rate() {
     assert_eq!(rx.stats().errors.get("truncated"), Some(1));
     assert_eq!(rx.stats().datagrams, 15);
     assert_eq!(rx.stats().accepted, 13);
+    // A jump far ahead is held until the next frame confirms it…
+    assert!(matches!(
+        rx.receive(&encode(&packet(50_000, &[])), 170 * ms),
+        Err(ViconParseError::FrameJump {
+            frame: 50_000,
+            last: 115
+        })
+    ));
+    rx.receive(&encode(&packet(50_001, &[])), 171 * ms).unwrap();
+    assert_eq!(rx.last_frame(), Some(50_001));
     // A sender restart (a frame far in the past) resynchronises.
-    rx.receive(&encode(&packet(50_000, &[])), 170 * ms).unwrap();
     rx.receive(&encode(&packet(1, &[])), 180 * ms).unwrap();
     assert_eq!(rx.stats().restarts, 1);
     assert_eq!(rx.last_frame(), Some(1));
@@ -219,6 +228,43 @@ fn receiver_rejects_stale_frames_and_counts_gaps_and_rate() {
     assert!(rx.receive(&encode(&packet(105, &[])), 1).is_err());
     assert!(rx.receive(&encode(&packet(104, &[])), 2).is_ok());
     assert_eq!(rx.stats().restarts, 1);
+}
+
+/// One datagram numbered far ahead costs itself, not the stream: the real
+/// frames after it are accepted (they made every later frame stale before);
+/// a real jump costs one frame and the stream follows it.
+#[test]
+fn one_datagram_numbered_ahead_does_not_stop_the_stream() {
+    let mut rx = ViconReceiver::new();
+    let ms = 1_000_000u64;
+    for f in 1..=100u32 {
+        rx.receive(&encode(&packet(f, &["a"])), u64::from(f) * 10 * ms)
+            .unwrap();
+    }
+    // A bad datagram 500 frames ahead (within the restart window).
+    assert!(matches!(
+        rx.receive(&encode(&packet(600, &["a"])), 1005 * ms),
+        Err(ViconParseError::FrameJump { .. })
+    ));
+    for f in 101..=350u32 {
+        rx.receive(&encode(&packet(f, &["a"])), u64::from(f) * 10 * ms)
+            .unwrap_or_else(|e| panic!("frame {f}: {e}"));
+    }
+    let s = *rx.stats();
+    assert_eq!(s.errors.get("frame_jump"), Some(1));
+    assert_eq!(s.errors.get("stale_frame"), Some(0));
+    assert_eq!((s.frames, s.missed_frames), (350, 0));
+    // A real jump: held once, then followed; the held frame is counted lost.
+    assert!(rx
+        .receive(&encode(&packet(2_000, &["a"])), 3600 * ms)
+        .is_err());
+    rx.receive(&encode(&packet(2_001, &["a"])), 3610 * ms)
+        .unwrap();
+    rx.receive(&encode(&packet(2_002, &["a"])), 3620 * ms)
+        .unwrap();
+    let s = *rx.stats();
+    assert_eq!(rx.last_frame(), Some(2_002));
+    assert_eq!(s.missed_frames, 2_000 - 350);
 }
 
 #[test]

@@ -321,14 +321,110 @@ fn a_flipped_bit_anywhere_in_the_body_is_refused() {
     ));
 }
 
+/// The body of a version 1 or 2 file: the checkpoint without its context.
+#[derive(serde::Serialize)]
+struct OldBody<'a> {
+    vocabulary: &'a Vec<String>,
+    actions: &'a Vec<String>,
+    tasks: &'a Vec<Task>,
+    next_task_id: u32,
+}
+
+fn old_body(ckpt: &TaskCheckpoint) -> Vec<u8> {
+    let old = OldBody {
+        vocabulary: &ckpt.vocabulary,
+        actions: &ckpt.actions,
+        tasks: &ckpt.tasks,
+        next_task_id: ckpt.next_task_id,
+    };
+    bincode::serde::encode_to_vec(&old, bincode_config()).unwrap()
+}
+
 #[test]
 fn version_1_files_without_a_checksum_still_load() {
     let (leo, _, _) = trained();
     let ckpt = leo.export_tasks();
-    let payload = bincode::serde::encode_to_vec(&ckpt, bincode_config()).unwrap();
+    let payload = old_body(&ckpt);
     let mut v1 = CHECKPOINT_MAGIC.to_vec();
     v1.extend_from_slice(&1u32.to_le_bytes());
     v1.extend_from_slice(&payload);
     let back = TaskCheckpoint::from_bytes(&v1).unwrap();
     assert_eq!(back.tasks.len(), ckpt.tasks.len());
+    assert_eq!(back.context, CheckpointContext::default());
+}
+
+#[test]
+fn version_2_files_load_without_a_context() {
+    let (leo, _, _) = trained();
+    let ckpt = leo.export_tasks();
+    let payload = old_body(&ckpt);
+    let mut v2 = CHECKPOINT_MAGIC.to_vec();
+    v2.extend_from_slice(&2u32.to_le_bytes());
+    v2.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    v2.extend_from_slice(&crc32c::crc32c(&payload).to_le_bytes());
+    v2.extend_from_slice(&payload);
+    let back = TaskCheckpoint::from_bytes(&v2).unwrap();
+    assert_eq!(back.tasks.len(), ckpt.tasks.len());
+    // Nothing recorded: only the actions are checked.
+    assert!(back
+        .check_context(
+            &back.actions.clone(),
+            &CheckpointContext {
+                domain: "anything".into(),
+                percepts: vec!["x".into()],
+                config_digest: "0".into(),
+            }
+        )
+        .is_ok());
+}
+
+/// A checkpoint of another box or configuration is refused, naming what
+/// differs; the same context passes, through a file round trip.
+#[test]
+fn a_checkpoint_of_another_box_or_configuration_is_refused() {
+    let (leo, _, _) = trained();
+    let mut ckpt = leo.export_tasks();
+    assert_eq!(ckpt.context.config_digest, leo.config().digest());
+    ckpt.context.domain = "paper".into();
+    ckpt.context.percepts = vec!["color".into(), "state".into()];
+    let ckpt = TaskCheckpoint::from_bytes(&ckpt.to_bytes().unwrap()).unwrap();
+    let actions = ckpt.actions.clone();
+    let same = ckpt.context.clone();
+    assert!(ckpt.check_context(&actions, &same).is_ok());
+    let what = |r: Result<(), CheckpointLoadError>| match r {
+        Err(CheckpointLoadError::OtherContext { what, .. }) => what,
+        other => panic!("{other:?}"),
+    };
+    let other_box = CheckpointContext {
+        domain: "lever".into(),
+        ..same.clone()
+    };
+    assert_eq!(what(ckpt.check_context(&actions, &other_box)), "box");
+    let e = ckpt
+        .check_context(&actions, &other_box)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("\"paper\"") && e.contains("\"lever\""), "{e}");
+    assert_eq!(
+        what(ckpt.check_context(&["Pull".to_string()], &same)),
+        "box's actions"
+    );
+    let other_percepts = CheckpointContext {
+        percepts: vec!["color".into()],
+        ..same.clone()
+    };
+    assert_eq!(
+        what(ckpt.check_context(&actions, &other_percepts)),
+        "box's percepts"
+    );
+    let mut config = leo.config().clone();
+    config.initial_q += 1.0;
+    let other_config = CheckpointContext {
+        config_digest: config.digest(),
+        ..same
+    };
+    assert_eq!(
+        what(ckpt.check_context(&actions, &other_config)),
+        "learner configuration"
+    );
 }

@@ -85,6 +85,14 @@ pub enum CoreSetupError {
     /// The checkpoint writer thread could not be started.
     #[error("cannot start the checkpoint writer thread: {0}")]
     Writer(std::io::Error),
+    /// The checkpoint was learned with another box or learner configuration.
+    #[error("checkpoint {path}: {what}")]
+    Checkpoint {
+        /// The file.
+        path: PathBuf,
+        /// What differs (the load error's message).
+        what: String,
+    },
 }
 sge_ipc::setup_error_conversions!(CoreSetupError);
 
@@ -103,6 +111,8 @@ pub struct Core {
     checkpoint_dirty: bool,
     checkpoint_writer: Option<checkpoint::CheckpointWriter>,
     checkpoint_refused: Option<PathBuf>,
+    /// What every checkpoint this core writes records (and restores check).
+    checkpoint_context: sge_learner::checkpoint::CheckpointContext,
     restored_tasks: usize,
     trace: bool,
     counters: CoreCounters,
@@ -126,10 +136,14 @@ impl Core {
     /// # Errors
     /// [`CoreSetupError`] if a publisher or the learner cannot be created.
     /// An unreadable checkpoint is not an error: it is logged and moved
-    /// aside, and the core starts without tasks.
+    /// aside, and the core starts without tasks. A sound checkpoint of
+    /// another box or learner configuration is [`CoreSetupError::Checkpoint`]:
+    /// the core does not start on it.
     pub fn new(node: &IpcNode, opts: CoreOptions) -> Result<Self, CoreSetupError> {
         let outputs = Outputs::create(node, opts.source_id)?;
         let start_ns = sge_ipc::now_ns();
+        let checkpoint_context =
+            sge_step::glue::checkpoint_context(&opts.box_spec, &opts.learner_config);
         let mut schedule = Schedule::new(
             ScheduleOptions {
                 box_spec: opts.box_spec,
@@ -137,16 +151,24 @@ impl Core {
                 learner_config: opts.learner_config,
                 seed: opts.seed,
                 settle: opts.settle,
+                // The run the supervisor gave this process (0 on its own).
+                run_id: sge_ipc::run_id(),
             },
             start_ns,
         )?;
         let restored = opts
             .checkpoint
             .as_deref()
-            .map(|path| checkpoint::restore(schedule.learner_mut(), path));
+            .map(|path| checkpoint::restore(schedule.learner_mut(), path, &checkpoint_context));
         let (restored_tasks, checkpoint_refused) = match restored {
             Some(checkpoint::Restored::Tasks(n)) => (n, None),
             Some(checkpoint::Restored::Refused(aside)) => (0, Some(aside.unwrap_or_default())),
+            Some(checkpoint::Restored::OtherContext(what)) => {
+                return Err(CoreSetupError::Checkpoint {
+                    path: opts.checkpoint.clone().unwrap_or_default(),
+                    what,
+                })
+            }
             None => (0, None),
         };
         schedule.set_restored_tasks(restored_tasks);
@@ -168,6 +190,7 @@ impl Core {
             checkpoint_dirty: false,
             checkpoint_writer,
             checkpoint_refused,
+            checkpoint_context,
             restored_tasks,
             trace: opts.trace,
             counters: CoreCounters::default(),

@@ -145,6 +145,8 @@ pub struct FramePublisher {
     notifier: Notifier<ipc::Service>,
     sequence: u64,
     source_id: u32,
+    /// This process's run identity ([`crate::run_id`]), in every header.
+    run_id: u32,
     _service: FrameService,
     _event: EventService,
 }
@@ -178,6 +180,7 @@ impl FramePublisher {
             notifier,
             sequence: 0,
             source_id,
+            run_id: crate::run_id(),
             _service: service,
             _event: event,
         })
@@ -206,7 +209,10 @@ impl FramePublisher {
     ) -> Result<u64, PublishError> {
         let sequence = self.sequence;
         *sample.user_header_mut() = CameraFrameHeader {
-            header: SampleHeader::new(sequence, born_at_ns, crate::now_ns(), self.source_id),
+            header: SampleHeader {
+                run_id: self.run_id,
+                ..SampleHeader::new(sequence, born_at_ns, crate::now_ns(), self.source_id)
+            },
             width: info.width,
             height: info.height,
             stride: info.stride,

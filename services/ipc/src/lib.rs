@@ -88,6 +88,7 @@ pub mod nodes;
 pub mod prefix;
 pub mod pubsub;
 pub mod realtime;
+pub mod run_id;
 pub mod service;
 pub mod stop;
 pub mod test_prefix;
@@ -109,6 +110,7 @@ pub use pubsub::{
     AnyWake, Event, Poll, PublishError, Publisher, PublisherOpenError, SampleWaitError,
     ServiceOpenError, Subscriber, SubscriberOpenError, TopicSample, WakeMode,
 };
+pub use run_id::{new_run_id, run_id, run_id_from, RUN_ID_ENV};
 pub use service::{exit_code, init_tracing, open_node, LoopEnd, SetupError, WaitLoop, Wake};
 pub use stop::Stop;
 pub use test_prefix::TestPrefix;

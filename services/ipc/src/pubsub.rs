@@ -389,6 +389,8 @@ pub struct Publisher<T: Debug + ZeroCopySend + 'static> {
     notifier: Notifier<ipc::Service>,
     sequence: u64,
     source_id: u32,
+    /// This process's run identity ([`crate::run_id`]), in every header.
+    run_id: u32,
     // Kept alive for the ports (declared last: dropped after them).
     _service: PubSubService<T>,
     _event: EventService,
@@ -422,6 +424,7 @@ impl<T: Debug + ZeroCopySend + 'static> Publisher<T> {
             notifier,
             sequence: 0,
             source_id,
+            run_id: crate::run_id(),
             _service: service,
             _event: event,
         })
@@ -445,8 +448,10 @@ impl<T: Debug + ZeroCopySend + 'static> Publisher<T> {
     pub fn send_copy(&mut self, value: T, born_at_ns: u64) -> Result<u64, PublishError> {
         let mut sample = self.publisher.loan_uninit().map_err(PublishError::Loan)?;
         let sequence = self.sequence;
-        *sample.user_header_mut() =
-            SampleHeader::new(sequence, born_at_ns, crate::now_ns(), self.source_id);
+        *sample.user_header_mut() = SampleHeader {
+            run_id: self.run_id,
+            ..SampleHeader::new(sequence, born_at_ns, crate::now_ns(), self.source_id)
+        };
         let sample = sample.write_payload(value);
         self.finish(sample, sequence)
     }
@@ -475,8 +480,10 @@ impl<T: Debug + ZeroCopySend + 'static> Publisher<T> {
         let mut sample = sample.write_payload(T::default());
         fill(sample.payload_mut());
         let sequence = self.sequence;
-        *sample.user_header_mut() =
-            SampleHeader::new(sequence, born_at_ns, crate::now_ns(), self.source_id);
+        *sample.user_header_mut() = SampleHeader {
+            run_id: self.run_id,
+            ..SampleHeader::new(sequence, born_at_ns, crate::now_ns(), self.source_id)
+        };
         self.finish(sample, sequence)
     }
 

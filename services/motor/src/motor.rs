@@ -43,10 +43,12 @@
 use std::time::Duration;
 
 use sge_hal::face::{CueRequest, Face};
+use sge_hal::manipulator::CommandCeiling;
 use sge_hal::manipulator::{ActionRequest, ExecuteError, Manipulator, Progress};
 use sge_ipc::{
     topic, IpcNode, PublishError, Publisher, SetupError, Subscriber, SubscriberOpenError,
 };
+use sge_types::motor::MAX_COMMANDS_PER_SECOND;
 use sge_types::{FaceCue, Heartbeat, MotorCommand, MotorState, MotorStatus, RejectReason};
 
 use crate::validate::{Checks, CommandValidator};
@@ -85,7 +87,7 @@ pub struct MotorCounters {
     /// Commands accepted.
     pub accepted: u64,
     /// Rejections per [`RejectReason`] wire value (index 0 unused).
-    pub rejected: [u64; 7],
+    pub rejected: [u64; 8],
     /// Executions completed.
     pub completed: u64,
     /// Executions stopped: deadline passed.
@@ -121,6 +123,9 @@ impl MotorCounters {
 #[derive(Debug, Clone, Copy)]
 struct Current {
     command: MotorCommand,
+    /// The run of the command (its header's `run_id`), echoed in every
+    /// status about it.
+    run_id: u32,
     started_ns: u64,
     /// When `Executing` is published again.
     repeat_at_ns: u64,
@@ -143,6 +148,8 @@ pub struct Motor<M: Manipulator, F: Face> {
     heartbeat_alive: bool,
     heartbeat_timeout_ns: u64,
     counters: MotorCounters,
+    /// The rate ceiling of executions (`MAX_COMMANDS_PER_SECOND`).
+    ceiling: CommandCeiling<{ MAX_COMMANDS_PER_SECOND as usize }>,
 }
 
 impl<M: Manipulator, F: Face> Motor<M, F> {
@@ -167,6 +174,7 @@ impl<M: Manipulator, F: Face> Motor<M, F> {
             heartbeat_alive: false,
             heartbeat_timeout_ns: u64::try_from(heartbeat_timeout.as_nanos()).unwrap_or(u64::MAX),
             counters: MotorCounters::default(),
+            ceiling: CommandCeiling::new(),
         })
     }
 
@@ -237,9 +245,9 @@ impl<M: Manipulator, F: Face> Motor<M, F> {
         loop {
             match inputs.command.receive() {
                 Ok(Some(sample)) => {
-                    let cmd = *sample.payload();
+                    let (cmd, run_id) = (*sample.payload(), sample.user_header().run_id);
                     drop(sample);
-                    self.on_command(&cmd, now_ns);
+                    self.on_command(&cmd, run_id, now_ns);
                 }
                 Ok(None) => break,
                 Err(e) => {
@@ -269,6 +277,7 @@ impl<M: Manipulator, F: Face> Motor<M, F> {
                 self.counters.stopped_heartbeat += 1;
                 self.publish(
                     &cur.command,
+                    cur.run_id,
                     MotorState::Stopped,
                     RejectReason::HeartbeatLost,
                     cur.started_ns,
@@ -279,7 +288,7 @@ impl<M: Manipulator, F: Face> Motor<M, F> {
         self.heartbeat_alive = alive;
     }
 
-    fn on_command(&mut self, cmd: &MotorCommand, now_ns: u64) {
+    fn on_command(&mut self, cmd: &MotorCommand, run_id: u32, now_ns: u64) {
         self.counters.commands += 1;
         let checks = Checks {
             now_ns,
@@ -292,8 +301,13 @@ impl<M: Manipulator, F: Face> Motor<M, F> {
             .validate(cmd, checks, |a| manipulator.knows(a))
         {
             Ok(a) => a,
-            Err(reason) => return self.reject(cmd, reason, now_ns),
+            Err(reason) => return self.reject(cmd, run_id, reason, now_ns),
         };
+        // The ceiling: no more than MAX_COMMANDS_PER_SECOND executions
+        // begin within any second, whoever sends them.
+        if !self.ceiling.admit(now_ns) {
+            return self.reject(cmd, run_id, RejectReason::RateLimited, now_ns);
+        }
         let target = cmd
             .target_object
             .try_as_str()
@@ -307,15 +321,23 @@ impl<M: Manipulator, F: Face> Motor<M, F> {
             deadline_ns: cmd.deadline_ns,
         };
         self.counters.accepted += 1;
-        self.publish(cmd, MotorState::Accepted, RejectReason::None, 0, 0);
+        self.publish(cmd, run_id, MotorState::Accepted, RejectReason::None, 0, 0);
         match self.manipulator.execute(&request, now_ns) {
             Ok(()) => {
                 self.current = Some(Current {
                     command: *cmd,
+                    run_id,
                     started_ns: now_ns,
                     repeat_at_ns: now_ns.saturating_add(EXECUTING_REPEAT_NS),
                 });
-                self.publish(cmd, MotorState::Executing, RejectReason::None, now_ns, 0);
+                self.publish(
+                    cmd,
+                    run_id,
+                    MotorState::Executing,
+                    RejectReason::None,
+                    now_ns,
+                    0,
+                );
                 tracing::debug!(seq = cmd.command_seq, action, "executing");
             }
             Err(e) => {
@@ -325,12 +347,12 @@ impl<M: Manipulator, F: Face> Motor<M, F> {
                     ExecuteError::Device(_) => RejectReason::EmergencyStop,
                 };
                 tracing::warn!(seq = cmd.command_seq, error = %e, "manipulator refused");
-                self.reject(cmd, reason, now_ns);
+                self.reject(cmd, run_id, reason, now_ns);
             }
         }
     }
 
-    fn reject(&mut self, cmd: &MotorCommand, reason: RejectReason, now_ns: u64) {
+    fn reject(&mut self, cmd: &MotorCommand, run_id: u32, reason: RejectReason, now_ns: u64) {
         if let Some(n) = self.counters.rejected.get_mut(usize::from(reason.as_u8())) {
             *n += 1;
         }
@@ -339,7 +361,7 @@ impl<M: Manipulator, F: Face> Motor<M, F> {
             reason = reason.name(),
             "command rejected"
         );
-        self.publish(cmd, MotorState::Rejected, reason, 0, now_ns);
+        self.publish(cmd, run_id, MotorState::Rejected, reason, 0, now_ns);
     }
 
     fn poll_manipulator(&mut self, now_ns: u64) {
@@ -357,6 +379,7 @@ impl<M: Manipulator, F: Face> Motor<M, F> {
                 self.counters.completed += 1;
                 self.publish(
                     &cur.command,
+                    cur.run_id,
                     MotorState::Completed,
                     RejectReason::None,
                     cur.started_ns,
@@ -371,6 +394,7 @@ impl<M: Manipulator, F: Face> Motor<M, F> {
                 self.counters.device_failures += 1;
                 self.publish(
                     &cur.command,
+                    cur.run_id,
                     MotorState::Stopped,
                     RejectReason::None,
                     cur.started_ns,
@@ -384,6 +408,7 @@ impl<M: Manipulator, F: Face> Motor<M, F> {
                 self.counters.device_failures += 1;
                 self.publish(
                     &cur.command,
+                    cur.run_id,
                     MotorState::Stopped,
                     RejectReason::None,
                     cur.started_ns,
@@ -401,10 +426,11 @@ impl<M: Manipulator, F: Face> Motor<M, F> {
             return;
         }
         cur.repeat_at_ns = now_ns.saturating_add(EXECUTING_REPEAT_NS);
-        let (command, started) = (cur.command, cur.started_ns);
+        let (command, run_id, started) = (cur.command, cur.run_id, cur.started_ns);
         self.counters.status_repeats += 1;
         self.publish(
             &command,
+            run_id,
             MotorState::Executing,
             RejectReason::None,
             started,
@@ -426,6 +452,7 @@ impl<M: Manipulator, F: Face> Motor<M, F> {
             self.counters.stopped_deadline += 1;
             self.publish(
                 &cur.command,
+                cur.run_id,
                 MotorState::Stopped,
                 RejectReason::DeadlinePassed,
                 cur.started_ns,
@@ -437,6 +464,7 @@ impl<M: Manipulator, F: Face> Motor<M, F> {
     fn publish(
         &mut self,
         cmd: &MotorCommand,
+        command_run_id: u32,
         state: MotorState,
         reason: RejectReason,
         started_at_ns: u64,
@@ -448,6 +476,7 @@ impl<M: Manipulator, F: Face> Motor<M, F> {
             finished_at_ns,
             state: state.into(),
             reject_reason: reason.into(),
+            command_run_id,
             action: cmd.action,
             ..MotorStatus::EMPTY
         };
@@ -480,6 +509,7 @@ impl<M: Manipulator, F: Face> Motor<M, F> {
             rejected_busy = c.rejected_for(RejectReason::Busy),
             rejected_emergency_stop = c.rejected_for(RejectReason::EmergencyStop),
             rejected_heartbeat_lost = c.rejected_for(RejectReason::HeartbeatLost),
+            rejected_rate_limited = c.rejected_for(RejectReason::RateLimited),
             stopped_deadline = c.stopped_deadline,
             stopped_heartbeat = c.stopped_heartbeat,
             device_failures = c.device_failures,

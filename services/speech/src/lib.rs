@@ -51,7 +51,7 @@ use std::time::Duration;
 use sge_hal::puzzle_box::{BoxLoadError, BoxSpec};
 use sge_hal::speech::audio;
 use sge_hal::speech::grammar::{Grammar, GrammarBuildError};
-use sge_hal::speech::{act_from, fixed_text, RejectArgs};
+use sge_hal::speech::{act_from, fixed_text, sentence, RejectArgs};
 use sge_ipc::{topic, Publisher, SetupError, Stop, Subscriber, WaitLoop};
 use sge_types::{FixedStr, ScaffoldAct, ScaffoldKind, TextLine, Utterance};
 
@@ -174,6 +174,11 @@ pub struct SpeechCounters {
     pub bad_utf8: u64,
     /// Lines longer than 128 bytes (the text is cut at a character boundary).
     pub truncated: u64,
+    /// Typed lines (topic or stdin) refused by the sentence rule
+    /// (`sge_hal::speech::sentence`: blank, over 128 bytes, or with a
+    /// control character such as NUL): published as `DidNotParse`, never
+    /// parsed.
+    pub refused_text: u64,
     /// Parsed acts whose names did not fit the wire type (published as
     /// `DidNotParse`).
     pub unrepresentable: u64,
@@ -243,6 +248,15 @@ impl SpeechService {
         spoken_at_ns: u64,
         source: LineSource,
     ) -> ScaffoldKind {
+        // Bytes after the first NUL that are not padding: a sentence with a
+        // NUL inside, which a `FixedStr` would cut at the NUL. It is checked
+        // whole (and refused, as the console refuses it), not acted on as
+        // its first part.
+        let content = raw_text.as_bytes().len();
+        if let Some(last) = raw_text.bytes[content..].iter().rposition(|&b| b != 0) {
+            let whole = String::from_utf8_lossy(&raw_text.bytes[..=content + last]).into_owned();
+            return self.handle_str(&whole, false, 1.0, spoken_at_ns, source);
+        }
         match raw_text.try_as_str() {
             Ok(t) => self.handle_str(t, false, 1.0, spoken_at_ns, source),
             Err(_) => {
@@ -305,7 +319,21 @@ impl SpeechService {
         }
         let now = sge_ipc::now_ns();
         let spoken = if spoken_at_ns == 0 { now } else { spoken_at_ns };
-        let parsed = if force_did_not_parse {
+        // Typed text follows the console's rule: a control character (NUL,
+        // a line break) is refused, not stripped and acted on.
+        let refused = match source {
+            LineSource::Topic | LineSource::Stdin if !force_did_not_parse => {
+                sentence::check_sentence(text).err()
+            }
+            _ => None,
+        };
+        if let Some(e) = refused {
+            self.counters.refused_text += 1;
+            if let Some(suppressed) = self.reject_log.allow(now) {
+                tracing::warn!(text = %clip(&text.escape_debug().to_string()), error = %e, suppressed, "sentence refused; sent as did-not-parse");
+            }
+        }
+        let parsed = if force_did_not_parse || refused.is_some() {
             Err(None)
         } else {
             self.grammar.parse(text).map_err(Some)
@@ -332,6 +360,8 @@ impl SpeechService {
                             let e = e.to_string();
                             tracing::info!(%text, error = %clip(&e), suppressed, "did not parse")
                         }
+                        // Refused by the sentence rule: logged above.
+                        None if refused.is_some() => {}
                         None => {
                             tracing::warn!(%text, suppressed, "text is not UTF-8; sent as did-not-parse")
                         }

@@ -136,6 +136,16 @@ fn every_sentence_becomes_its_act_and_garbage_does_not_parse() {
         let expected = &g[..g.len().min(128)];
         assert_eq!(u.text, expected);
     }
+    // A NUL inside a sentence: refused by the console's rule, never acted
+    // on as the sentence around it.
+    // A raw peer writes the bytes as they are (`FixedStr::new` refuses a
+    // NUL, so the line is built byte by byte).
+    let mut with_nul = FixedStr::<128>::EMPTY;
+    let raw = b"Leo, try\0 to press the button";
+    with_nul.bytes[..raw.len()].copy_from_slice(raw);
+    text.send_copy(TextLine::new(with_nul, 7), 7).unwrap();
+    let u = next_utterance(&utterances);
+    assert_eq!(u.act.kind(), Ok(ScaffoldKind::DidNotParse));
     // Invalid UTF-8 from a broken peer: still an utterance.
     let mut bad = FixedStr::<128>::new("good job").unwrap();
     bad.bytes[2] = 0xff;
@@ -148,7 +158,9 @@ fn every_sentence_becomes_its_act_and_garbage_does_not_parse() {
     let c = service.join().unwrap();
     assert_eq!(c.bad_utf8, 1);
     assert_eq!(c.truncated, 0); // a TextLine holds 128 bytes at most: cut by the sender
-    assert_eq!(c.by_kind[0], 6);
+    assert_eq!(c.by_kind[0], 7);
+    // The empty line and the one with a NUL.
+    assert_eq!(c.refused_text, 2);
     assert_eq!(c.published(), c.topic_lines);
     assert_eq!(c.stdin_lines, 0);
 }

@@ -32,3 +32,38 @@ fn bad_bytes_and_huge_lines_do_not_stop_the_reading() {
     assert_eq!(stdin_text(&lines[4]), Ok("yes"));
     assert_eq!(stdin_text(&lines[5]), Ok("last without newline"));
 }
+
+#[test]
+fn a_stdin_line_with_a_control_character_is_refused_as_the_console_refuses_it() {
+    use clap::Parser;
+    use sge_types::ScaffoldKind;
+    let t = sge_ipc::TestPrefix::new();
+    let node = sge_ipc::node("sge-speech-stdin-test", t.config()).unwrap();
+    let args = sge_speech::SpeechArgs::parse_from(["sge-speech", "--stdin", "off"]);
+    let mut service = sge_speech::SpeechService::new(&node, &args).unwrap();
+    let line = |text: &str| sge_speech::StdinLine {
+        bytes: text.as_bytes().to_vec(),
+        cut: false,
+    };
+    for bad in [
+        "Leo, try\0 to press the button",
+        "good\tjob",
+        "\u{1b}[2Jgood job",
+    ] {
+        assert_eq!(
+            service.handle_stdin(&line(bad)),
+            ScaffoldKind::DidNotParse,
+            "{bad:?}"
+        );
+        // The same rule as the console's page (HTTP 422 there).
+        assert!(
+            sge_hal::speech::sentence::check_sentence(bad).is_err(),
+            "{bad:?}"
+        );
+    }
+    assert_eq!(
+        service.handle_stdin(&line("Leo, try to press the button")),
+        ScaffoldKind::ActionSuggestion
+    );
+    assert_eq!(service.counters().refused_text, 3);
+}

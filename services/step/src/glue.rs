@@ -166,3 +166,25 @@ pub fn state_from_beliefs(spec: &BoxSpec, beliefs: &BeliefState, prev: &BoxState
     }
     state
 }
+
+/// The context a checkpoint of a learner on `spec` records and is checked
+/// against ([`sge_learner::checkpoint::CheckpointContext`]): the box's name,
+/// its percept names (sorted, once each) and the learner configuration's
+/// digest.
+pub fn checkpoint_context(
+    spec: &BoxSpec,
+    config: &sge_learner::LearnerConfig,
+) -> sge_learner::checkpoint::CheckpointContext {
+    let mut percepts: Vec<String> = spec
+        .objects()
+        .iter()
+        .flat_map(|o| o.percepts.iter().map(|p| p.name.clone()))
+        .collect();
+    percepts.sort();
+    percepts.dedup();
+    sge_learner::checkpoint::CheckpointContext {
+        domain: spec.name().to_string(),
+        percepts,
+        config_digest: config.digest(),
+    }
+}

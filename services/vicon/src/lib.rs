@@ -82,14 +82,14 @@ pub enum ViconServiceError {
 }
 sge_ipc::setup_error_conversions!(ViconServiceError);
 
-/// The [`KindLimiter`] slot of publish failures (after the 8 parse kinds).
-pub const PUBLISH_ERROR_KIND: usize = 8;
+/// The [`KindLimiter`] slot of publish failures (after the parse kinds).
+pub const PUBLISH_ERROR_KIND: usize = ViconParseError::KIND_NAMES.len();
 
-/// Logs each error kind at most once per `interval_ns`: the 8 kinds of
+/// Logs each error kind at most once per `interval_ns`: the kinds of
 /// [`ViconParseError::KIND_NAMES`] and [`PUBLISH_ERROR_KIND`].
 #[derive(Debug, Clone)]
 pub struct KindLimiter {
-    last: [Option<u64>; 9],
+    last: [Option<u64>; PUBLISH_ERROR_KIND + 1],
     interval_ns: u64,
 }
 
@@ -97,7 +97,7 @@ impl KindLimiter {
     /// A limiter of one log per kind per `interval_ns`.
     pub fn new(interval_ns: u64) -> Self {
         Self {
-            last: [None; 9],
+            last: [None; PUBLISH_ERROR_KIND + 1],
             interval_ns,
         }
     }

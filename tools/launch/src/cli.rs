@@ -57,8 +57,9 @@ pub struct RunArgs {
     /// The iceoryx2 prefix of every node (default: env SGE_IOX2_PREFIX, else sge_).
     #[arg(long)]
     pub prefix: Option<String>,
-    /// UDP port of the Vicon object stream, world → vicon (0: a free port).
-    #[arg(long, default_value_t = crate::DEFAULT_VICON_PORT)]
+    /// UDP port of the simulated Vicon object stream, world → vicon (default
+    /// 0: a free port, private to this run; the robot graph names its own).
+    #[arg(long, default_value_t = 0)]
     pub vicon_port: u16,
     /// The core's checkpoint file (default: a new one in the run folder, so
     /// every run starts with a fresh learner; pass a path to resume).
@@ -124,6 +125,9 @@ pub enum RunCommandError {
     /// The graph's connections do not hold together (`sge run --check`).
     #[error("{0}")]
     Topology(CheckReport),
+    /// Binaries of the graph are missing or cannot run (`sge run --check`).
+    #[error("{}", .0.iter().map(ToString::to_string).collect::<Vec<_>>().join("\n"))]
+    Binaries(Vec<crate::locate::BinaryProblem>),
     /// A device or real-time setting the graph needs is missing (the
     /// required checks of `sge doctor`, crate::deploy).
     #[error(transparent)]
@@ -187,10 +191,24 @@ pub fn command(
     let report = check(&opts.graph);
     if args.check {
         println!("{report}");
-        return if report.is_ok() {
+        if !report.is_ok() {
+            return Err(RunCommandError::Topology(report));
+        }
+        // The binaries too: each exists, is a file, may be executed.
+        let bin_dir = match &opts.bin_dir {
+            Some(d) => d.clone(),
+            None => crate::locate::exe_dir().map_err(RunError::from)?,
+        };
+        let problems = crate::locate::check_binaries(
+            opts.graph.processes_for(opts.condition),
+            &bin_dir,
+            opts.build,
+        );
+        return if problems.is_empty() {
+            println!("binaries: every process's program is there and executable");
             Ok(true)
         } else {
-            Err(RunCommandError::Topology(report))
+            Err(RunCommandError::Binaries(problems))
         };
     }
     if !report.is_ok() {

@@ -29,7 +29,10 @@ pub struct RunOptions {
     pub seconds: Option<f64>,
     /// The iceoryx2 prefix of every node.
     pub prefix: String,
-    /// `{vicon_port}`; 0 = a free UDP port chosen at start.
+    /// `{vicon_port}`: the UDP port of the simulated world's Vicon stream;
+    /// 0 (the default) = a free port chosen at start, private to this run
+    /// (two graphs on one machine never share it). The robot graph names
+    /// the real Vicon's port in its own arguments.
     pub vicon_port: u16,
     /// `{checkpoint}`; `None` = `checkpoint.bin` in the run folder (a fresh
     /// learner every run).
@@ -48,7 +51,7 @@ pub struct RunOptions {
 }
 
 impl RunOptions {
-    /// The defaults: default prefix, Vicon port 51001, temp run folder,
+    /// The defaults: default prefix, a free Vicon port, temp run folder,
     /// binaries next to `sge`, build allowed, progress on, 3 s grace.
     pub fn new(graph: Graph, condition: Condition) -> Self {
         Self {
@@ -56,7 +59,7 @@ impl RunOptions {
             condition,
             seconds: None,
             prefix: sge_ipc::Prefix::default_text(),
-            vicon_port: DEFAULT_VICON_PORT,
+            vicon_port: 0,
             checkpoint: None,
             run_dir: None,
             bin_dir: None,
@@ -183,12 +186,28 @@ pub fn run_attached(
     // 2. Binaries, run folder, substitutions.
     let mut plan = plan_launches(opts, &selected)?;
     // 3. Our own node first, then every process.
-    let mut monitor = monitor::Monitor::new(&cfg)?;
+    let mut monitor = monitor::Monitor::new(&cfg, plan.run_id)?;
     // Recorders and live views: right after the monitor created the
     // services (docs/introspection.md).
-    start_attachments(attachments, &opts.prefix)?;
     let launches = std::mem::take(&mut plan.launches);
-    let (mut sup, t0) = start_processes(opts, launches, &plan.run_dir, &mut reporter)?;
+    let started = start_attachments(attachments, &opts.prefix).and_then(|()| {
+        start_processes(opts, launches, (&plan.run_dir, plan.run_id), &mut reporter)
+    });
+    let (mut sup, t0) = match started {
+        Ok(s) => s,
+        Err(e) => {
+            // Nothing of a failed start stays behind: the processes already
+            // started are stopped (the supervisor's drop), then our node,
+            // the attachments, the dead nodes and the prefix's files go.
+            drop(monitor);
+            for a in attachments.iter_mut() {
+                a.before_shutdown();
+                a.after_shutdown();
+            }
+            clean_up_failed_start(&cfg, &opts.prefix);
+            return Err(e);
+        }
+    };
 
     // 4. Supervise.
     let mut progress = Progress::default();
@@ -204,6 +223,13 @@ pub fn run_attached(
         topic_errors: Vec::new(),
         liveness: liveness::Liveness::for_sensors(),
     };
+    // A source of the graph is watched from the graph's start, not from its
+    // first sample: one that never sends is reported silent too.
+    let published: Vec<&str> = selected
+        .iter()
+        .flat_map(|p| p.publishes.iter().map(|port| port.topic.as_str()))
+        .collect();
+    supervision.liveness.expect(&published, t0);
     let stopped_by = supervision.until_stop(t0, opts.seconds, stop);
     let monitor_failed = supervision.monitor_failed;
     let topic_errors = std::mem::take(&mut supervision.topic_errors);
@@ -259,17 +285,27 @@ fn start_attachments(
     Ok(())
 }
 
+/// After a start that failed: removes the dead nodes of the prefix and, if
+/// nobody of it is alive, its files.
+fn clean_up_failed_start(cfg: &iceoryx2::config::Config, prefix: &str) {
+    let _ = sge_ipc::remove_stale_nodes(cfg);
+    if sge_ipc::list_nodes(cfg).is_ok_and(|v| v.iter().all(|n| !n.alive)) {
+        let _ = sge_ipc::remove_prefix_files(prefix);
+    }
+}
+
 /// Step 3's second half: starts every process of `launches` and reports them;
 /// returns the supervisor and the time of the start.
 fn start_processes(
     opts: &RunOptions,
     launches: Vec<Launch>,
-    run_dir: &Path,
+    (run_dir, run_id): (&Path, u32),
     reporter: &mut Reporter,
 ) -> Result<(Supervisor, Instant), RunError> {
     // Logs go to files: no ANSI colours (tracing-subscriber honours NO_COLOR).
     let base_env = [
         ("SGE_IOX2_PREFIX".to_string(), opts.prefix.clone()),
+        (sge_ipc::RUN_ID_ENV.to_string(), run_id.to_string()),
         ("NO_COLOR".to_string(), "1".to_string()),
     ];
     let t0 = Instant::now();
@@ -366,6 +402,11 @@ fn summarize(
         stopped_by: ended.stopped_by,
         actions_executed: progress.actions_executed,
         actions_refused: progress.actions_refused,
+        run_id: plan.run_id,
+        foreign_statuses: progress.foreign_statuses,
+        foreign_learner_events: progress.foreign_learner_events,
+        rate_limited: progress.rate_limited,
+        longest_failure_streak: progress.longest_failure_streak,
         learner_actions: progress.learner_actions,
         utterances: progress.utterances,
         utterances_not_parsed: progress.utterances_not_parsed,
@@ -469,6 +510,8 @@ struct LaunchPlan {
     /// Refused checkpoints already there at start (not this run's).
     refused_before: Vec<String>,
     vicon_port: u16,
+    /// This run's identity, given to every process as `SGE_RUN_ID`.
+    run_id: u32,
 }
 
 /// Step 2: finds (or builds) the binaries, makes the run folder, picks the
@@ -526,6 +569,7 @@ fn plan_launches(
         refused_before: summary::refused_checkpoints(&checkpoint),
         checkpoint,
         vicon_port,
+        run_id: sge_ipc::new_run_id(),
     })
 }
 

@@ -84,12 +84,20 @@ pub struct LivenessRecord {
     pub silent_at_end: bool,
 }
 
+/// How long a source of the graph may take to send its first sample after
+/// the graph started (processes load, connect and warm up) before it is
+/// reported silent; after its first sample, its own deadline applies.
+pub const STARTUP_GRACE: Duration = Duration::from_secs(5);
+
 #[derive(Debug)]
 struct Track {
     topic: &'static str,
     deadline: Duration,
     count: u64,
     last_sample: Option<Instant>,
+    /// A source of the graph that has sent nothing yet: silent once
+    /// `STARTUP_GRACE` has passed since this instant (the graph's start).
+    expected_since: Option<Instant>,
     silent: bool,
     record: LivenessRecord,
 }
@@ -115,6 +123,7 @@ impl Liveness {
                     deadline,
                     count: 0,
                     last_sample: None,
+                    expected_since: None,
                     silent: false,
                     record: LivenessRecord {
                         topic,
@@ -130,9 +139,21 @@ impl Liveness {
         }
     }
 
-    /// Feeds the sample counts per topic at `now`; returns the changes. A
-    /// topic that never had a sample is not silent (its source may not be
-    /// in the graph).
+    /// Marks the topics of `published` (the sensor topics a process of the
+    /// graph publishes) as expected from `start`: one that sends nothing
+    /// within [`STARTUP_GRACE`] of it is silent (a source that never
+    /// starts, or crash-loops from its start). Without this, a topic is
+    /// watched from its first sample only (its source may not be in the
+    /// graph).
+    pub fn expect(&mut self, published: &[&str], start: Instant) {
+        for t in &mut self.tracks {
+            if published.contains(&t.topic) {
+                t.expected_since = Some(start);
+            }
+        }
+    }
+
+    /// Feeds the sample counts per topic at `now`; returns the changes.
     pub fn update(&mut self, counts: &[(&'static str, u64)], now: Instant) -> Vec<Change> {
         let mut out = Vec::new();
         for t in &mut self.tracks {
@@ -153,17 +174,21 @@ impl Liveness {
                 t.last_sample = Some(now);
                 continue;
             }
-            let Some(last) = t.last_sample else { continue };
+            let (last, deadline) = match (t.last_sample, t.expected_since) {
+                (Some(last), _) => (last, t.deadline),
+                (None, Some(start)) => (start, STARTUP_GRACE.max(t.deadline)),
+                (None, None) => continue,
+            };
             let gap = now.saturating_duration_since(last);
-            if !t.silent && gap > t.deadline {
+            if !t.silent && gap > deadline {
                 t.silent = true;
                 t.record.silences += 1;
                 t.record.detection_delay_max_ms =
-                    t.record.detection_delay_max_ms.max(ms(gap - t.deadline));
+                    t.record.detection_delay_max_ms.max(ms(gap - deadline));
                 out.push(Change::Silent {
                     topic: t.topic,
                     for_ms: ms(gap),
-                    deadline_ms: ms(t.deadline),
+                    deadline_ms: ms(deadline),
                 });
             }
         }
@@ -181,7 +206,7 @@ impl Liveness {
     pub fn finish(&mut self, now: Instant) -> Vec<LivenessRecord> {
         for t in &mut self.tracks {
             t.record.silent_at_end = t.silent;
-            if let (true, Some(l)) = (t.silent, t.last_sample) {
+            if let (true, Some(l)) = (t.silent, t.last_sample.or(t.expected_since)) {
                 t.record.longest_silence_ms = t.record.longest_silence_ms.max(ms(now - l));
             }
         }
@@ -234,5 +259,33 @@ mod tests {
         assert!(!m.silent_at_end);
         l.publisher_died("sge/mocap/frame", 1);
         assert_eq!(l.records()[0].publisher_deaths, 1);
+    }
+
+    /// A source of the graph that never sends is silent once the start-up
+    /// grace has passed; one not in the graph is never reported.
+    #[test]
+    fn a_source_that_never_publishes_is_silent_after_the_startup_grace() {
+        let mut l = Liveness::for_sensors();
+        let t0 = Instant::now();
+        l.expect(&["sge/mocap/frame"], t0);
+        let counts = [("sge/mocap/frame", 0), ("sge/sim/sound", 0)];
+        assert!(l.update(&counts, t0 + STARTUP_GRACE).is_empty());
+        let c = l.update(&counts, t0 + STARTUP_GRACE + Duration::from_millis(10));
+        assert!(
+            matches!(
+                c[..],
+                [Change::Silent {
+                    topic: "sge/mocap/frame",
+                    ..
+                }]
+            ),
+            "{c:?}"
+        );
+        let r = l.finish(t0 + Duration::from_secs(8));
+        let m = r.iter().find(|r| r.topic == "sge/mocap/frame").unwrap();
+        assert!(m.silent_at_end && m.silences == 1, "{m:?}");
+        assert!((m.longest_silence_ms - 8000.0).abs() < 1.0, "{m:?}");
+        let s = r.iter().find(|r| r.topic == "sge/sim/sound").unwrap();
+        assert_eq!(s.silences, 0);
     }
 }

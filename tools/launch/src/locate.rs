@@ -47,6 +47,9 @@ pub enum LocateError {
         /// The path from the graph.
         path: String,
     },
+    /// A binary exists but cannot be run (a directory, not executable).
+    #[error(transparent)]
+    Unusable(#[from] BinaryProblem),
     /// The automatic build ran and failed (or could not start).
     #[error(
         "building the services failed ({command}): {reason}. Fix the build, or run \
@@ -71,6 +74,102 @@ pub enum LocateError {
         /// The binaries not found.
         missing: Vec<String>,
     },
+}
+
+/// What is wrong with a process's binary (`sge run --check` lists them all;
+/// `sge run` refuses to start on the first).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum BinaryProblem {
+    /// Nothing at the path.
+    #[error("process {name}: the binary {path} does not exist")]
+    Missing {
+        /// The process.
+        name: String,
+        /// The path.
+        path: String,
+    },
+    /// A directory where the program should be.
+    #[error("process {name}: {path} is a directory, not a program")]
+    Directory {
+        /// The process.
+        name: String,
+        /// The path.
+        path: String,
+    },
+    /// A file nobody may execute.
+    #[error("process {name}: {path} is not executable (chmod +x {path})")]
+    NotExecutable {
+        /// The process.
+        name: String,
+        /// The path.
+        path: String,
+    },
+    /// Not in the binaries' folder, and `sge run` could not build it.
+    #[error(
+        "process {name}: {binary} is not in {dir}; build the services (`cargo build --release \
+         --workspace`) or pass --bin-dir"
+    )]
+    NotFound {
+        /// The process.
+        name: String,
+        /// The binary's name.
+        binary: String,
+        /// The folder searched.
+        dir: String,
+    },
+}
+
+/// What is wrong with `path` as the program of process `name`, if anything.
+pub fn binary_problem(name: &str, path: &Path) -> Option<BinaryProblem> {
+    use std::os::unix::fs::PermissionsExt;
+    let p = || (name.to_string(), path.display().to_string());
+    match std::fs::metadata(path) {
+        Err(_) => {
+            let (name, path) = p();
+            Some(BinaryProblem::Missing { name, path })
+        }
+        Ok(m) if m.is_dir() => {
+            let (name, path) = p();
+            Some(BinaryProblem::Directory { name, path })
+        }
+        Ok(m) if m.permissions().mode() & 0o111 == 0 => {
+            let (name, path) = p();
+            Some(BinaryProblem::NotExecutable { name, path })
+        }
+        Ok(_) => None,
+    }
+}
+
+/// Every problem with the binaries of `processes` (paths as given; bare
+/// names in `bin_dir`, where a missing one is fine if `sge run` would
+/// build it: `build` and `bin_dir` in a workspace `sge` runs from).
+pub fn check_binaries<'a>(
+    processes: impl IntoIterator<Item = &'a ProcessSpec>,
+    bin_dir: &Path,
+    build: bool,
+) -> Vec<BinaryProblem> {
+    let buildable = build && workspace_of(bin_dir).is_some_and(|r| invoked_from(&r));
+    let mut out = Vec::new();
+    for p in processes {
+        let path = if p.binary_is_path() {
+            PathBuf::from(&p.binary)
+        } else {
+            bin_dir.join(&p.binary)
+        };
+        match binary_problem(&p.name, &path) {
+            Some(BinaryProblem::Missing { .. }) if !p.binary_is_path() && buildable => {}
+            Some(BinaryProblem::Missing { name, .. }) if !p.binary_is_path() => {
+                out.push(BinaryProblem::NotFound {
+                    name,
+                    binary: p.binary.clone(),
+                    dir: bin_dir.display().to_string(),
+                });
+            }
+            Some(problem) => out.push(problem),
+            None => {}
+        }
+    }
+    out
 }
 
 /// The Cargo arguments that select the profile whose output folder is
@@ -156,19 +255,25 @@ pub fn resolve<'a>(
     for p in &processes {
         if p.binary_is_path() {
             let path = PathBuf::from(&p.binary);
-            if !path.is_file() {
-                return Err(LocateError::MissingPath {
-                    name: p.name.clone(),
-                    path: p.binary.clone(),
-                });
+            match binary_problem(&p.name, &path) {
+                Some(BinaryProblem::Missing { .. }) => {
+                    return Err(LocateError::MissingPath {
+                        name: p.name.clone(),
+                        path: p.binary.clone(),
+                    })
+                }
+                Some(problem) => return Err(problem.into()),
+                None => {}
             }
             found.insert(p.name.clone(), path);
         } else {
             let path = bin_dir.join(&p.binary);
-            if path.is_file() {
-                found.insert(p.name.clone(), path);
-            } else {
-                missing.push(p);
+            match binary_problem(&p.name, &path) {
+                None => {
+                    found.insert(p.name.clone(), path);
+                }
+                Some(BinaryProblem::Missing { .. }) => missing.push(p),
+                Some(problem) => return Err(problem.into()),
             }
         }
     }
@@ -255,8 +360,22 @@ mod tests {
         let msg = err.to_string();
         assert!(msg.contains("sge-not-there"), "{msg}");
         assert!(msg.contains("cargo build --release --workspace"), "{msg}");
-        // Present binaries are found.
+        // A present file that cannot be executed is named as such.
         std::fs::write(dir.join("sge-not-there"), b"").unwrap();
+        let err = resolve(&g.processes, &dir, false).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                LocateError::Unusable(BinaryProblem::NotExecutable { .. })
+            ),
+            "{err}"
+        );
+        // Present executable binaries are found.
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let mode = std::fs::Permissions::from_mode(0o755);
+            std::fs::set_permissions(dir.join("sge-not-there"), mode).unwrap();
+        }
         let found = resolve(&g.processes, &dir, false).unwrap();
         assert_eq!(found["a"], dir.join("sge-not-there"));
         assert_eq!(found["b"], PathBuf::from("/bin/sh"));

@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 use iceoryx2::prelude::*;
 #[cfg(test)]
 use sge_types::services;
-use sge_types::{FaceCue, LearnerEvent, MotorStatus, Utterance};
+use sge_types::{FaceCue, LearnerEvent, MotorStatus, SampleHeader, Utterance};
 
 use crate::progress::Progress;
 
@@ -70,7 +70,7 @@ impl<T: std::fmt::Debug + ZeroCopySend + 'static> Topic<T> {
         Some(e)
     }
 
-    fn drain(&mut self, mut f: impl FnMut(&T)) -> Result<(), MonitorError> {
+    fn drain(&mut self, mut f: impl FnMut(&SampleHeader, &T)) -> Result<(), MonitorError> {
         let Some(sub) = &self.sub else {
             return Ok(());
         };
@@ -82,10 +82,12 @@ impl<T: std::fmt::Debug + ZeroCopySend + 'static> Topic<T> {
             }
         });
         self.publisher_deaths += deaths;
-        let n = sub.drain(|_, v| f(v)).map_err(|e| MonitorError::Receive {
-            service: self.topic.name,
-            reason: format!("{e:?}"),
-        })?;
+        let n = sub
+            .drain(|h, v| f(h, v))
+            .map_err(|e| MonitorError::Receive {
+                service: self.topic.name,
+                reason: format!("{e:?}"),
+            })?;
         self.received += n as u64;
         Ok(())
     }
@@ -113,7 +115,7 @@ impl<T: std::fmt::Debug + ZeroCopySend + 'static> Counted for Topic<T> {
         std::mem::take(&mut self.publisher_deaths)
     }
     fn count(&mut self) -> Result<(), MonitorError> {
-        self.drain(|_| {})
+        self.drain(|_, _| {})
     }
     fn service(&self) -> &'static str {
         Topic::service(self)
@@ -177,6 +179,8 @@ pub struct Monitor {
     cues: Topic<FaceCue>,
     counted: Vec<Box<dyn Counted>>,
     last_open: Option<Instant>,
+    /// The run's identity: only its statuses and learner events count.
+    run_id: u32,
 }
 
 impl std::fmt::Debug for Monitor {
@@ -186,12 +190,13 @@ impl std::fmt::Debug for Monitor {
 }
 
 impl Monitor {
-    /// Creates the node and the subscribers. Its signal handling is off:
-    /// `sge run` handles SIGINT and SIGTERM itself.
+    /// Creates the node and the subscribers of run `run_id` (its statuses
+    /// and learner events count; the others are foreign). Its signal
+    /// handling is off: `sge run` handles SIGINT and SIGTERM itself.
     ///
     /// # Errors
     /// [`MonitorError::Node`].
-    pub fn new(cfg: &Config) -> Result<Self, MonitorError> {
+    pub fn new(cfg: &Config, run_id: u32) -> Result<Self, MonitorError> {
         let name =
             NodeName::new(SUPERVISOR_NODE).map_err(|e| MonitorError::Node(format!("{e:?}")))?;
         let node = NodeBuilder::new()
@@ -208,6 +213,7 @@ impl Monitor {
             cues: Topic::new(sge_ipc::topic::FACE_CUE),
             counted: counted_topics(),
             last_open: None,
+            run_id,
         };
         m.open_missing();
         Ok(m)
@@ -237,10 +243,13 @@ impl Monitor {
         if retry && !self.unconnected().is_empty() {
             self.open_missing();
         }
-        self.events.drain(|e| progress.learner_event(e))?;
-        self.status.drain(|s| progress.motor_status(s))?;
-        self.utterances.drain(|u| progress.utterance(u))?;
-        self.cues.drain(|c| progress.face_cue(c))?;
+        let run = self.run_id;
+        self.events
+            .drain(|h, e| progress.learner_event_of(run, h, e))?;
+        self.status
+            .drain(|h, s| progress.motor_status_of(run, h, s))?;
+        self.utterances.drain(|_, u| progress.utterance(u))?;
+        self.cues.drain(|_, c| progress.face_cue(c))?;
         for c in &mut self.counted {
             c.count()?;
         }
@@ -322,7 +331,7 @@ mod tests {
     fn monitor_counts_what_it_receives() {
         let prefix = format!("sge_ut_mon_{}_", std::process::id());
         let cfg = sge_ipc::config_for(&prefix).unwrap();
-        let mut mon = Monitor::new(&cfg).unwrap();
+        let mut mon = Monitor::new(&cfg, sge_ipc::run_id()).unwrap();
         let mut progress = Progress::default();
         assert!(mon.unconnected().is_empty());
 

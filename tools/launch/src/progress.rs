@@ -33,7 +33,8 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 use sge_types::learner::NO_TASK;
 use sge_types::{
-    FaceCue, LearnerEvent, LearnerEventKind, MotorState, MotorStatus, ScaffoldKind, Utterance,
+    FaceCue, LearnerEvent, LearnerEventKind, MotorState, MotorStatus, SampleHeader, ScaffoldKind,
+    Utterance,
 };
 
 /// A task as the learner events described it.
@@ -85,6 +86,20 @@ pub struct Progress {
     pub cues: BTreeMap<String, u64>,
     /// Samples with an invalid enum byte (counted, otherwise ignored).
     pub invalid_samples: u64,
+    /// `sge/motor/status` samples that are not this run's answers to this
+    /// run's commands (another graph's motor, a mock, a foreign client):
+    /// counted here, never as actions.
+    pub foreign_statuses: u64,
+    /// `sge/learner/event` samples of another run (or of none): never part
+    /// of the task set or the counts.
+    pub foreign_learner_events: u64,
+    /// Commands the motor refused over its rate ceiling
+    /// (`RejectReason::RateLimited`).
+    pub rate_limited: u64,
+    /// Failed actions (refused or stopped) since the last completed one.
+    pub failure_streak: u64,
+    /// The longest such run.
+    pub longest_failure_streak: u64,
 }
 
 impl Progress {
@@ -147,13 +162,45 @@ impl Progress {
         })
     }
 
-    /// Takes one `sge/motor/status` sample.
+    /// Takes one `sge/motor/status` sample of this run (see
+    /// [`Progress::motor_status_of`]).
     pub fn motor_status(&mut self, s: &MotorStatus) {
         match s.state() {
-            Ok(MotorState::Completed) => self.actions_executed += 1,
-            Ok(MotorState::Rejected | MotorState::Stopped) => self.actions_refused += 1,
+            Ok(MotorState::Completed) => {
+                self.actions_executed += 1;
+                self.failure_streak = 0;
+            }
+            Ok(MotorState::Rejected | MotorState::Stopped) => {
+                self.actions_refused += 1;
+                if s.reject_reason() == Ok(sge_types::RejectReason::RateLimited) {
+                    self.rate_limited += 1;
+                }
+                self.failure_streak += 1;
+                self.longest_failure_streak = self.longest_failure_streak.max(self.failure_streak);
+            }
             Ok(_) => {}
             Err(_) => self.invalid_samples += 1,
+        }
+    }
+
+    /// Takes one `sge/motor/status` sample with its header: counted as an
+    /// action only when the motor of run `run_id` answered a command of run
+    /// `run_id`; else it is foreign.
+    pub fn motor_status_of(&mut self, run_id: u32, h: &SampleHeader, s: &MotorStatus) {
+        if h.run_id == run_id && s.command_run_id == run_id {
+            self.motor_status(s);
+        } else {
+            self.foreign_statuses += 1;
+        }
+    }
+
+    /// Takes one `sge/learner/event` sample with its header: only run
+    /// `run_id`'s core's events count.
+    pub fn learner_event_of(&mut self, run_id: u32, h: &SampleHeader, e: &LearnerEvent) {
+        if h.run_id == run_id {
+            self.learner_event(e);
+        } else {
+            self.foreign_learner_events += 1;
         }
     }
 
@@ -299,5 +346,53 @@ mod tests {
             line.contains("actions 1") && line.contains("cue Surprise"),
             "{line}"
         );
+    }
+
+    /// Only this run's motor answering this run's commands counts; a
+    /// flood of statuses or events from elsewhere is counted apart.
+    #[test]
+    fn foreign_statuses_and_events_are_counted_apart() {
+        let mut p = Progress::default();
+        let ours = SampleHeader {
+            run_id: 7,
+            ..SampleHeader::EMPTY
+        };
+        let theirs = SampleHeader::EMPTY; // run 0: a mock
+        let done = |command_run_id| MotorStatus {
+            state: MotorState::Completed.into(),
+            command_run_id,
+            ..MotorStatus::EMPTY
+        };
+        p.motor_status_of(7, &ours, &done(7));
+        for _ in 0..1000 {
+            p.motor_status_of(7, &theirs, &done(7));
+            p.motor_status_of(7, &ours, &done(3)); // another run's command
+        }
+        p.learner_event_of(7, &theirs, &ev(LearnerEventKind::TaskCreated, 9));
+        p.learner_event_of(7, &ours, &ev(LearnerEventKind::TaskCreated, 1));
+        assert_eq!(p.actions_executed, 1);
+        assert_eq!(p.foreign_statuses, 2000);
+        assert_eq!(p.foreign_learner_events, 1);
+        assert_eq!(p.tasks.keys().copied().collect::<Vec<_>>(), [1]);
+    }
+
+    #[test]
+    fn refusals_in_a_row_and_rate_limits_are_counted() {
+        let mut p = Progress::default();
+        let refused = |reason: sge_types::RejectReason| MotorStatus {
+            state: MotorState::Rejected.into(),
+            reject_reason: reason.into(),
+            ..MotorStatus::EMPTY
+        };
+        for _ in 0..3 {
+            p.motor_status(&refused(sge_types::RejectReason::UnknownAction));
+        }
+        p.motor_status(&MotorStatus {
+            state: MotorState::Completed.into(),
+            ..MotorStatus::EMPTY
+        });
+        p.motor_status(&refused(sge_types::RejectReason::RateLimited));
+        assert_eq!((p.longest_failure_streak, p.failure_streak), (3, 1));
+        assert_eq!(p.rate_limited, 1);
     }
 }

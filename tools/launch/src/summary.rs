@@ -149,6 +149,19 @@ pub struct RunSummary {
     pub actions_executed: u64,
     /// Commands motor rejected or stopped.
     pub actions_refused: u64,
+    /// The run's identity (`SGE_RUN_ID` of its processes, in every
+    /// sample's header): only its own statuses and learner events count.
+    pub run_id: u32,
+    /// Motor statuses that were not this run's answers to this run's
+    /// commands (another graph's motor, a mock, a foreign client).
+    pub foreign_statuses: u64,
+    /// Learner events of another run or of none.
+    pub foreign_learner_events: u64,
+    /// Commands the motor refused over its rate ceiling
+    /// (`sge_types::motor::MAX_COMMANDS_PER_SECOND`).
+    pub rate_limited: u64,
+    /// The longest run of refused or stopped actions in a row.
+    pub longest_failure_streak: u64,
     /// `ActionCompleted` learner events seen.
     pub learner_actions: u64,
     /// Utterances seen.
@@ -260,6 +273,21 @@ impl RunSummary {
         for f in &self.checkpoints_refused {
             out.push(format!("a checkpoint was refused and moved to {f}"));
         }
+        if self.rate_limited > 0 {
+            out.push(format!(
+                "the motor refused {} commands over its ceiling of {} a second: something \
+                 storms sge/motor/command (a foreign publisher, or a core without its back-off)",
+                self.rate_limited,
+                sge_types::motor::MAX_COMMANDS_PER_SECOND
+            ));
+        }
+        if self.longest_failure_streak >= FAILURE_STREAK_PROBLEM {
+            out.push(format!(
+                "{} actions failed in a row (refused or stopped): the device refuses the robot's \
+                 commands; see motor.log and the world's or the robot controller's log",
+                self.longest_failure_streak
+            ));
+        }
         out
     }
 
@@ -365,6 +393,11 @@ impl RunSummary {
         s
     }
 }
+
+/// Refused or stopped actions in a row from which a run has a problem: the
+/// core backs off after each (to 5 s between commands), so a run of this
+/// many means the device refuses everything, not a passing fault.
+pub const FAILURE_STREAK_PROBLEM: u64 = 8;
 
 /// Why the summary could not be written.
 #[derive(Debug, thiserror::Error)]

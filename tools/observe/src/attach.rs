@@ -34,11 +34,12 @@ pub struct AttachArgs {
     /// Record every topic into this MCAP file.
     #[arg(long, value_name = "OUT.mcap")]
     pub record: Option<PathBuf>,
-    /// Serve the live view for Foxglove over WebSocket:
-    /// in Foxglove, Open connection → ws://127.0.0.1:8765.
+    /// Serve the live view for Foxglove over WebSocket: in Foxglove, Open
+    /// connection → the ws:// URL printed at the start.
     #[arg(long)]
     pub foxglove: bool,
-    /// Port of the live view (0: a free one, printed).
+    /// Port of the live view (default 0: a free one, printed; Foxglove
+    /// proposes 8765).
     #[arg(long, default_value_t = DEFAULT_PORT)]
     pub foxglove_port: u16,
     /// Address of the live view: a host (127.0.0.1: this machine only;

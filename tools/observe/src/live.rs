@@ -57,8 +57,11 @@ use super::mcap_schema::{channels_of, view_message, View};
 use super::{watch, Observer, ObserverError, Tap, WatchEnd};
 use crate::decode::Wire;
 
-/// The port Foxglove's "Open connection" dialog proposes.
-pub const DEFAULT_PORT: u16 = 8765;
+/// The port the live view listens on unless told: 0, a free one (printed
+/// as the URL to open), so two graphs on one machine never share a port.
+/// Foxglove's "Open connection" dialog proposes 8765: pass `--port 8765`
+/// (`--foxglove-port 8765`) to use it.
+pub const DEFAULT_PORT: u16 = 0;
 /// The address the live view binds to by default: this machine only.
 pub const DEFAULT_BIND: &str = "127.0.0.1";
 /// Messages queued per client before the SDK drops the oldest.
@@ -122,7 +125,7 @@ pub struct LiveOptions {
 }
 
 impl LiveOptions {
-    /// Every topic, on 127.0.0.1:8765, a backlog of [`DEFAULT_BACKLOG`].
+    /// Every topic, on 127.0.0.1 at a free port, a backlog of [`DEFAULT_BACKLOG`].
     pub fn new(prefix: &str) -> Self {
         Self {
             prefix: prefix.to_string(),
@@ -631,7 +634,7 @@ pub struct FoxgloveArgs {
     /// The iceoryx2 prefix of the graph (default: env SGE_IOX2_PREFIX, else sge_).
     #[arg(long)]
     pub prefix: Option<String>,
-    /// The port (0: a free one, printed).
+    /// The port (default 0: a free one, printed; Foxglove proposes 8765).
     #[arg(long, default_value_t = DEFAULT_PORT)]
     pub port: u16,
     /// The address to bind: a host (127.0.0.1: this machine only; 0.0.0.0:

@@ -33,6 +33,21 @@ pub enum BoxLoadError {
         /// [`BOX_FORMAT_VERSION`](crate::puzzle_box::BOX_FORMAT_VERSION).
         supported: u32,
     },
+    /// A name is longer than the wire field that carries it through the
+    /// graph (it could load and never run).
+    #[error("{kind} `{name}` is {bytes} bytes, but {field} holds {max}: use a shorter name")]
+    DoesNotFitTheWire {
+        /// `action`, `object`, `percept`, `percept value`, `label`.
+        kind: &'static str,
+        /// The name.
+        name: String,
+        /// Its length in bytes.
+        bytes: usize,
+        /// The field's room.
+        max: usize,
+        /// The wire field.
+        field: &'static str,
+    },
     /// A name (box, variable, value, action, object, percept, label) is empty.
     #[error("{what} has an empty name")]
     EmptyName {

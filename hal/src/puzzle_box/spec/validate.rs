@@ -57,7 +57,7 @@ pub(super) fn validate(raw: RawBox) -> Result<BoxSpec, BoxLoadError> {
 
     let labels = validate_labels(raw.labels, &vars)?;
 
-    Ok(BoxSpec {
+    let spec = BoxSpec {
         name: raw.name,
         description: raw.description,
         max_rule_firings: raw.max_rule_firings,
@@ -66,7 +66,87 @@ pub(super) fn validate(raw: RawBox) -> Result<BoxSpec, BoxLoadError> {
         rules,
         objects,
         labels,
-    })
+    };
+    fits_the_wire(&spec)?;
+    Ok(spec)
+}
+
+/// Every name the graph carries fits its wire field (`sge-types`): an
+/// action in `sge::MotorCommand.action`, an object in
+/// `sge::MotorCommand.target_object`, a percept's name and value in a
+/// `sge::BeliefState` percept, a label in a `sge::ScaffoldAct`. A box whose
+/// name does not fit could load and never run (the motor would refuse the
+/// cut action as unknown): it is refused here, naming the field.
+fn fits_the_wire(spec: &BoxSpec) -> Result<(), BoxLoadError> {
+    use sge_types::{MotorCommand, PerceptValue, ScaffoldAct};
+    fn room<const N: usize>(_: &sge_types::FixedStr<N>) -> usize {
+        sge_types::FixedStr::<N>::CAPACITY
+    }
+    let command = MotorCommand::EMPTY;
+    let act = ScaffoldAct::EMPTY;
+    let percept = PerceptValue::EMPTY;
+    let check = |kind: &'static str, name: &str, field: &'static str, max: usize| {
+        if name.len() > max {
+            Err(BoxLoadError::DoesNotFitTheWire {
+                kind,
+                name: name.to_string(),
+                bytes: name.len(),
+                max,
+                field,
+            })
+        } else {
+            Ok(())
+        }
+    };
+    for a in &spec.actions {
+        check(
+            "action",
+            &a.name,
+            "sge::MotorCommand.action",
+            room(&command.action),
+        )?;
+    }
+    for o in &spec.objects {
+        check(
+            "object",
+            &o.name,
+            "sge::MotorCommand.target_object",
+            room(&command.target_object),
+        )?;
+        for p in &o.percepts {
+            check(
+                "percept",
+                &p.name,
+                "sge::BeliefState percept name",
+                room(&percept.name),
+            )?;
+            let values: Vec<&str> = match &p.source {
+                PerceptSource::Constant(v) => vec![v.as_str()],
+                PerceptSource::Variable(i) => spec.variables[*i]
+                    .values
+                    .iter()
+                    .map(String::as_str)
+                    .collect(),
+            };
+            for v in values {
+                check(
+                    "percept value",
+                    v,
+                    "sge::BeliefState percept value",
+                    room(&percept.value),
+                )?;
+            }
+        }
+    }
+    for l in &spec.labels {
+        check(
+            "label",
+            &l.name,
+            "sge::ScaffoldAct.labels",
+            room(&act.labels[0]),
+        )?;
+    }
+    Ok(())
 }
 
 fn non_empty(name: &str, what: impl FnOnce() -> String) -> Result<(), BoxLoadError> {

@@ -27,7 +27,7 @@ use std::thread::JoinHandle;
 use std::time::Duration;
 
 use crossbeam_utils::atomic::AtomicCell;
-use sge_learner::checkpoint::{CheckpointLoadError, TaskCheckpoint};
+use sge_learner::checkpoint::{CheckpointContext, CheckpointLoadError, TaskCheckpoint};
 use sge_learner::Learner;
 
 use super::Core;
@@ -40,13 +40,26 @@ pub(super) enum Restored {
     /// The file was refused (corrupt, damaged, other version) and moved to
     /// the path given, if the move worked.
     Refused(Option<PathBuf>),
+    /// The file is sound but was learned with another box or learner
+    /// configuration: left where it is, and the core does not start. The
+    /// error's message, which names what differs.
+    OtherContext(String),
 }
 
 /// Imports the tasks of the checkpoint at `path` into `learner`. A missing
 /// file is no tasks; an unreadable one is moved aside (see [`move_aside`])
-/// and logged.
-pub(super) fn restore(learner: &mut Learner, path: &Path) -> Restored {
-    match TaskCheckpoint::load(path).and_then(|c| learner.import_tasks(c)) {
+/// and logged; one learned elsewhere (`context` differs) is refused.
+pub(super) fn restore(learner: &mut Learner, path: &Path, context: &CheckpointContext) -> Restored {
+    let actions: Vec<String> = learner.actions().iter().map(|a| a.name.clone()).collect();
+    let loaded = TaskCheckpoint::load(path).and_then(|c| {
+        c.check_context(&actions, context)?;
+        Ok(c)
+    });
+    if let Err(e @ CheckpointLoadError::OtherContext { .. }) = loaded {
+        tracing::error!(path = %path.display(), error = %e, "checkpoint of another box or configuration");
+        return Restored::OtherContext(e.to_string());
+    }
+    match loaded.and_then(|c| learner.import_tasks(c)) {
         Ok(n) => {
             tracing::info!(path = %path.display(), tasks = n, "restored checkpoint");
             Restored::Tasks(n)
@@ -283,7 +296,9 @@ impl Core {
     pub(super) fn save_checkpoint(&mut self) {
         self.checkpoint_dirty = false;
         if let Some(w) = &mut self.checkpoint_writer {
-            w.submit(self.schedule.learner().export_tasks());
+            let mut ckpt = self.schedule.learner().export_tasks();
+            ckpt.context = self.checkpoint_context.clone();
+            w.submit(ckpt);
         }
     }
 
@@ -421,11 +436,47 @@ mod tests {
             1,
         )
         .unwrap();
-        let Restored::Refused(Some(aside)) = restore(&mut learner, &path) else {
+        let context = CheckpointContext::default();
+        let Restored::Refused(Some(aside)) = restore(&mut learner, &path, &context) else {
             panic!("a damaged checkpoint must be refused and moved aside");
         };
         assert!(!path.exists() && aside.exists());
         assert!(aside.to_string_lossy().contains("c.ckpt.corrupt-"));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A sound checkpoint of another box is refused, not imported and not
+    /// moved aside (it belongs to that box's runs).
+    #[test]
+    fn a_checkpoint_of_another_box_is_refused_and_left_in_place() {
+        use sge_hal::puzzle_box::BoxSpec;
+        let dir = std::env::temp_dir().join(format!("sge-core-ckpt-box-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("paper.ckpt");
+        let config = LearnerConfig::default();
+        let paper = BoxSpec::paper();
+        let lever = BoxSpec::from_toml_str(sge_hal::puzzle_box::LEVER_BOX_TOML).unwrap();
+        let mut ckpt = ckpt();
+        ckpt.context = sge_step::glue::checkpoint_context(&paper, &config);
+        ckpt.save_atomic(&path).unwrap();
+        let mut learner = Learner::new(
+            config.clone(),
+            vec![ActionSpec::new("Toggle", Some("lamp"))],
+            1,
+        )
+        .unwrap();
+        let other = sge_step::glue::checkpoint_context(&lever, &config);
+        let Restored::OtherContext(e) = restore(&mut learner, &path, &other) else {
+            panic!("a checkpoint of another box must be refused");
+        };
+        assert!(e.to_string().contains("another box"), "{e}");
+        assert!(path.exists(), "left in place");
+        assert!(learner.tasks().is_empty());
+        let same = sge_step::glue::checkpoint_context(&paper, &config);
+        assert!(matches!(
+            restore(&mut learner, &path, &same),
+            Restored::Tasks(_)
+        ));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -9,7 +9,16 @@
 //! instead of sending it; a `Busy` refusal is not a failed action either: the
 //! same action is sent again after a backoff (100 ms doubling to 2 s). Only
 //! when the motor stays busy past [`BUSY_GIVE_UP_NS`] does the action fail.
+//!
+//! A failed action of any kind (rejected, stopped, timed out, not sent)
+//! backs the next command off: [`FAIL_BACKOFF_FIRST_NS`] doubling to
+//! [`FAIL_BACKOFF_MAX_NS`], reset by a completed action. And no command is
+//! sent while [`MAX_COMMANDS_PER_SECOND`] were sent within the last second
+//! (the motor refuses more too). A device that refuses every command at once
+//! therefore sees a few commands a second at first and one per
+//! [`FAIL_BACKOFF_MAX_NS`] after, never a storm.
 
+use sge_types::motor::MAX_COMMANDS_PER_SECOND;
 use sge_types::trace::input;
 use sge_types::{MotorCommand, MotorState, RejectReason};
 
@@ -23,6 +32,10 @@ pub const BUSY_RETRY_MAX_NS: u64 = 2_000_000_000;
 /// An action still not accepted this long after the decision fails (the
 /// motor is stuck busy, or a foreign command never ends).
 pub const BUSY_GIVE_UP_NS: u64 = 30_000_000_000;
+/// The hold before the next command after one failed action.
+pub const FAIL_BACKOFF_FIRST_NS: u64 = 200_000_000;
+/// The longest hold after failed actions in a row.
+pub const FAIL_BACKOFF_MAX_NS: u64 = 5_000_000_000;
 
 /// Where the command in flight is: held (the motor is busy with another
 /// command; sent at `retry_at_ns`), sent, or completed and settling (the
@@ -77,9 +90,16 @@ impl Schedule {
         let c = &mut self.counters;
         let warn = &mut self.warn_input;
         let slot = &mut self.trace.inputs[input::STATUS];
+        let run_id = self.run_id;
         feed.statuses(&mut |h, s| {
             super::consumed(slot, h);
             c.statuses += 1;
+            // Another run's motor, a mock, a foreign client: never the
+            // answer to our command.
+            if h.run_id != run_id || s.command_run_id != run_id {
+                c.other_run_statuses += 1;
+                return;
+            }
             let state = match s.state() {
                 Ok(state) => state,
                 Err(e) => {
@@ -171,8 +191,32 @@ impl Schedule {
                 self.perceive(now_ns);
                 self.learner.action_completed(self.learner_time(now_ns));
                 self.counters.actions_completed += 1;
+                self.failure_streak = 0;
             }
         }
+    }
+
+    /// One more failed action: the next command waits the back-off.
+    fn back_off(&mut self, now_ns: u64) {
+        self.failure_streak = self.failure_streak.saturating_add(1);
+        self.counters.longest_failure_streak = self
+            .counters
+            .longest_failure_streak
+            .max(u64::from(self.failure_streak));
+        let doublings = self.failure_streak.saturating_sub(1).min(32);
+        let hold = FAIL_BACKOFF_FIRST_NS
+            .saturating_mul(1u64 << doublings)
+            .min(FAIL_BACKOFF_MAX_NS);
+        self.hold_until_ns = now_ns.saturating_add(hold);
+    }
+
+    /// The earliest time a new command may be sent: after the back-off, and
+    /// one second after the oldest of the last `MAX_COMMANDS_PER_SECOND`
+    /// sends when they all fall within the last second.
+    fn next_send_ns(&self, now_ns: u64) -> (u64, bool) {
+        let rate_at = self.ceiling.next_allowed(now_ns);
+        let by_rate = rate_at > now_ns && rate_at > self.hold_until_ns;
+        (self.hold_until_ns.max(rate_at), by_rate)
     }
 
     /// Fails a sent command without a final status in time; sends a held
@@ -195,7 +239,7 @@ impl Schedule {
                     tracing::warn!("the motor stayed busy; action failed");
                     self.fail_pending(now_ns);
                 } else if self.foreign_busy.is_none() {
-                    self.publish_command(p.action, now_ns, sink);
+                    self.send_when_allowed(p.action, now_ns, sink);
                 }
             }
             _ => {}
@@ -206,6 +250,7 @@ impl Schedule {
         if self.pending.take().is_some() {
             self.learner.action_failed(self.learner_time(now_ns));
             self.counters.actions_failed += 1;
+            self.back_off(now_ns);
         }
     }
 
@@ -236,6 +281,36 @@ impl Schedule {
             self.counters.commands_held += 1;
             return;
         }
+        self.send_when_allowed(action, now_ns, sink);
+    }
+
+    /// Publishes the pending action now, or holds it until the back-off
+    /// and the rate ceiling allow it.
+    fn send_when_allowed(&mut self, action: usize, now_ns: u64, sink: &mut dyn CommandSink) {
+        let (allowed_ns, by_rate) = self.next_send_ns(now_ns);
+        if now_ns < allowed_ns {
+            if let Some(p) = &mut self.pending {
+                let first_hold = p.phase
+                    != (Phase::Held {
+                        retry_at_ns: allowed_ns,
+                    });
+                p.phase = Phase::Held {
+                    retry_at_ns: allowed_ns,
+                };
+                if first_hold {
+                    if by_rate {
+                        self.counters.commands_rate_limited += 1;
+                        tracing::warn!(
+                            ceiling = MAX_COMMANDS_PER_SECOND,
+                            "command rate ceiling reached; holding the next command"
+                        );
+                    } else {
+                        self.counters.commands_backed_off += 1;
+                    }
+                }
+            }
+            return;
+        }
         self.publish_command(action, now_ns, sink);
     }
 
@@ -258,6 +333,8 @@ impl Schedule {
         let born = self.obs.newest_born_ns().max(1);
         let bit = self.sends_in_step;
         self.sends_in_step += 1;
+        // Allowed by `send_when_allowed`: always admitted here.
+        let _ = self.ceiling.admit(now_ns);
         if sink.send(&command, born) {
             self.counters.commands_sent += 1;
             if let Some(p) = &mut self.pending {
@@ -272,9 +349,7 @@ impl Schedule {
             }
             self.counters.command_send_failures += 1;
             // The learner thinks it acts: tell it the action failed.
-            self.pending = None;
-            self.learner.action_failed(self.learner_time(now_ns));
-            self.counters.actions_failed += 1;
+            self.fail_pending(now_ns);
         }
     }
 }

@@ -113,6 +113,10 @@ pub struct ScheduleOptions {
     /// After `Completed`, how long to keep perceiving before the experience
     /// is learned.
     pub settle: Duration,
+    /// The run this core belongs to ([`sge_ipc`'s `SGE_RUN_ID`], 0 on its
+    /// own): only the motor statuses of this run, about commands of this
+    /// run, are read; the others are counted as foreign.
+    pub run_id: u32,
 }
 
 impl ScheduleOptions {
@@ -124,6 +128,7 @@ impl ScheduleOptions {
             learner_config: LearnerConfig::default(),
             seed: 1,
             settle: Duration::from_millis(200),
+            run_id: 0,
         }
     }
 
@@ -160,6 +165,9 @@ pub struct ScheduleCounters {
     pub bad_statuses: u64,
     /// Status samples about a command other than the current one.
     pub foreign_statuses: u64,
+    /// Status samples of another run (or of none): another graph's motor,
+    /// a mock, a foreign client. Never read as the motor's answer.
+    pub other_run_statuses: u64,
     /// Percept reading sets fed to the learner.
     pub perceptions: u64,
     /// Commands published.
@@ -176,6 +184,13 @@ pub struct ScheduleCounters {
     pub busy_refusals: u64,
     /// Decisions held because the motor was busy with another command.
     pub commands_held: u64,
+    /// Decisions held by the back-off after failed actions.
+    pub commands_backed_off: u64,
+    /// Decisions held because [`sge_types::motor::MAX_COMMANDS_PER_SECOND`]
+    /// commands were sent within the last second (the ceiling was hit).
+    pub commands_rate_limited: u64,
+    /// The longest run of failed actions in a row.
+    pub longest_failure_streak: u64,
 }
 
 /// The core's schedule: the learner, its perception and the command in
@@ -198,6 +213,15 @@ pub struct Schedule {
     trace: CoreStep,
     sends_in_step: u32,
     tasks: digest::TaskDigests,
+    run_id: u32,
+    /// Failed actions in a row (reset by a completed one).
+    failure_streak: u32,
+    /// No new command before this (the back-off after a failure).
+    hold_until_ns: u64,
+    /// The command rate ceiling (`MAX_COMMANDS_PER_SECOND`).
+    ceiling: sge_hal::manipulator::CommandCeiling<
+        { sge_types::motor::MAX_COMMANDS_PER_SECOND as usize },
+    >,
 }
 
 impl Schedule {
@@ -236,6 +260,10 @@ impl Schedule {
             },
             sends_in_step: 0,
             tasks: digest::TaskDigests::default(),
+            run_id: opts.run_id,
+            failure_streak: 0,
+            hold_until_ns: 0,
+            ceiling: sge_hal::manipulator::CommandCeiling::new(),
         })
     }
 

@@ -1,5 +1,5 @@
 use super::*;
-use sge_types::{FixedStr, MotorState, RigidBody};
+use sge_types::{FixedStr, MotorState, RejectReason, RigidBody};
 
 /// A scripted world: a mocap frame every step, the lid toggling with every
 /// completed action.
@@ -114,4 +114,89 @@ fn another_learning_rate_changes_the_digest() {
         a.last().unwrap().tasks_digest,
         b.last().unwrap().tasks_digest
     );
+}
+
+/// Runs `steps` steps of 10 ms against a motor that refuses every command
+/// at once (a failing device); returns the times (ns) of the sends.
+fn against_a_refusing_motor(opts: ScheduleOptions, steps: u64) -> (Vec<u64>, ScheduleCounters) {
+    let start = 5_000_000_000;
+    let mut s = Schedule::new(opts, start).unwrap();
+    let mut w = World::default();
+    let mut sent = Sent::default();
+    let mut times = Vec::new();
+    for k in 0..steps {
+        let now = start + (k + 1) * 10_000_000;
+        sent.1 = now;
+        for (_, c) in sent.0.drain(..) {
+            times.push(now);
+            w.statuses.push(MotorStatus {
+                command_seq: c.command_seq,
+                state: MotorState::Rejected.into(),
+                reject_reason: RejectReason::UnknownAction.into(),
+                ..MotorStatus::EMPTY
+            });
+        }
+        s.step(now, &mut w, &mut sent);
+    }
+    (times, *s.counters())
+}
+
+/// A device that refuses every command is not stormed: the core backs off
+/// after each failure, never sends more than the ceiling in any second, and
+/// over 60 s sends a handful of commands, not thousands.
+#[test]
+fn a_refusing_device_gets_backed_off_commands_not_a_storm() {
+    let (times, c) = against_a_refusing_motor(opts(), 6_000);
+    assert!(c.actions_failed >= 5, "{c:?}");
+    let ceiling = sge_types::motor::MAX_COMMANDS_PER_SECOND as usize;
+    for (i, t) in times.iter().enumerate() {
+        let in_window = times[i..]
+            .iter()
+            .take_while(|&&u| u - t < 1_000_000_000)
+            .count();
+        assert!(
+            in_window <= ceiling,
+            "{in_window} commands within 1 s at {t}"
+        );
+    }
+    // 0.2, 0.4, 0.8, 1.6, 3.2 s, then 5 s apart: about 15 in a minute.
+    assert!(
+        times.len() <= 20,
+        "{} commands in 60 s: {times:?}",
+        times.len()
+    );
+    let gaps: Vec<u64> = times.windows(2).map(|w| w[1] - w[0]).collect();
+    assert!(
+        gaps.iter()
+            .rev()
+            .take(3)
+            .all(|&g| g >= command::FAIL_BACKOFF_MAX_NS),
+        "{gaps:?}"
+    );
+    assert_eq!(c.longest_failure_streak, c.actions_failed);
+    assert!(c.commands_backed_off > 0, "{c:?}");
+}
+
+/// Statuses of another run (another graph's motor, a mock) are never the
+/// answer to this core's command: counted apart, the command stays pending.
+#[test]
+fn statuses_of_another_run_are_not_our_answers() {
+    let mut o = opts();
+    o.run_id = 42;
+    let start = 5_000_000_000;
+    let mut s = Schedule::new(o, start).unwrap();
+    let mut w = World::default();
+    let mut sent = Sent::default();
+    s.step(start + 10_000_000, &mut w, &mut sent);
+    let (_, c) = sent.0[0];
+    // The motor of run 0 (a mock) says it completed: not ours.
+    w.statuses.push(MotorStatus {
+        command_seq: c.command_seq,
+        state: MotorState::Completed.into(),
+        command_run_id: 42,
+        ..MotorStatus::EMPTY
+    });
+    s.step(start + 20_000_000, &mut w, &mut sent);
+    assert_eq!(s.counters().other_run_statuses, 1);
+    assert_eq!(s.pending_command(), Some(c.command_seq));
 }

@@ -185,6 +185,8 @@ struct Recording {
     steps: Vec<CoreStep>,
     tasks: Vec<TaskSummary>,
     bad: u64,
+    /// The run of the recorded core (its steps' header `run_id`).
+    run_id: Option<u32>,
 }
 
 fn split<T: Wire>(data: &[u8]) -> Option<(SampleHeader, T)> {
@@ -219,7 +221,11 @@ fn read(path: &Path) -> Result<Recording, LearnerReplayError> {
             services::SIM_SOUND => split(d).map(|x| r.sound.push_back(x)),
             services::SPEECH_UTTERANCE => split(d).map(|x| r.utterances.push_back(x)),
             services::MOTOR_STATUS => split(d).map(|x| r.statuses.push_back(x)),
-            services::CORE_STEP => split::<CoreStep>(d).map(|(_, s)| r.steps.push(s)),
+            services::CORE_STEP => split::<CoreStep>(d).map(|(h, s)| {
+                // The live core's run: it read only that run's statuses.
+                r.run_id.get_or_insert(h.run_id);
+                r.steps.push(s);
+            }),
             services::CORE_TASK => split::<TaskSummary>(d).map(|(_, t)| r.tasks.push(t)),
             _ => Some(()),
         };
@@ -407,7 +413,8 @@ pub fn replay_learner(
     check_steps(&r)?;
     let steps = std::mem::take(&mut r.steps);
     let first = steps[0];
-    let opts = schedule_options(o, first.seed)?;
+    let mut opts = schedule_options(o, first.seed)?;
+    opts.run_id = r.run_id.unwrap_or(0);
     let config_differs = opts.config_digest() != first.config_digest;
     let mut s = Schedule::new(opts, first.start_ns)
         .map_err(|e| LearnerReplayError::Usage(format!("cannot create the learner: {e}")))?;
