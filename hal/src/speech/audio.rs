@@ -525,6 +525,13 @@ impl AudioStream {
                     std::fs::remove_file(path).map_err(err)?;
                 }
                 let listener = std::os::unix::net::UnixListener::bind(path).map_err(err)?;
+                // Only this user may connect (a connect needs write access),
+                // whatever the umask: the audio becomes the robot's hearing.
+                {
+                    use std::os::unix::fs::PermissionsExt;
+                    std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o600))
+                        .map_err(err)?;
+                }
                 Ok(AudioStream {
                     reader: Box::new(SocketReader {
                         listener,
@@ -598,6 +605,11 @@ mod tests {
         assert_eq!(source, AudioSource::Socket(path.clone()));
         let mut stream = AudioStream::open(&source).unwrap();
         assert!(stream.is_live());
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let mode = std::fs::metadata(&path).unwrap().permissions().mode();
+            assert_eq!(mode & 0o777, 0o600, "only the owner may connect");
+        }
         // Two clients; the second's first byte completes nothing of the first.
         for samples in [[1i16, -2, 3], [400, 500, -600]] {
             let mut c = std::os::unix::net::UnixStream::connect(&path).unwrap();

@@ -257,6 +257,16 @@ impl RunSummary {
                 self.run_dir
             ));
         }
+        for p in self.processes.iter().filter(|p| p.crash_looping) {
+            out.push(format!(
+                "{} crash-looped until the end ({} restarts, each start ended at once): {}; log {}/{}.log",
+                p.name,
+                p.restarts,
+                p.cause.as_deref().unwrap_or("no error line in its log"),
+                self.run_dir,
+                p.name
+            ));
+        }
         for e in &self.topic_errors {
             out.push(format!("cannot open a topic: {e}"));
         }

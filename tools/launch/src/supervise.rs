@@ -236,7 +236,16 @@ pub struct ProcessRecord {
     pub restart: RestartPolicy,
     /// The last error line of its log when it last ended, if it ended.
     pub cause: Option<String>,
+    /// Crash-looping at the end: its last [`CRASH_LOOP_EXITS`] or more starts
+    /// each ended before `stable_after`, it has not run that long since,
+    /// and it still had restarts left (a port held by another graph, a
+    /// device that is not there). A problem of the run.
+    pub crash_looping: bool,
 }
+
+/// Quick exits in a row that make a process crash-looping (see
+/// [`ProcessRecord::crash_looping`]).
+pub const CRASH_LOOP_EXITS: u32 = 3;
 
 struct Supervised {
     launch: Launch,
@@ -601,6 +610,15 @@ impl Supervisor {
                     (Output::File(log), false) => log_cause(log),
                     _ => None,
                 },
+                crash_looping: p.streak >= CRASH_LOOP_EXITS
+                    && match p.state {
+                        State::Running | State::Stopped(_) => {
+                            p.started_at.elapsed() < p.launch.backoff.stable_after
+                        }
+                        State::Backoff(_) => true,
+                        // Down for good: a problem of its own ("stayed down").
+                        State::Exited(_) | State::GaveUp(_) | State::SpawnFailed => false,
+                    },
             })
             .collect()
     }

@@ -244,6 +244,43 @@ fn a_process_that_stays_down_is_named_with_its_cause() {
     std::fs::remove_dir_all(dir).unwrap();
 }
 
+/// A process that crash-loops through the whole run, restarts to spare
+/// (another graph holds its port), is a problem of the run; one that
+/// crashed and then stayed up is not.
+#[test]
+fn a_process_that_crash_loops_to_the_end_is_a_problem() {
+    let graph = Graph::parse(
+        r#"
+        [defaults]
+        backoff_base_ms = 20
+        backoff_max_ms = 40
+        max_restarts = 1000
+        [[process]]
+        name = "vicon"
+        binary = "/bin/sh"
+        args = ["-c", "echo 'Error: UDP address 127.0.0.1:51001 is already in use' >&2; exit 1"]
+        [[process]]
+        name = "steady"
+        binary = "/bin/sh"
+        args = ["-c", "exec sleep 30"]
+    "#,
+    )
+    .unwrap();
+    let (o, dir) = opts(graph, "loop", Condition::SelfLearning);
+    let s = run(&o, &Stop::new()).unwrap();
+    assert!(s.processes[0].crash_looping, "{:?}", s.processes[0]);
+    assert!(!s.processes[1].crash_looping);
+    assert!(s.failed_processes().is_empty());
+    let problems = s.problems();
+    assert!(
+        problems.len() == 1
+            && problems[0].contains("vicon crash-looped")
+            && problems[0].contains("already in use"),
+        "{problems:?}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
 /// Defect 5: two runs started at the same instant on one prefix: exactly
 /// one starts, the other is refused naming the holder.
 #[test]
