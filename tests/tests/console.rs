@@ -3,7 +3,10 @@
 //! own prefix, `sge console` on a free port, and Debian's headless Chromium
 //! driven over the DevTools protocol (raw CDP over a tungstenite WebSocket).
 //!
-//! The test waits for a transparency cue to show in the page's DOM, clicks
+//! The console starts before the graph: the page, opened with the URL the
+//! console printed (its access token), first shows "not connected", then
+//! "live" once the graph is up. The test waits for a transparency cue to
+//! show in the page's DOM, clicks
 //! the action suggestion "Leo, try to press the button" with real mouse
 //! events and checks that the robot hears it as a suggestion and then acts
 //! on it (a `Button-Press` motor command), then clicks "Good job" and checks
@@ -13,6 +16,9 @@
 //! Without `/usr/bin/chromium` (env `SGE_CHROMIUM` names another) the test
 //! is skipped with a printed reason; with `SGE_REQUIRE_CHROMIUM=1` (CI) it
 //! fails instead. Wall time: about 20 s after the build.
+//!
+//! Without a browser: the console stops on time (`--seconds 2`) and on
+//! SIGTERM with an event stream open, and refuses a rebound DNS name.
 
 use std::io::{Read, Write};
 use std::net::TcpStream;
@@ -48,13 +54,15 @@ fn chromium() -> Option<PathBuf> {
     None
 }
 
-/// A plain HTTP/1.1 GET; the body.
-fn http_get(port: u16, path: &str) -> Option<String> {
+/// A plain HTTP/1.1 GET (with the console's token as a bearer token, if
+/// given); the body of a 2xx answer.
+fn http_get(port: u16, path: &str, token: Option<&str>) -> Option<String> {
     let mut s = TcpStream::connect(("127.0.0.1", port)).ok()?;
     s.set_read_timeout(Some(Duration::from_secs(5))).ok()?;
+    let auth = token.map_or(String::new(), |t| format!("Authorization: Bearer {t}\r\n"));
     write!(
         s,
-        "GET {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nConnection: close\r\n\r\n"
+        "GET {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n{auth}Connection: close\r\n\r\n"
     )
     .ok()?;
     // Chromium's DevTools server keeps the connection open whatever the
@@ -65,6 +73,9 @@ fn http_get(port: u16, path: &str) -> Option<String> {
     loop {
         if let Some(end) = buf.windows(4).position(|w| w == b"\r\n\r\n") {
             let head = String::from_utf8_lossy(&buf[..end]).to_ascii_lowercase();
+            if !head.split(' ').nth(1).is_some_and(|c| c.starts_with('2')) {
+                return None;
+            }
             let len = head
                 .lines()
                 .find_map(|l| l.strip_prefix("content-length:"))
@@ -175,35 +186,68 @@ fn logs(g: &Graph, files: &RunFiles) -> String {
     )
 }
 
-/// Starts `sge console` (process `console`) on a free port; the port and its `host:port`.
-fn spawn_console(g: &mut Graph) -> (u16, String) {
+/// A console started by a test: its port, `host:port`, the URL it printed
+/// (with the token) and the token.
+struct Console {
+    port: u16,
+    listen: String,
+    url: String,
+    token: String,
+}
+
+/// Starts `sge console` (process `name`) on a free port with `extra`
+/// arguments, and waits for the URL it prints.
+fn spawn_console(g: &mut Graph, name: &str, extra: &[&str]) -> Console {
     let prefix = g.prefix().to_string();
     let port = free_tcp_port();
     let listen = format!("127.0.0.1:{port}");
     let sge = build::bin("sge");
-    g.spawn(
-        "console",
-        &sge,
-        &[
-            "console",
-            "--prefix",
-            &prefix,
-            "--listen",
-            &listen,
-            "--seconds",
-            "150",
-        ],
+    let mut args = vec!["console", "--prefix", &prefix, "--listen", &listen];
+    args.extend_from_slice(extra);
+    g.spawn(name, &sge, &args);
+    let mut url = String::new();
+    assert!(
+        procs::wait_until(Duration::from_secs(30), || {
+            url = g
+                .log(name)
+                .lines()
+                .find_map(|l| l.strip_prefix("sge console: "))
+                .and_then(|l| l.split(' ').next())
+                .filter(|u| u.contains("?token="))
+                .unwrap_or_default()
+                .to_string();
+            !url.is_empty()
+        }),
+        "the console printed no URL with a token:\n{}",
+        g.log(name)
     );
-    (port, listen)
+    let token = url.split("?token=").nth(1).unwrap_or_default().to_string();
+    assert_eq!(token.len(), 64, "{url}");
+    Console {
+        port,
+        listen,
+        url,
+        token,
+    }
 }
 
-/// Checks that the console answers and that the graph runs speech but no simulated teacher.
-fn check_console_up_without_teacher(g: &Graph, files: &RunFiles, port: u16, listen: &str) {
+/// Checks that the console answers (with its token only) and that the
+/// graph runs speech but no simulated teacher.
+fn check_console_up_without_teacher(g: &Graph, files: &RunFiles, c: &Console) {
     assert!(
-        procs::wait_until(Duration::from_secs(30), || http_get(port, "/api/box")
-            .is_some()),
-        "the console does not answer on {listen}\n{}",
+        procs::wait_until(Duration::from_secs(30), || http_get(
+            c.port,
+            "/api/box",
+            Some(&c.token)
+        )
+        .is_some()),
+        "the console does not answer on {}\n{}",
+        c.listen,
         logs(g, files)
+    );
+    assert!(
+        http_get(c.port, "/api/box", None).is_none(),
+        "no token, no box"
     );
     // No simulated teacher in this graph: the speech service runs, no teacher.
     assert!(
@@ -270,7 +314,7 @@ fn page_websocket(g: &Graph, devtools_port: u16, url: &str) -> String {
     let mut list = Value::Null;
     assert!(
         procs::wait_until(Duration::from_secs(20), || {
-            list = http_get(devtools_port, "/json/list")
+            list = http_get(devtools_port, "/json/list", None)
                 .and_then(|b| serde_json::from_str(&b).ok())
                 .unwrap_or(Value::Null);
             page_ws = list
@@ -398,20 +442,52 @@ fn check_good_job(cdp: &mut Cdp, heard: &Subscriber<Utterance>, g: &Graph, files
     );
 }
 
+/// The page's connection status (`#link`): its state and text.
+fn link_state(cdp: &mut Cdp) -> String {
+    cdp.eval("(() => { const l = document.getElementById('link'); return l ? l.dataset.state + ': ' + l.textContent : ''; })()")
+        .as_str()
+        .unwrap_or_default()
+        .to_string()
+}
+
+/// Waits until the page's status reads `want` (`live`, `disconnected`).
+fn wait_for_link(cdp: &mut Cdp, want: &str, g: &Graph, files: &RunFiles) {
+    let mut state = String::new();
+    assert!(
+        procs::wait_until(Duration::from_secs(60), || {
+            state = link_state(cdp);
+            state.starts_with(&format!("{want}:"))
+        }),
+        "the page's status is {state:?}, not {want}\n{}",
+        logs(g, files)
+    );
+}
+
 #[test]
 fn a_teacher_in_the_browser_teaches_a_guide_graph_without_the_simulated_teacher() {
     let Some(chromium) = chromium() else { return };
     build::ensure_built();
     let mut g = Graph::new("console");
-    let (_run, files) = spawn_guide_run_with(&mut g, 150, &["--teacher", "none"]);
-    let (port, listen) = spawn_console(&mut g);
-    check_console_up_without_teacher(&g, &files, port, &listen);
-
-    let url = format!("http://{listen}/");
-    let profile = spawn_chromium(&mut g, &chromium, &url);
+    let files = RunFiles {
+        json: g.path("summary.json"),
+        checkpoint: g.path("core.ckpt"),
+        run_dir: g.path("run"),
+    };
+    // The console first, with no graph: the page says "not connected".
+    let console = spawn_console(&mut g, "console", &["--seconds", "150"]);
+    let clean = format!("http://{}/", console.listen);
+    let profile = spawn_chromium(&mut g, &chromium, &console.url);
     let devtools_port = devtools_port(&g, &profile);
-    let page_ws = page_websocket(&g, devtools_port, &url);
+    let page_ws = page_websocket(&g, devtools_port, &clean);
     let mut cdp = Cdp::connect(&page_ws);
+    wait_for_link(&mut cdp, "disconnected", &g, &files);
+    // The token went into the cookie, and out of the address bar.
+    assert_eq!(cdp.eval("location.href"), json!(clean));
+    // Then the graph: "live".
+    let (_run, run_files) = spawn_guide_run_with(&mut g, 150, &["--teacher", "none"]);
+    assert_eq!(run_files.run_dir, files.run_dir);
+    check_console_up_without_teacher(&g, &files, &console);
+    wait_for_link(&mut cdp, "live", &g, &files);
     let selector = check_cue_and_suggestion(&mut cdp, &g, &files);
 
     let node = g.node("sge-console-test");
@@ -420,8 +496,102 @@ fn a_teacher_in_the_browser_teaches_a_guide_graph_without_the_simulated_teacher(
     let clicks = suggest_until_acted(&mut cdp, &selector, &heard, &commands, &g, &files);
     check_good_job(&mut cdp, &heard, &g, &files);
 
-    let counters: Value = serde_json::from_str(&http_get(port, "/api/counters").unwrap()).unwrap();
+    let counters: Value = serde_json::from_str(
+        &http_get(console.port, "/api/counters", Some(&console.token)).unwrap(),
+    )
+    .unwrap();
     assert_eq!(counters["said"], json!(clicks + 1), "{counters}");
     assert_eq!(counters["publish_errors"], 0, "{counters}");
+    // The check without the token was refused and counted.
+    assert!(
+        counters["refused"]["unauthorized"].as_u64() >= Some(1),
+        "{counters}"
+    );
     let _ = cdp.call("Browser.close", json!({}));
+}
+
+/// Opens `/api/events` with the token; the stream once its snapshot came.
+fn open_event_stream(c: &Console) -> TcpStream {
+    let mut s = TcpStream::connect(("127.0.0.1", c.port)).expect("connect to the console");
+    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    write!(
+        s,
+        "GET /api/events HTTP/1.1\r\nHost: {}\r\nAuthorization: Bearer {}\r\n\r\n",
+        c.listen, c.token
+    )
+    .unwrap();
+    let mut text = String::new();
+    let mut buf = [0u8; 4096];
+    while !text.contains("\"type\":\"snapshot\"") {
+        let n = s.read(&mut buf).expect("the event stream");
+        assert!(n > 0, "the event stream closed: {text}");
+        text.push_str(&String::from_utf8_lossy(&buf[..n]));
+    }
+    s
+}
+
+/// Reads `s` until the console closes it; whether it did within 10 s.
+fn closes(s: &mut TcpStream) -> bool {
+    let mut buf = [0u8; 4096];
+    loop {
+        match s.read(&mut buf) {
+            Ok(0) => return true,
+            Ok(_) => {}
+            Err(e) => return e.kind() == std::io::ErrorKind::ConnectionReset,
+        }
+    }
+}
+
+#[test]
+fn the_console_stops_on_time_and_on_sigterm_with_an_event_stream_open() {
+    build::ensure_built();
+    let mut g = Graph::new("console_stop");
+    // --seconds 2: it ends on time, the stream with it.
+    let started = Instant::now();
+    let c = spawn_console(&mut g, "timed", &["--seconds", "2"]);
+    let mut stream = open_event_stream(&c);
+    // A rebound DNS name is refused, token or not.
+    let mut evil = TcpStream::connect(("127.0.0.1", c.port)).unwrap();
+    write!(
+        evil,
+        "GET /api/box HTTP/1.1\r\nHost: evil.example:{}\r\nAuthorization: Bearer {}\r\n\
+         Connection: close\r\n\r\n",
+        c.port, c.token
+    )
+    .unwrap();
+    let mut answer = String::new();
+    let _ = evil.read_to_string(&mut answer);
+    assert!(answer.starts_with("HTTP/1.1 421"), "{answer}");
+    let status = g.wait("timed", Duration::from_secs(10));
+    let timed = started.elapsed();
+    assert!(
+        status.is_some_and(|s| s.success()),
+        "{status:?}\n{}",
+        g.log("timed")
+    );
+    assert!(closes(&mut stream), "the event stream stayed open");
+    // Start-up (a debug build) and the 2 s, plus a small margin.
+    assert!(
+        timed < Duration::from_millis(3500),
+        "--seconds 2 took {timed:?}\n{}",
+        g.log("timed")
+    );
+    let log = g.log("timed");
+    assert!(log.contains("refused: host 1"), "{log}");
+    assert!(log.contains("connections: accepted"), "{log}");
+    // SIGTERM: promptly.
+    let c = spawn_console(&mut g, "signalled", &[]);
+    let mut stream = open_event_stream(&c);
+    let sent = Instant::now();
+    g.signal("signalled", libc::SIGTERM);
+    let status = g.wait("signalled", Duration::from_secs(10));
+    let took = sent.elapsed();
+    assert!(
+        status.is_some_and(|s| s.success()),
+        "{status:?}\n{}",
+        g.log("signalled")
+    );
+    assert!(took < Duration::from_millis(1500), "SIGTERM took {took:?}");
+    assert!(closes(&mut stream));
+    eprintln!("console stop test: --seconds 2 ended {timed:?} after the spawn; SIGTERM {took:?}");
 }

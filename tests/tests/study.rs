@@ -2,8 +2,10 @@
 //! in GUIDE with the simulated teacher standing in for the person, p2 in
 //! SELF — each 0.5 min of wall time on the test graph with 1 s actions
 //! ([`sge_tests::fast_default_graph`]), then `sge study report` over both;
-//! and a session stopped by SIGTERM, written and marked incomplete.
-//! Wall time: about 80 s (the sessions run one after the other).
+//! a session stopped by SIGTERM, written and marked incomplete; and a
+//! session with a console, whose printed URL (with the access token the
+//! study gave it) opens the page, and whose files do not hold the token.
+//! Wall time: about 100 s (the sessions run one after the other).
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -270,4 +272,88 @@ fn a_session_stopped_by_sigterm_is_written_and_marked_incomplete() {
     assert_eq!(meta["stopped_by"], "signal");
     let m = read_json(&out.join("p3").join("measures.json"));
     assert_eq!(m["complete"], false);
+}
+
+/// One HTTP/1.1 GET to `port` with the head lines `extra`; the answer's
+/// status line and head.
+fn get_head(port: u16, path: &str, extra: &str) -> String {
+    use std::io::{Read, Write};
+    let Ok(mut s) = std::net::TcpStream::connect(("127.0.0.1", port)) else {
+        return String::new();
+    };
+    let _ = s.set_read_timeout(Some(Duration::from_secs(5)));
+    let _ = write!(
+        s,
+        "GET {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n{extra}Connection: close\r\n\r\n"
+    );
+    let mut out = String::new();
+    let _ = s.read_to_string(&mut out);
+    out.split("\r\n\r\n").next().unwrap_or_default().to_string()
+}
+
+#[test]
+fn the_study_prints_the_console_url_with_its_token_and_keeps_the_token_out_of_its_files() {
+    build::ensure_built();
+    let mut g = Graph::new("study_console");
+    let graph = sge_tests::fast_default_graph(&g);
+    let out = g.path("study");
+    let sge = build::bin("sge");
+    let port = sge_tests::graph::free_tcp_port();
+    let listen = format!("127.0.0.1:{port}");
+    let mut args = session_args(&g, &graph, &out, "p4", "guide", "0.3");
+    args.extend(["--listen".to_string(), listen.clone()]);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    g.spawn("p4", &sge, &args);
+    // Printed even with --quiet: the teacher's browser needs it.
+    let mut url = String::new();
+    assert!(
+        procs::wait_until(Duration::from_secs(60), || {
+            url = g
+                .log("p4")
+                .lines()
+                .find_map(|l| l.strip_prefix("sge study: the console: "))
+                .unwrap_or_default()
+                .to_string();
+            !url.is_empty()
+        }),
+        "no console URL: {}",
+        g.log("p4")
+    );
+    let token = url
+        .strip_prefix(&format!("http://{listen}/?token="))
+        .unwrap_or_else(|| panic!("{url}"))
+        .to_string();
+    assert_eq!(token.len(), 64, "{url}");
+    let bearer = format!("Authorization: Bearer {token}\r\n");
+    assert!(
+        procs::wait_until(Duration::from_secs(30), || get_head(
+            port, "/api/box", &bearer
+        )
+        .starts_with("HTTP/1.1 200")),
+        "the console does not take the study's token: {}",
+        g.log("p4")
+    );
+    assert!(get_head(port, "/api/box", "").starts_with("HTTP/1.1 401"));
+    let visit = get_head(port, &format!("/?token={token}"), "");
+    assert!(visit.starts_with("HTTP/1.1 303"), "{visit}");
+    assert!(visit.to_ascii_lowercase().contains("httponly"), "{visit}");
+    let status = g.wait("p4", Duration::from_secs(90));
+    assert!(
+        status.is_some_and(|s| s.success()),
+        "{status:?}\n{}",
+        g.log("p4")
+    );
+    // The token is in no file of the participant's.
+    let p4 = out.join("p4");
+    let console_log = std::fs::read_to_string(p4.join("console.log")).unwrap();
+    assert!(console_log.contains("SGE_CONSOLE_TOKEN"), "{console_log}");
+    for entry in std::fs::read_dir(&p4).unwrap() {
+        let path = entry.unwrap().path();
+        if let Ok(text) = std::fs::read(&path) {
+            let hit = text.windows(token.len()).any(|w| w == token.as_bytes());
+            assert!(!hit, "{} holds the token", path.display());
+        }
+    }
+    let meta = read_json(&p4.join("session.json"));
+    assert_eq!(meta["console"], listen.as_str());
 }

@@ -17,15 +17,17 @@
 //! | `POST /api/point` | `{"object": "lid"}` → a `Point` act on `sge/speech/utterance` |
 //! | `POST /api/audio` | 16 kHz mono s16le PCM (`application/octet-stream`) → the recognizer |
 //!
-//! The POST routes ask for `application/json` (or `application/octet-stream`):
-//! a browser sends those cross-origin only after a CORS preflight, which
-//! this server never grants, so another web page cannot teach the robot
-//! through the teacher's browser.
+//! Before any route, [`crate::access::guard`] checks the request's Host and
+//! Origin and the access token (421, 403, 401). The POST routes also ask
+//! for `application/json` (or `application/octet-stream`): a browser sends
+//! those cross-origin only after a CORS preflight, which this server never
+//! grants. A body must arrive within [`Limits::body_timeout`] (408) and fit
+//! [`Limits::max_body`] (413). What the graph cannot hear is refused, not
+//! lost: 503 `not_connected` ([`crate::presence`]).
 
 use std::convert::Infallible;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
-use std::time::Duration;
 
 use axum::body::{Body, Bytes};
 use axum::extract::State;
@@ -34,12 +36,16 @@ use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
+use futures_util::StreamExt;
 use serde_json::{json, Value};
 use tokio::sync::broadcast::error::RecvError;
+use tokio::sync::watch;
 
+use super::access::{self, Access};
 use super::info::BoxInfo;
 use super::live::Shared;
-use super::say::{self, Request, Sayer};
+use super::say::{self, Request, SayFailure, Sayer};
+use super::serve::{ConnCounters, Limits};
 
 /// The most bytes of a JSON request body.
 pub const JSON_BODY_MAX: usize = 4096;
@@ -80,10 +86,22 @@ pub enum Refusal {
     BadAudio,
     /// Push-to-talk is off or the recognizer unreachable (503).
     AudioUnavailable,
+    /// The Host header is not a name of this console (421).
+    Host,
+    /// The Origin header is not this console's page (403).
+    Origin,
+    /// No token: no cookie, no `Authorization: Bearer` (401).
+    Unauthorized,
+    /// A wrong `?token=` in the URL (401).
+    BadToken,
+    /// The body did not arrive within the body timeout (408).
+    BodyTimeout,
+    /// Nothing of the graph reads the topic (503).
+    NotConnected,
 }
 
 impl Refusal {
-    const ALL: [Refusal; 11] = [
+    const ALL: [Refusal; 17] = [
         Refusal::ContentType,
         Refusal::TooLarge,
         Refusal::NotUtf8,
@@ -95,6 +113,12 @@ impl Refusal {
         Refusal::UnknownFeedback,
         Refusal::BadAudio,
         Refusal::AudioUnavailable,
+        Refusal::Host,
+        Refusal::Origin,
+        Refusal::Unauthorized,
+        Refusal::BadToken,
+        Refusal::BodyTimeout,
+        Refusal::NotConnected,
     ];
 
     /// The counter's name.
@@ -111,6 +135,12 @@ impl Refusal {
             Refusal::UnknownFeedback => "unknown_feedback",
             Refusal::BadAudio => "bad_audio",
             Refusal::AudioUnavailable => "audio_unavailable",
+            Refusal::Host => "host",
+            Refusal::Origin => "origin",
+            Refusal::Unauthorized => "unauthorized",
+            Refusal::BadToken => "bad_token",
+            Refusal::BodyTimeout => "body_timeout",
+            Refusal::NotConnected => "not_connected",
         }
     }
 
@@ -119,7 +149,11 @@ impl Refusal {
             Refusal::ContentType => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             Refusal::TooLarge => StatusCode::PAYLOAD_TOO_LARGE,
             Refusal::NotUtf8 | Refusal::BadJson => StatusCode::BAD_REQUEST,
-            Refusal::AudioUnavailable => StatusCode::SERVICE_UNAVAILABLE,
+            Refusal::AudioUnavailable | Refusal::NotConnected => StatusCode::SERVICE_UNAVAILABLE,
+            Refusal::Host => StatusCode::MISDIRECTED_REQUEST,
+            Refusal::Origin => StatusCode::FORBIDDEN,
+            Refusal::Unauthorized | Refusal::BadToken => StatusCode::UNAUTHORIZED,
+            Refusal::BodyTimeout => StatusCode::REQUEST_TIMEOUT,
             _ => StatusCode::UNPROCESSABLE_ENTITY,
         }
     }
@@ -138,6 +172,8 @@ pub struct Counters {
     pub recordings: AtomicU64,
     /// Publishes (or audio sends) that failed.
     pub publish_errors: AtomicU64,
+    /// What happened to connections (the server's limits).
+    pub connections: ConnCounters,
 }
 
 impl Counters {
@@ -162,10 +198,12 @@ impl Counters {
             "pointed": self.pointed.load(Ordering::Relaxed),
             "recordings": self.recordings.load(Ordering::Relaxed),
             "publish_errors": self.publish_errors.load(Ordering::Relaxed),
+            "connections": self.connections.to_json(),
         })
     }
 
-    /// One line for the exit.
+    /// Two lines for the exit: what was published and refused, then the
+    /// connections.
     pub fn line(&self) -> String {
         let refused: Vec<String> = Refusal::ALL
             .iter()
@@ -182,8 +220,9 @@ impl Counters {
                 "none".to_string()
             } else {
                 refused.join(", ")
-            }
-        )
+            },
+        ) + "\nsge console: "
+            + &self.connections.line()
     }
 }
 
@@ -204,20 +243,53 @@ pub struct App {
     info: Arc<BoxInfo>,
     shared: Arc<Shared>,
     sayer: Sayer,
+    access: Arc<Access>,
+    limits: Limits,
+    shutdown: Arc<watch::Sender<bool>>,
     /// The counters (shared with the exit line).
     pub counters: Arc<Counters>,
 }
 
 impl App {
     /// The application over `info`, the observer's `shared` state and the
-    /// publisher thread `sayer`.
-    pub fn new(info: BoxInfo, shared: Arc<Shared>, sayer: Sayer) -> App {
+    /// publisher thread `sayer`, behind `access`, with the default
+    /// [`Limits`].
+    pub fn new(info: BoxInfo, shared: Arc<Shared>, sayer: Sayer, access: Access) -> App {
         App {
             info: Arc::new(info),
             shared,
             sayer,
+            access: Arc::new(access),
+            limits: Limits::default(),
+            shutdown: Arc::new(watch::channel(false).0),
             counters: Arc::new(Counters::default()),
         }
+    }
+
+    /// With other limits.
+    pub fn with_limits(mut self, limits: Limits) -> App {
+        self.limits = limits;
+        self
+    }
+
+    /// The limits.
+    pub fn limits(&self) -> &Limits {
+        &self.limits
+    }
+
+    /// The access rules.
+    pub fn access(&self) -> &Access {
+        &self.access
+    }
+
+    /// Stops the server ([`crate::serve::serve`]) and ends the event streams.
+    pub fn shutdown(&self) {
+        self.shutdown.send_replace(true);
+    }
+
+    /// A receiver that turns `true` on [`App::shutdown`].
+    pub fn shutdown_signal(&self) -> watch::Receiver<bool> {
+        self.shutdown.subscribe()
     }
 
     /// The routes.
@@ -243,15 +315,21 @@ impl App {
             .route("/api/feedback", post(feedback))
             .route("/api/point", post(point))
             .route("/api/audio", post(audio))
+            .layer(axum::middleware::from_fn_with_state(
+                self.clone(),
+                access::guard,
+            ))
             .with_state(self.clone())
     }
 
-    fn refuse(&self, r: Refusal, why: impl Into<String>) -> Refused {
+    /// Counts a refusal and makes its answer.
+    pub(crate) fn refuse(&self, r: Refusal, why: impl Into<String>) -> Refused {
         self.counters.refuse(r);
         Refused(r, why.into())
     }
 
-    /// The body of a POST as bytes, checked for its content type and size.
+    /// The body of a POST as bytes, checked for its content type, its size
+    /// (`max`, and at most [`Limits::max_body`]) and its time.
     async fn body(
         &self,
         headers: &HeaderMap,
@@ -270,9 +348,18 @@ impl App {
                 format!("send {content_type}, not {ct:?}"),
             ));
         }
-        axum::body::to_bytes(body, max)
-            .await
-            .map_err(|_| self.refuse(Refusal::TooLarge, format!("the body is over {max} bytes")))
+        let max = max.min(self.limits.max_body);
+        let timeout = self.limits.body_timeout;
+        match tokio::time::timeout(timeout, axum::body::to_bytes(body, max)).await {
+            Ok(Ok(bytes)) => Ok(bytes),
+            Ok(Err(_)) => {
+                Err(self.refuse(Refusal::TooLarge, format!("the body is over {max} bytes")))
+            }
+            Err(_) => Err(self.refuse(
+                Refusal::BodyTimeout,
+                format!("the body did not arrive within {} s", timeout.as_secs_f64()),
+            )),
+        }
     }
 
     /// A JSON body's string field `field`.
@@ -309,7 +396,13 @@ impl App {
                 }
                 Json(json!({"topic": p.topic, "sequence": p.sequence})).into_response()
             }
-            Err(e) => {
+            Err(SayFailure::NotConnected(why)) => self
+                .refuse(
+                    Refusal::NotConnected,
+                    format!("not connected, nothing was sent: {why}"),
+                )
+                .into_response(),
+            Err(SayFailure::Publish(e)) => {
                 self.counters.publish_errors.fetch_add(1, Ordering::Relaxed);
                 (StatusCode::SERVICE_UNAVAILABLE, Json(json!({"error": e}))).into_response()
             }
@@ -341,6 +434,8 @@ async fn counters(State(app): State<App>) -> Json<Value> {
 }
 
 async fn events(State(app): State<App>) -> impl IntoResponse {
+    let mut stop = app.shutdown_signal();
+    let keep_alive = app.limits.keep_alive_interval();
     let rx = app.shared.subscribe();
     let first = Arc::<str>::from(app.shared.snapshot().to_string());
     let stream = futures_util::stream::unfold(
@@ -363,7 +458,11 @@ async fn events(State(app): State<App>) -> impl IntoResponse {
             }
         },
     );
-    Sse::new(stream).keep_alive(KeepAlive::new().interval(Duration::from_secs(10)))
+    // Ends at shutdown, so the server's graceful stop does not wait on it.
+    let stream = stream.take_until(async move {
+        let _ = stop.wait_for(|s| *s).await;
+    });
+    Sse::new(stream).keep_alive(KeepAlive::new().interval(keep_alive))
 }
 
 /// Checks a sentence: not blank, at most [`TEXT_MAX`] bytes, no control
@@ -488,4 +587,4 @@ async fn audio(State(app): State<App>, headers: HeaderMap, body: Body) -> Respon
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

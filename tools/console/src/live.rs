@@ -74,9 +74,21 @@ struct TopicView {
     bad: u64,
 }
 
+/// Whether the graph hears the page (from the publisher thread's probe).
+#[derive(Debug, Default, Clone, serde::Serialize)]
+pub struct GraphView {
+    /// `None` until the first probe.
+    pub connected: Option<bool>,
+    /// Why not connected (empty when connected).
+    pub why: String,
+    /// How many times `connected` changed (the first probe included).
+    pub changes: u64,
+}
+
 /// The latest state of everything the page shows.
 #[derive(Debug, Default)]
 struct Snapshot {
+    graph: GraphView,
     belief: Value,
     world: Value,
     sound: Value,
@@ -137,7 +149,32 @@ impl Shared {
             "tasks": s.tasks.values().collect::<Vec<_>>(),
             "transcript": s.transcript,
             "topics": s.topics,
+            "graph": s.graph,
         })
+    }
+
+    /// Whether the graph hears the page, as last probed.
+    pub fn graph(&self) -> GraphView {
+        self.lock().graph.clone()
+    }
+
+    /// Records whether the graph hears the page (`why` not), and tells the
+    /// pages (`type = graph`) when that changed; `true` if it did.
+    pub fn set_graph(&self, connected: bool, why: &str) -> bool {
+        let event = {
+            let mut s = self.lock();
+            let g = &mut s.graph;
+            if g.connected == Some(connected) {
+                g.why = why.to_string();
+                return false;
+            }
+            g.connected = Some(connected);
+            g.why = why.to_string();
+            g.changes += 1;
+            json!({"type": "graph", "connected": connected, "why": why})
+        };
+        self.send(event);
+        true
     }
 
     /// Records whether `topic` is open (`error` empty) or why not.

@@ -14,20 +14,35 @@
 //!   recognizer's endpointer closes the utterance: the recognizer, its
 //!   grammar and its rejection are those of the graph's speech service.
 //!
-//! The publishers are created on the first request (a console started
-//! before the graph does not create the services early), with the QoS of
-//! `sge_ipc::topic`, and every header carries [`CONSOLE_SOURCE_ID`].
+//! Nothing is published to nobody: before each request, and every
+//! [`PROBE_PERIOD`] for the page, the thread asks whether the graph reads
+//! the two topics ([`presence::probe`]). While it does not, a request for
+//! that topic is refused with [`SayFailure::NotConnected`] (503 `not_connected`), the page
+//! shows "not connected" ([`Shared::set_graph`]), and stderr says so once
+//! per change.
+//!
+//! The publishers are created on the first request the graph can hear (a
+//! console started before the graph does not create the services early),
+//! with the QoS of `sge_ipc::topic`, and every header carries
+//! [`CONSOLE_SOURCE_ID`].
 
 use std::io::Write;
 use std::os::unix::net::UnixStream;
 use std::path::{Path, PathBuf};
-use std::sync::mpsc;
+use std::sync::mpsc::{self, RecvTimeoutError};
+use std::sync::Arc;
+use std::thread::JoinHandle;
 
 use sge_hal::speech::fixed_text;
 use sge_ipc::{topic, Publisher};
 use sge_types::{FixedStr, ScaffoldAct, ScaffoldKind, TextLine, Utterance};
 use tokio::sync::oneshot;
 
+use crate::live::Shared;
+use crate::presence::{self, Listeners, PROBE_PERIOD};
+
+/// The name of the publisher thread's node.
+pub const SAY_NODE: &str = "sge-console-say";
 /// The `source_id` in the headers of everything the console publishes.
 pub const CONSOLE_SOURCE_ID: u32 = 0xC0;
 /// Silence appended to each push-to-talk recording, ms.
@@ -51,7 +66,18 @@ pub struct Published {
     pub sequence: u64,
 }
 
-type Reply = oneshot::Sender<Result<Published, String>>;
+/// Why a request was not published.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum SayFailure {
+    /// Nothing of the graph reads the topic: the teacher would not be heard.
+    #[error("not connected: {0}")]
+    NotConnected(String),
+    /// The publisher could not be made, or the publish failed.
+    #[error("{0}")]
+    Publish(String),
+}
+
+type Reply = oneshot::Sender<Result<Published, SayFailure>>;
 
 /// The handle of the publisher thread.
 #[derive(Debug, Clone)]
@@ -62,13 +88,11 @@ pub struct Sayer {
 
 impl Sayer {
     /// Publishes `request`; the reply says where, or why not.
-    pub async fn publish(&self, request: Request) -> Result<Published, String> {
+    pub async fn publish(&self, request: Request) -> Result<Published, SayFailure> {
+        let stopped = || SayFailure::Publish("the publisher thread stopped".to_string());
         let (reply, rx) = oneshot::channel();
-        self.tx
-            .send((request, reply))
-            .map_err(|_| "the publisher thread stopped".to_string())?;
-        rx.await
-            .map_err(|_| "the publisher thread stopped".to_string())?
+        self.tx.send((request, reply)).map_err(|_| stopped())?;
+        rx.await.map_err(|_| stopped())?
     }
 
     /// The push-to-talk socket, if on.
@@ -77,30 +101,86 @@ impl Sayer {
     }
 }
 
-/// Starts the publisher thread on `prefix`.
+/// Starts the publisher thread on `prefix`; it tells `shared` whether the
+/// graph is there. The thread ends (its node removed) within
+/// [`PROBE_PERIOD`] of the last [`Sayer`] clone being dropped: join it.
 ///
 /// # Errors
 /// [`SayError`]: the prefix is unusable or the thread cannot be started.
-pub fn spawn(prefix: &str, audio_socket: Option<PathBuf>) -> Result<Sayer, SayError> {
+pub fn spawn(
+    prefix: &str,
+    audio_socket: Option<PathBuf>,
+    shared: Arc<Shared>,
+) -> Result<(Sayer, JoinHandle<()>), SayError> {
     let prefix = sge_ipc::Prefix::resolve(Some(prefix))?;
     let (tx, rx) = mpsc::channel::<(Request, Reply)>();
-    std::thread::Builder::new()
+    let thread = std::thread::Builder::new()
         .name("sge-console-say".into())
-        .spawn(move || {
-            let mut ports: Option<Ports> = None;
-            for (request, reply) in rx {
-                let r = match &mut ports {
-                    Some(p) => p.publish(&request),
-                    None => match Ports::open(&prefix) {
-                        Ok(p) => ports.insert(p).publish(&request),
-                        Err(e) => Err(e),
-                    },
-                };
-                let _ = reply.send(r);
-            }
-        })
+        .spawn(move || publisher_thread(&prefix, &rx, &shared))
         .map_err(SayError::Thread)?;
-    Ok(Sayer { tx, audio_socket })
+    Ok((Sayer { tx, audio_socket }, thread))
+}
+
+/// The publisher thread: requests as they come, and a probe of the graph
+/// every [`PROBE_PERIOD`]; ends when every [`Sayer`] is gone.
+fn publisher_thread(
+    prefix: &sge_ipc::Prefix,
+    rx: &mpsc::Receiver<(Request, Reply)>,
+    shared: &Shared,
+) {
+    let node = sge_ipc::node(SAY_NODE, &prefix.config())
+        .map_err(|e| format!("cannot create the console's publisher node: {e}"));
+    // Declared after the node: dropped before it.
+    let mut ports: Option<Ports> = None;
+    let probe = || -> Listeners {
+        let l = match &node {
+            Ok(n) => presence::probe(n, prefix.as_str()),
+            Err(e) => Listeners {
+                text: 0,
+                utterance: 0,
+                why: e.clone(),
+                why_not_pointing: e.clone(),
+            },
+        };
+        if shared.set_graph(l.connected(), &l.why) {
+            if l.connected() {
+                eprintln!("sge console: connected: the graph on prefix {prefix} hears the page");
+            } else {
+                eprintln!(
+                    "sge console: not connected: {}; the page says so and what the teacher \
+                     sends is refused (503) until the graph is there",
+                    l.why
+                );
+            }
+        }
+        l
+    };
+    probe();
+    loop {
+        let (request, reply) = match rx.recv_timeout(PROBE_PERIOD) {
+            Ok(r) => r,
+            Err(RecvTimeoutError::Timeout) => {
+                probe();
+                continue;
+            }
+            Err(RecvTimeoutError::Disconnected) => break,
+        };
+        let heard = probe();
+        let (listeners, why) = match request {
+            Request::Say(_) => (heard.text, heard.why),
+            Request::Point(_) => (heard.utterance, heard.why_not_pointing),
+        };
+        let r = match (&node, listeners) {
+            (_, 0) => Err(SayFailure::NotConnected(why)),
+            (Err(e), _) => Err(SayFailure::Publish(e.clone())),
+            (Ok(n), _) => match &mut ports {
+                Some(p) => p.publish(&request),
+                None => Ports::open(n).and_then(|p| ports.insert(p).publish(&request)),
+            }
+            .map_err(SayFailure::Publish),
+        };
+        let _ = reply.send(r);
+    }
 }
 
 /// Why the page's publisher could not start.
@@ -117,23 +197,15 @@ pub enum SayError {
 struct Ports {
     text: Publisher<TextLine>,
     utterance: Publisher<Utterance>,
-    // Declared last: dropped after its ports.
-    _node: sge_ipc::IpcNode,
 }
 
 impl Ports {
-    fn open(prefix: &sge_ipc::Prefix) -> Result<Ports, String> {
-        let node = sge_ipc::node("sge-console-say", &prefix.config())
-            .map_err(|e| format!("cannot create the console's publisher node: {e}"))?;
-        let text = Publisher::create(&node, &topic::SPEECH_TEXT, CONSOLE_SOURCE_ID)
+    fn open(node: &sge_ipc::IpcNode) -> Result<Ports, String> {
+        let text = Publisher::create(node, &topic::SPEECH_TEXT, CONSOLE_SOURCE_ID)
             .map_err(|e| format!("cannot publish on {}: {e}", topic::SPEECH_TEXT.name))?;
-        let utterance = Publisher::create(&node, &topic::SPEECH_UTTERANCE, CONSOLE_SOURCE_ID)
+        let utterance = Publisher::create(node, &topic::SPEECH_UTTERANCE, CONSOLE_SOURCE_ID)
             .map_err(|e| format!("cannot publish on {}: {e}", topic::SPEECH_UTTERANCE.name))?;
-        Ok(Ports {
-            text,
-            utterance,
-            _node: node,
-        })
+        Ok(Ports { text, utterance })
     }
 
     fn publish(&mut self, request: &Request) -> Result<Published, String> {

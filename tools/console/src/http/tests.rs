@@ -10,78 +10,113 @@ use sge_ipc::{topic, Subscriber, TestPrefix};
 use sge_types::ScaffoldKind;
 
 use super::*;
-use crate::{info, live, say};
+use crate::serve::Limits;
+use crate::{access, info, live, say};
 
-struct Server {
-    addr: SocketAddr,
-    counters: Arc<Counters>,
-    shared: Arc<live::Shared>,
-    stop: Option<tokio::sync::oneshot::Sender<()>>,
-    thread: Option<std::thread::JoinHandle<()>>,
+/// The token of the test servers.
+pub(crate) const TOKEN: &str = "0123456789abcdef0123456789abcdef-test";
+
+/// An answer: status, head (lower-cased), body.
+pub(crate) struct Reply {
+    pub status: u16,
+    pub head: String,
+    pub body: String,
+}
+
+/// The console's app served by [`crate::serve::serve`] on a free loopback
+/// port, on its own thread.
+pub(crate) struct Server {
+    pub addr: SocketAddr,
+    pub counters: Arc<Counters>,
+    pub shared: Arc<live::Shared>,
+    app: Option<App>,
+    pub thread: Option<std::thread::JoinHandle<()>>,
+    say_thread: Option<std::thread::JoinHandle<()>>,
 }
 
 impl Server {
-    fn start(prefix: &str, audio: Option<std::path::PathBuf>) -> Server {
+    pub(crate) fn start(prefix: &str, audio: Option<std::path::PathBuf>) -> Server {
+        Server::start_with(prefix, audio, Limits::default(), None)
+    }
+
+    /// With `limits`, and TLS with `tls`.
+    pub(crate) fn start_with(
+        prefix: &str,
+        audio: Option<std::path::PathBuf>,
+        limits: Limits,
+        tls: Option<tokio_rustls::TlsAcceptor>,
+    ) -> Server {
         let info = info::BoxInfo::load(None, "Leo")
             .unwrap()
             .with_audio(audio.is_some());
-        let sayer = say::spawn(prefix, audio).unwrap();
         let shared = live::Shared::new();
-        let app = App::new(info, Arc::clone(&shared), sayer);
-        let counters = Arc::clone(&app.counters);
-        let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
-        let (addr_tx, addr_rx) = std::sync::mpsc::channel();
+        let (sayer, say_thread) = say::spawn(prefix, audio, Arc::clone(&shared)).unwrap();
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .unwrap();
+        // tokio's listener: a backlog of 1024 (std's is 128).
+        let listener = rt
+            .block_on(tokio::net::TcpListener::bind("127.0.0.1:0"))
+            .unwrap();
+        let addr = listener.local_addr().unwrap();
+        let token = access::Token::parse(TOKEN).unwrap();
+        let access = Access::new(addr, &[], Some(token), tls.is_some()).unwrap();
+        let app = App::new(info, Arc::clone(&shared), sayer, access).with_limits(limits);
+        let served = app.clone();
         let thread = std::thread::spawn(move || {
-            let rt = tokio::runtime::Builder::new_current_thread()
-                .enable_all()
-                .build()
-                .unwrap();
-            rt.block_on(async move {
-                let l = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
-                addr_tx.send(l.local_addr().unwrap()).unwrap();
-                axum::serve(l, app.router())
-                    .with_graceful_shutdown(async {
-                        let _ = stopped.await;
-                    })
-                    .await
-                    .unwrap();
-            });
+            rt.block_on(crate::serve::serve(listener, served, tls));
         });
         Server {
-            addr: addr_rx.recv_timeout(Duration::from_secs(10)).unwrap(),
-            counters,
+            addr,
+            counters: Arc::clone(&app.counters),
             shared,
-            stop: Some(stop),
+            app: Some(app),
             thread: Some(thread),
+            say_thread: Some(say_thread),
         }
     }
 
-    /// One request; returns the status and the body.
-    fn request(&self, method: &str, path: &str, ct: &str, body: &[u8]) -> (u16, String) {
+    /// The served app.
+    pub(crate) fn app(&self) -> &App {
+        self.app
+            .as_ref()
+            .expect("the app lives until the server is dropped")
+    }
+
+    /// The `Host` of requests to this server.
+    pub(crate) fn host(&self) -> String {
+        self.addr.to_string()
+    }
+
+    /// One request with the head lines `headers` (no Host or token added);
+    /// the answer.
+    pub(crate) fn raw(&self, method: &str, path: &str, headers: &[String], body: &[u8]) -> Reply {
         let mut s = TcpStream::connect(self.addr).unwrap();
         s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
-        let head = format!(
-            "{method} {path} HTTP/1.1\r\nHost: x\r\nConnection: close\r\nContent-Type: {ct}\r\n\
-             Content-Length: {}\r\n\r\n",
-            body.len()
-        );
+        let mut head = format!("{method} {path} HTTP/1.1\r\nConnection: close\r\n");
+        for h in headers {
+            head.push_str(h);
+            head.push_str("\r\n");
+        }
+        head.push_str(&format!("Content-Length: {}\r\n\r\n", body.len()));
         s.write_all(head.as_bytes()).unwrap();
         // A refused body may be answered before it is all read.
         let _ = s.write_all(body);
         let mut out = Vec::new();
         let _ = s.read_to_end(&mut out);
-        let text = String::from_utf8_lossy(&out).into_owned();
-        let status = text
-            .split(' ')
-            .nth(1)
-            .and_then(|c| c.parse().ok())
-            .unwrap_or(0);
-        let body = text
-            .split("\r\n\r\n")
-            .nth(1)
-            .unwrap_or_default()
-            .to_string();
-        (status, body)
+        parse_reply(&out)
+    }
+
+    /// One request with this server's Host and token; the status and the body.
+    fn request(&self, method: &str, path: &str, ct: &str, body: &[u8]) -> (u16, String) {
+        let headers = [
+            format!("Host: {}", self.host()),
+            format!("Authorization: Bearer {TOKEN}"),
+            format!("Content-Type: {ct}"),
+        ];
+        let r = self.raw(method, path, &headers, body);
+        (r.status, r.body)
     }
 
     fn post_json(&self, path: &str, body: &str) -> (u16, String) {
@@ -89,12 +124,67 @@ impl Server {
     }
 }
 
+/// An HTTP/1.1 answer's status, head and body.
+pub(crate) fn parse_reply(out: &[u8]) -> Reply {
+    let text = String::from_utf8_lossy(out).into_owned();
+    let status = text
+        .split(' ')
+        .nth(1)
+        .and_then(|c| c.parse().ok())
+        .unwrap_or(0);
+    let (head, body) = text.split_once("\r\n\r\n").unwrap_or((&text, ""));
+    Reply {
+        status,
+        head: head.to_ascii_lowercase(),
+        body: body.to_string(),
+    }
+}
+
+/// Subscribers that stand for the graph: the speech service reading the
+/// text, the core reading the utterances.
+pub(crate) struct FakeGraph {
+    pub text: Subscriber<sge_types::TextLine>,
+    pub utterances: Subscriber<sge_types::Utterance>,
+    _speech: sge_ipc::IpcNode,
+    _core: sge_ipc::IpcNode,
+}
+
+impl FakeGraph {
+    pub(crate) fn start(t: &TestPrefix) -> FakeGraph {
+        let speech = sge_ipc::node("sge-speech", t.config()).unwrap();
+        let core = sge_ipc::node("sge-core", t.config()).unwrap();
+        FakeGraph {
+            text: Subscriber::create(&speech, &topic::SPEECH_TEXT).unwrap(),
+            utterances: Subscriber::create(&core, &topic::SPEECH_UTTERANCE).unwrap(),
+            _speech: speech,
+            _core: core,
+        }
+    }
+}
+
+/// Waits up to 10 s for `cond`.
+pub(crate) fn wait_until(mut cond: impl FnMut() -> bool) -> bool {
+    let end = std::time::Instant::now() + Duration::from_secs(10);
+    while std::time::Instant::now() < end {
+        if cond() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    cond()
+}
+
 impl Drop for Server {
     fn drop(&mut self) {
-        if let Some(s) = self.stop.take() {
-            let _ = s.send(());
+        if let Some(app) = self.app.take() {
+            app.shutdown();
         }
         if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+        // The app was the last handle of the publisher thread: it ends and
+        // removes its node before the test's prefix is cleaned.
+        if let Some(t) = self.say_thread.take() {
             let _ = t.join();
         }
     }
@@ -342,8 +432,8 @@ fn the_page_and_the_box_are_served() {
     assert!(body.contains("\"type\":\"snapshot\""), "{body}");
 }
 
-/// Reads `s` until `text` holds `want` (10 s at most); returns the text.
-fn read_until(s: &mut TcpStream, text: &mut String, want: &str) -> bool {
+/// Reads `s` until `text` holds `want` (10 s at most); whether it came.
+pub(crate) fn read_until(s: &mut TcpStream, text: &mut String, want: &str) -> bool {
     let end = std::time::Instant::now() + Duration::from_secs(10);
     let mut buf = [0u8; 4096];
     while !text.contains(want) && std::time::Instant::now() < end {
@@ -371,8 +461,11 @@ fn the_event_stream_starts_with_a_snapshot_then_sends_each_change() {
     let mut s = TcpStream::connect(server.addr).unwrap();
     s.set_read_timeout(Some(Duration::from_millis(200)))
         .unwrap();
-    s.write_all(b"GET /api/events HTTP/1.1\r\nHost: x\r\n\r\n")
-        .unwrap();
+    let get = format!(
+        "GET /api/events HTTP/1.1\r\nHost: {}\r\nAuthorization: Bearer {TOKEN}\r\n\r\n",
+        server.host()
+    );
+    s.write_all(get.as_bytes()).unwrap();
     let mut text = String::new();
     assert!(
         read_until(&mut s, &mut text, "\"type\":\"snapshot\""),
@@ -409,4 +502,59 @@ fn the_event_stream_starts_with_a_snapshot_then_sends_each_change() {
     assert_eq!(v["cue"]["cue"], "Surprise", "a bad sample replaced the cue");
     assert_eq!(v["topics"]["sge/face/cue"]["bad"], 1, "{v}");
     assert_eq!(v["transcript"][0]["payload"]["act"]["kind"], "DidNotParse");
+}
+
+#[test]
+fn without_a_graph_nothing_is_lost_silently_the_page_and_stderr_say_not_connected() {
+    let t = TestPrefix::new();
+    let server = Server::start(t.prefix().as_str(), None);
+    let mut events = server.shared.subscribe();
+    // The first probe comes at start: not connected, once.
+    assert!(wait_until(|| server.shared.graph().connected == Some(false)));
+    for (path, body) in [
+        ("/api/say", r#"{"text":"Leo, try to press the button"}"#),
+        ("/api/feedback", r#"{"kind":"positive"}"#),
+        ("/api/point", r#"{"object":"lid"}"#),
+    ] {
+        let (got, text) = server.post_json(path, body);
+        assert_eq!(got, 503, "{path}: {text}");
+        let v: Value = serde_json::from_str(&text).unwrap();
+        assert_eq!(v["reason"], "not_connected", "{text}");
+        assert!(
+            v["error"].as_str().unwrap().contains("sge run --prefix"),
+            "{text}"
+        );
+    }
+    assert_eq!(server.counters.refused(Refusal::NotConnected), 3);
+    assert_eq!(server.counters.said.load(Ordering::Relaxed), 0);
+    assert_eq!(server.counters.publish_errors.load(Ordering::Relaxed), 0);
+    // One change (said once on stderr), not one per request.
+    assert_eq!(server.shared.graph().changes, 1);
+    let (_, state) = server.request("GET", "/api/state", "text/plain", b"");
+    let v: Value = serde_json::from_str(&state).unwrap();
+    assert_eq!(v["graph"]["connected"], false, "{v}");
+    // The graph comes: the page hears so, and the teacher is heard.
+    let graph = FakeGraph::start(&t);
+    assert!(wait_until(|| server.shared.graph().connected == Some(true)));
+    // The pages hear of it as an event (sent just after the state changed).
+    assert!(
+        wait_until(|| std::iter::from_fn(|| events.try_recv().ok())
+            .any(|e| e.contains("\"type\":\"graph\"") && e.contains("\"connected\":true"))),
+        "no graph event for the page"
+    );
+    let (got, body) = server.post_json("/api/say", r#"{"text":"Leo, try to press the button"}"#);
+    assert_eq!(got, 200, "{body}");
+    assert!(graph.text.wait(Duration::from_secs(5)).unwrap());
+    let (got, body) = server.post_json("/api/point", r#"{"object":"lid"}"#);
+    assert_eq!(got, 200, "{body}");
+    assert!(graph.utterances.wait(Duration::from_secs(5)).unwrap());
+    assert_eq!(server.shared.graph().changes, 2);
+    // It goes away again: refused again, one more change.
+    drop(graph);
+    assert!(wait_until(|| server.shared.graph().connected == Some(false)));
+    let (got, _) = server.post_json("/api/say", r#"{"text":"Good job"}"#);
+    assert_eq!(got, 503);
+    assert_eq!(server.shared.graph().changes, 3);
+    assert_eq!(server.counters.said.load(Ordering::Relaxed), 1);
+    assert_eq!(server.counters.pointed.load(Ordering::Relaxed), 1);
 }

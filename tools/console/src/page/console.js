@@ -240,7 +240,9 @@ function apply(e) {
       if (e.command && e.command.action) $("last-action").textContent = e.command.action;
       $("transcript").replaceChildren();
       for (const t of e.transcript || []) addTranscript(t);
+      if (e.graph) { graph = e.graph; showLink(); }
       break;
+    case "graph": graph = { connected: e.connected, why: e.why }; showLink(); break;
     case "belief": drawBelief(e.payload); break;
     case "world": world = e.payload; drawWorld(world, sound); break;
     case "sound": sound = e.payload; drawWorld(world, sound); break;
@@ -253,10 +255,29 @@ function apply(e) {
   }
 }
 
+// The status in the header: "live" only while the event stream is open AND
+// the graph hears the page; "not connected" (with the reason as a tooltip)
+// while nothing of the graph reads what the teacher sends.
+let streamOpen = false;
+let graph = { connected: null, why: "" };
+
+function showLink() {
+  const link = $("link");
+  if (!streamOpen) {
+    link.dataset.state = "lost"; link.textContent = "reconnecting…"; link.title = "";
+  } else if (graph.connected === false) {
+    link.dataset.state = "disconnected"; link.textContent = "not connected"; link.title = graph.why;
+  } else if (graph.connected === true) {
+    link.dataset.state = "live"; link.textContent = "live"; link.title = "";
+  } else {
+    link.dataset.state = "connecting"; link.textContent = "connecting…"; link.title = "";
+  }
+}
+
 function connect() {
   const es = new EventSource("/api/events");
-  es.onopen = () => { $("link").dataset.state = "live"; $("link").textContent = "live"; };
-  es.onerror = () => { $("link").dataset.state = "lost"; $("link").textContent = "reconnecting…"; };
+  es.onopen = () => { streamOpen = true; showLink(); };
+  es.onerror = () => { streamOpen = false; showLink(); };
   es.onmessage = (m) => { try { apply(JSON.parse(m.data)); } catch (err) { console.error(err); } };
 }
 
@@ -285,7 +306,15 @@ function showCompletions() {
 function pointAt(object) { return post("/api/point", { object }); }
 
 async function setup() {
-  info = await (await fetch("/api/box")).json();
+  const r = await fetch("/api/box");
+  if (r.status === 401) {
+    $("link").dataset.state = "disconnected";
+    $("link").textContent = "no token";
+    $("say-error").textContent = "This page needs the console's token: open the URL with ?token= " +
+      "that sge console printed when it started (a new token every run).";
+    return;
+  }
+  info = await r.json();
   $("robot-name").textContent = info.robot;
   $("box-name").textContent = "box: " + info.name;
   $("good-job").textContent = info.positive;

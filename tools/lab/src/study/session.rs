@@ -7,8 +7,10 @@
 //!    and without the simulated teacher when a person teaches
 //!    (`--teacher none`);
 //! 3. start the capture thread ([`super::capture`]) and, for a person, the
-//!    console (`sge console --prefix P --listen ADDR` from this executable;
-//!    refused with a clear error if this build has no console);
+//!    console (`sge console --prefix P --listen ADDR` from this executable,
+//!    with a new access token in its environment, `SGE_CONSOLE_TOKEN`; the
+//!    URL to open, token included, goes to stderr; refused with a clear
+//!    error if this build has no console);
 //! 4. run the graph for `--minutes` ([`sge_launch::run`], with
 //!    `--record DIR/ID/session.mcap`) until the time is up or SIGINT/SIGTERM
 //!    arrives; stop the console and the capture;
@@ -20,6 +22,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{SystemTime, UNIX_EPOCH};
 
+use sge_console::access::Token;
 use sge_hal::puzzle_box::BoxSpec;
 use sge_learner::checkpoint::{TaskCheckpoint, CHECKPOINT_VERSION};
 use sge_learner::{Learner, LearnerConfig};
@@ -162,13 +165,15 @@ pub fn participant_measures(
 }
 
 /// Starts `sge console --prefix P --listen ADDR [--audio-socket PATH]` from
-/// this executable, its output into `log`.
+/// this executable, its output into `log`, with a new access token given
+/// through the environment (not an argument: `ps` shows those to every
+/// user; not printed into `log`). Returns the console and the URL to open.
 fn start_console(
     prefix: &str,
     listen: &str,
     audio_socket: Option<&Path>,
     log: &Path,
-) -> Result<Child, StudyError> {
+) -> Result<(Child, String), StudyError> {
     let exe = std::env::current_exe()
         .map_err(|e| StudyError::Console(format!("cannot find this executable: {e}")))?;
     let has_console = Command::new(&exe)
@@ -189,15 +194,22 @@ fn start_console(
     let err = out
         .try_clone()
         .map_err(|e| StudyError::Console(format!("{}: {e}", log.display())))?;
+    let token = Token::generate().map_err(|e| StudyError::Console(e.to_string()))?;
     let mut cmd = Command::new(&exe);
     cmd.args(["console", "--prefix", prefix, "--listen", listen]);
     if let Some(p) = audio_socket {
         cmd.arg("--audio-socket").arg(p);
     }
-    cmd.stdout(out)
-        .stderr(err)
-        .spawn()
-        .map_err(|e| StudyError::Console(format!("cannot start {} console: {e}", exe.display())))
+    cmd.env(sge_console::access::TOKEN_ENV, token.as_str());
+    let url = match listen.parse() {
+        Ok(addr) => sge_console::page_url(addr, false),
+        Err(_) => format!("http://{listen}/"),
+    };
+    let child =
+        cmd.stdout(out).stderr(err).spawn().map_err(|e| {
+            StudyError::Console(format!("cannot start {} console: {e}", exe.display()))
+        })?;
+    Ok((child, format!("{url}?token={}", token.as_str())))
 }
 
 /// Runs one session and writes `DIR/ID/`; see the module docs.
@@ -239,15 +251,20 @@ pub fn run_session(args: &SessionArgs) -> Result<SessionOutcome, StudyError> {
         SessionRecorder::new(spec.clone(), goals.clone(), sge_ipc::now_ns()),
     );
     let listen = console_address(args, teacher, guided);
-    let mut console = match start_console_at(args, &prefix, listen.as_deref(), &dir) {
-        Ok(c) => c,
+    let (mut console, url) = match start_console_at(args, &prefix, listen.as_deref(), &dir) {
+        Ok(Some((c, url))) => (Some(c), Some(url)),
+        Ok(None) => (None, None),
         Err(e) => {
             let _ = capture.finish();
             return Err(e);
         }
     };
     if !args.quiet {
-        announce(args, &participant, teacher, &prefix, listen.as_deref());
+        announce(args, &participant, teacher, &prefix);
+    }
+    if let Some(url) = &url {
+        // Even with --quiet: the teacher's browser needs it.
+        eprintln!("sge study: the console: {url}");
     }
     // 4. The graph.
     let mut recording = RecordAttachment::new(dir.join(names::RECORDING));
@@ -376,13 +393,13 @@ fn run_options(
 }
 
 /// Step 3's console: started at `listen` (none without an address), its
-/// output into the participant's folder.
+/// output into the participant's folder; with the URL to open.
 fn start_console_at(
     args: &SessionArgs,
     prefix: &str,
     listen: Option<&str>,
     dir: &Path,
-) -> Result<Option<Child>, StudyError> {
+) -> Result<Option<(Child, String)>, StudyError> {
     match listen {
         Some(addr) => start_console(
             prefix,
@@ -396,19 +413,12 @@ fn start_console_at(
 }
 
 /// Says on stderr what session starts.
-fn announce(
-    args: &SessionArgs,
-    participant: &str,
-    teacher: StudyTeacher,
-    prefix: &str,
-    listen: Option<&str>,
-) {
+fn announce(args: &SessionArgs, participant: &str, teacher: StudyTeacher, prefix: &str) {
     eprintln!(
-        "sge study: participant {participant}, condition {}, teacher {}, {} min, prefix {prefix}{}",
+        "sge study: participant {participant}, condition {}, teacher {}, {} min, prefix {prefix}",
         args.condition.name(),
         teacher_name(teacher),
         args.minutes,
-        listen.map_or(String::new(), |a| format!(", console http://{a}/"))
     );
 }
 
