@@ -1,6 +1,6 @@
 //! # sge-console
 //!
-//! `sge console [--prefix P] [--listen 127.0.0.1:8080]`: a web page for a
+//! `sge console [--prefix P] [--listen 127.0.0.1:0]`: a web page for a
 //! human teacher, served against a live `sge run` (docs/console.md). It
 //! prints the URL to open, with this run's access token:
 //! `sge console: http://127.0.0.1:8080/?token=… (prefix sge_)`.
@@ -44,7 +44,7 @@
 //!     console: ConsoleArgs,
 //! }
 //! let cli = Cli::parse_from(["sge", "--prefix", "demo_"]);
-//! assert_eq!(cli.console.listen.to_string(), "127.0.0.1:8080"); // loopback by default
+//! assert_eq!(cli.console.listen.to_string(), "127.0.0.1:0"); // loopback, a free port by default
 //! let info = sge_console::info::BoxInfo::load(None, "Leo").unwrap();
 //! assert!(info.sentences.iter().any(|s| s.text == "Leo, try to press the button"));
 //! ```
@@ -73,9 +73,11 @@ pub struct ConsoleArgs {
     /// iceoryx2 prefix of the graph (default: env SGE_IOX2_PREFIX, else sge_).
     #[arg(long)]
     pub prefix: Option<String>,
-    /// Address of the web page. Loopback by default: anyone who reaches the
-    /// page with its token can teach the robot.
-    #[arg(long, default_value = "127.0.0.1:8080")]
+    /// Address of the web page. Loopback and a free port by default (the
+    /// URL printed at start names it), so two graphs' consoles on one
+    /// machine never share a port: anyone who reaches the page with its
+    /// token can teach the robot.
+    #[arg(long, default_value = "127.0.0.1:0")]
     pub listen: SocketAddr,
     /// The box file the graph runs (its objects and grammar); default: the paper box.
     #[arg(long = "box", value_name = "FILE")]
