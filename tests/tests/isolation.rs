@@ -48,6 +48,35 @@ fn live_url(console: &str) -> String {
         .to_string()
 }
 
+/// Starts `sge console` on the graph's prefix with its default address and
+/// returns the page's address it printed (`http://127.0.0.1:PORT/`).
+fn console_url(g: &mut Graph) -> String {
+    let sge = build::bin("sge");
+    let prefix = g.prefix().to_string();
+    g.spawn(
+        "console",
+        &sge,
+        &["console", "--prefix", &prefix, "--seconds", "8"],
+    );
+    let deadline = std::time::Instant::now() + Duration::from_secs(60);
+    loop {
+        let log = g.log("console");
+        if let Some(url) = log
+            .split_whitespace()
+            .find(|w| w.starts_with("http://127.0.0.1:"))
+        {
+            let url = url.split("?token=").next().unwrap_or(url).to_string();
+            assert!(!url.ends_with(":0/"), "{log}");
+            return url;
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "no console URL:\n{log}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
 #[test]
 fn two_default_graphs_at_once_each_see_only_their_own_world() {
     build::ensure_built();
@@ -55,6 +84,12 @@ fn two_default_graphs_at_once_each_see_only_their_own_world() {
     let mut b = Graph::new("iso_b");
     start(&mut a);
     start(&mut b);
+    // Each graph's console, on its default address: a free port each.
+    let consoles: Vec<String> = [&mut a, &mut b]
+        .into_iter()
+        .map(|g| console_url(g))
+        .collect();
+    assert_ne!(consoles[0], consoles[1], "both consoles on one port");
     let mut ports = Vec::new();
     let mut urls = Vec::new();
     for g in [&mut a, &mut b] {
