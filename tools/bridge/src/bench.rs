@@ -565,7 +565,20 @@ pub fn run(args: &BridgeBenchArgs) -> Result<BridgeBenchReport> {
         640 * 480 * 3,
         8,
     )?);
-    let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+    // Off loopback (the veth pair between the benchmark's own network
+    // namespaces) the bridges would refuse plain TCP without
+    // authentication: the measurement is of the transport, so --insecure.
+    let insecure: &[&str] = if args.address.is_loopback() {
+        &[]
+    } else {
+        &["--insecure"]
+    };
+    let s = |v: &[&str]| {
+        v.iter()
+            .chain(insecure)
+            .map(|x| x.to_string())
+            .collect::<Vec<_>>()
+    };
     let a = BridgeProc::spawn(
         &s(&["--prefix", &pa, "--export", &topics, "--listen", &endpoint]),
         dir.join("a.json"),

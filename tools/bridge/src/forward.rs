@@ -3,18 +3,21 @@
 //! an import thread (iceoryx2 publishers); every queue bounded, every drop
 //! counted.
 
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, RecvTimeoutError, SyncSender, TrySendError};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use serde::Serialize;
 use zenoh::qos::CongestionControl;
 use zenoh::Wait;
 
 use sge_types::services::{PayloadKind, TopicInfo};
 
+use crate::config::zenoh_config;
+use crate::refusals::{self, Snapshot};
+use crate::security::{Security, SecuritySummary};
+use crate::summary::{arrow, BridgeSummary, TopicCounts};
 use crate::{envelope, BridgeError, Direction, Route};
 use sge_ipc::Stop;
 use sge_observe::replay::{port, BadLength, Port};
@@ -37,6 +40,9 @@ pub struct BridgeOptions {
     pub scout: bool,
     /// The capacity of each bounded queue.
     pub queue: usize,
+    /// TLS, user/password, and whether a non-loopback endpoint without
+    /// them is allowed (`Security::default()`: loopback only, as before).
+    pub security: Security,
 }
 
 #[derive(Debug, Default)]
@@ -72,97 +78,6 @@ struct TopicState {
     counters: Counters,
 }
 
-/// Per topic: what the bridge did.
-#[derive(Debug, Clone, Serialize, PartialEq)]
-pub struct TopicCounts {
-    /// The topic.
-    pub topic: String,
-    /// Its zenoh key.
-    pub key: String,
-    /// Which way.
-    pub direction: Direction,
-    /// `--rate`, if any.
-    pub max_hz: Option<f64>,
-    /// Samples forwarded (export: put on zenoh; import: published locally).
-    pub forwarded: u64,
-    /// Their bytes (header + payload).
-    pub bytes: u64,
-    /// Samples left out by the rate limit.
-    pub rate_limited: u64,
-    /// Samples dropped because a bounded queue was full.
-    pub dropped: u64,
-    /// Samples the export's subscriber lost before the bridge read them
-    /// (gaps in a source's sequence numbers; the graph's safe overflow).
-    pub lost: u64,
-    /// Imported samples refused: wrong type, size, length or wire format.
-    pub rejected: u64,
-    /// Sends that failed (zenoh put, iceoryx2 loan or send).
-    pub errors: u64,
-    /// The last refusal or error, if any.
-    pub last_error: Option<String>,
-    /// Export only: the topic does not exist locally (yet); retried.
-    pub waiting: bool,
-}
-
-/// What a bridge did, at its end.
-#[derive(Debug, Clone, Serialize)]
-pub struct BridgeSummary {
-    /// The local prefix.
-    pub prefix: String,
-    /// This bridge's zenoh id.
-    pub zenoh_id: String,
-    /// Wall seconds from start to finish.
-    pub seconds: f64,
-    /// Per topic, in the registry's order.
-    pub topics: Vec<TopicCounts>,
-}
-
-impl BridgeSummary {
-    /// A table for a terminal.
-    pub fn text(&self) -> String {
-        let mut s = format!(
-            "sge bridge on prefix {}: {:.1} s\n  {:<24} {:>3} {:>9} {:>12} {:>8} {:>8} {:>6} {:>8} {:>6}\n",
-            self.prefix,
-            self.seconds,
-            "topic",
-            "dir",
-            "forwarded",
-            "bytes",
-            "rate-cut",
-            "dropped",
-            "lost",
-            "rejected",
-            "errors"
-        );
-        for t in &self.topics {
-            s.push_str(&format!(
-                "  {:<24} {:>3} {:>9} {:>12} {:>8} {:>8} {:>6} {:>8} {:>6}{}\n",
-                t.topic,
-                arrow(t.direction),
-                t.forwarded,
-                t.bytes,
-                t.rate_limited,
-                t.dropped,
-                t.lost,
-                t.rejected,
-                t.errors,
-                t.last_error
-                    .as_ref()
-                    .map(|e| format!("  last: {e}"))
-                    .unwrap_or_default()
-            ));
-        }
-        s
-    }
-}
-
-fn arrow(d: Direction) -> &'static str {
-    match d {
-        Direction::Export => "->",
-        Direction::Import => "<-",
-    }
-}
-
 type Queued = (usize, Vec<u8>);
 type Worker = (String, JoinHandle<Result<(), String>>);
 
@@ -177,6 +92,9 @@ pub struct Bridge {
     prefix: String,
     listen: Vec<String>,
     connect: Vec<String>,
+    security: SecuritySummary,
+    refusal_base: Snapshot,
+    peers_max: AtomicUsize,
 }
 
 impl std::fmt::Debug for Bridge {
@@ -187,31 +105,13 @@ impl std::fmt::Debug for Bridge {
     }
 }
 
-fn zenoh_config(opts: &BridgeOptions) -> Result<zenoh::Config, BridgeError> {
-    let json = |v: &[String]| serde_json::to_string(v).unwrap_or_else(|_| "[]".into());
-    let mut c = zenoh::Config::default();
-    let set = |c: &mut zenoh::Config, k: &str, v: &str| {
-        c.insert_json5(k, v)
-            .map_err(|e| BridgeError::Zenoh(format!("config {k} = {v}: {e}")))
-    };
-    set(&mut c, "mode", "\"peer\"")?;
-    set(&mut c, "listen/endpoints", &json(&opts.listen))?;
-    set(&mut c, "connect/endpoints", &json(&opts.connect))?;
-    set(
-        &mut c,
-        "scouting/multicast/enabled",
-        if opts.scout { "true" } else { "false" },
-    )?;
-    // A peer that is not up yet (or went away) is retried in the
-    // background (zenoh's peer default: no timeout), every second at most:
-    // the bridge starts without it.
-    set(&mut c, "connect/exit_on_failure", "false")?;
-    set(
-        &mut c,
-        "connect/retry",
-        "{ period_init_ms: 200, period_max_ms: 1000, period_increase_factor: 2 }",
-    )?;
-    Ok(c)
+/// The keys of one direction.
+fn keys(topics: &[TopicState], d: Direction) -> Vec<String> {
+    topics
+        .iter()
+        .filter(|t| t.route.direction == d)
+        .map(|t| t.key.clone())
+        .collect()
 }
 
 impl Bridge {
@@ -238,6 +138,14 @@ impl Bridge {
             return Err(BridgeError::Usage("--queue must be at least 1".into()));
         }
         let _ = sge_ipc::Prefix::new(&opts.prefix)?;
+        for w in opts
+            .security
+            .check(&opts.listen, &opts.connect, opts.scout)?
+        {
+            eprintln!("sge bridge: warning: {w}");
+        }
+        refusals::install();
+        let refusal_base = refusals::snapshot();
         let topics: Arc<Vec<TopicState>> = Arc::new(
             opts.routes
                 .iter()
@@ -251,7 +159,12 @@ impl Bridge {
                 })
                 .collect(),
         );
-        let session = zenoh::open(zenoh_config(opts)?)
+        let config = zenoh_config(
+            opts,
+            &keys(&topics, Direction::Import),
+            &keys(&topics, Direction::Export),
+        )?;
+        let session = zenoh::open(config)
             .wait()
             .map_err(|e| BridgeError::Zenoh(format!("cannot open the session: {e}")))?;
         let mut bridge = Self {
@@ -264,6 +177,9 @@ impl Bridge {
             prefix: opts.prefix.clone(),
             listen: opts.listen.clone(),
             connect: opts.connect.clone(),
+            security: opts.security.summary(),
+            refusal_base,
+            peers_max: AtomicUsize::new(0),
         };
         let has = |d: Direction| topics.iter().any(|t| t.route.direction == d);
         if has(Direction::Import) {
@@ -387,14 +303,44 @@ impl Bridge {
         self.session.zid().to_string()
     }
 
+    /// zenoh peers connected now.
+    pub fn peers(&self) -> usize {
+        let n = self.session.info().peers_zid().wait().count();
+        self.peers_max.fetch_max(n, Ordering::Relaxed);
+        n
+    }
+
+    /// Sessions refused since this bridge started ([`crate::refusals`]:
+    /// the process's counts).
+    pub fn refusals(&self) -> Snapshot {
+        refusals::snapshot().since(&self.refusal_base)
+    }
+
     /// The line `sge bridge` prints at start.
     pub fn banner(&self) -> String {
+        let sec = &self.security;
+        let mut auth: Vec<&str> = Vec::new();
+        for (on, what) in [
+            (sec.tls, "TLS"),
+            (sec.mutual_tls, "mutual TLS"),
+            (sec.credentials, "peers log in"),
+            (sec.login, "logs in"),
+            (sec.insecure, "--insecure"),
+        ] {
+            if on {
+                auth.push(what);
+            }
+        }
+        if auth.is_empty() {
+            auth.push("no authentication: loopback only");
+        }
         let mut s = format!(
-            "sge bridge on prefix {} (zenoh {}; listen {:?}, connect {:?}):",
+            "sge bridge on prefix {} (zenoh {}; listen {:?}, connect {:?}; {}):",
             self.prefix,
             self.zenoh_id(),
             self.listen,
-            self.connect
+            self.connect,
+            auth.join(", ")
         );
         for t in self.topics.iter() {
             s.push_str(&format!(
@@ -465,6 +411,24 @@ impl Bridge {
             }
             s.push(';');
         }
+        let peers = self.peers();
+        let r = self.refusals();
+        s.push_str(&format!(" peers {peers}"));
+        if peers == 0 {
+            s.push_str(" (no peer)");
+        }
+        for (n, what) in [
+            (r.refused_here(), "sessions refused here"),
+            (r.by_peer, "refused by the peer"),
+            (r.acl_denied, "access denied"),
+        ] {
+            if n > 0 {
+                s.push_str(&format!("; {n} {what}"));
+            }
+        }
+        if peers == 0 && r.unreachable > 0 {
+            s.push_str(&format!("; {} unreachable", r.unreachable));
+        }
         s
     }
 
@@ -485,11 +449,16 @@ impl Bridge {
                 Err(_) => failure = Some(BridgeError::Thread(format!("{name} panicked"))),
             }
         }
+        let peers = self.peers();
         let summary = BridgeSummary {
             prefix: self.prefix.clone(),
             zenoh_id: self.zenoh_id(),
             seconds: self.started.elapsed().as_secs_f64(),
             topics: self.counts(),
+            peers,
+            peers_max: self.peers_max.load(Ordering::Relaxed),
+            refusals: self.refusals(),
+            security: self.security.clone(),
         };
         let _ = self.session.close().wait();
         match failure {

@@ -6,9 +6,18 @@
 //!
 //! ```text
 //! sge bridge [--prefix P] [--export sge/belief/**,…] [--import sge/camera/frame,…]
-//!            [--listen tcp/0.0.0.0:7447 | --connect tcp/HOST:7447]
+//!            [--listen tls/0.0.0.0:7447 | --connect tls/HOST:7447]
+//!            [--tls-cert PEM --tls-key PEM --tls-ca PEM [--tls-client-auth]]
+//!            [--user NAME --password-file FILE] [--credentials-file FILE] [--insecure]
 //!            [--rate sge/camera/frame=5 …] [--key-prefix NS] [--seconds N] [--json PATH]
 //! ```
+//!
+//! - **Who may connect** ([`security`]): TLS on `tls/` endpoints (mutual
+//!   with `--tls-client-auth`), zenoh's user/password authentication, and
+//!   zenoh's access control limited to the bridged keys. An endpoint that
+//!   is not loopback (or `--scout`) without authentication is refused
+//!   unless `--insecure`; loopback needs nothing. Refused sessions are
+//!   counted ([`refusals`]) in the stats and the summary.
 //!
 //! - **Direction is explicit.** `--export` topics go local → zenoh,
 //!   `--import` topics zenoh → local; a topic in both lists is refused
@@ -58,8 +67,12 @@
 #![forbid(unsafe_code)]
 
 pub mod bench;
+mod config;
 pub mod envelope;
 mod forward;
+pub mod refusals;
+pub mod security;
+pub mod summary;
 
 #[cfg(test)]
 mod tests;
@@ -72,6 +85,7 @@ use sge_types::services::{TopicInfo, TOPICS};
 use zenoh::key_expr::KeyExpr;
 
 pub use forward::{Bridge, BridgeOptions};
+pub use summary::{BridgeSummary, TopicCounts};
 
 /// Why a bridge could not start or run.
 #[derive(Debug, thiserror::Error)]
@@ -99,6 +113,12 @@ pub enum BridgeError {
     /// Nothing to bridge, or no way to reach a peer.
     #[error("{0}")]
     Usage(String),
+    /// The security options refuse the command line: an endpoint that is
+    /// not loopback without authentication, or an inconsistent set of
+    /// `--tls-*` / `--user` / `--password-file` / `--credentials-file`.
+    /// `sge` exits 2 (usage) on it.
+    #[error("{0}")]
+    Insecure(String),
     /// The prefix.
     #[error(transparent)]
     Prefix(#[from] sge_ipc::PrefixError),
@@ -119,6 +139,14 @@ pub enum BridgeError {
         /// The error.
         source: std::io::Error,
     },
+}
+
+impl BridgeError {
+    /// The command line is refused ([`BridgeError::Insecure`]): the exit
+    /// code is usage's.
+    pub fn is_usage(&self) -> bool {
+        matches!(self, Self::Insecure(_))
+    }
 }
 
 /// Which way a topic goes.
@@ -256,10 +284,10 @@ pub struct BridgeArgs {
     /// Topics to receive from zenoh and publish locally (same form).
     #[arg(long, value_delimiter = ',')]
     pub import: Vec<String>,
-    /// A zenoh endpoint to listen on (tcp/0.0.0.0:7447); repeatable.
+    /// A zenoh endpoint to listen on (tls/0.0.0.0:7447, tcp/127.0.0.1:7447); repeatable.
     #[arg(long)]
     pub listen: Vec<String>,
-    /// A zenoh endpoint to connect to (tcp/HOST:7447); repeatable.
+    /// A zenoh endpoint to connect to (tls/HOST:7447, tcp/127.0.0.1:7447); repeatable.
     #[arg(long)]
     pub connect: Vec<String>,
     /// At most HZ samples a second of TOPIC (TOPIC=HZ; repeatable).
@@ -283,13 +311,16 @@ pub struct BridgeArgs {
     /// Write the summary (per topic counts) as JSON here at exit.
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// TLS, user/password, --insecure.
+    #[command(flatten)]
+    pub security: security::SecurityArgs,
 }
 
 /// Runs `sge bridge` until `--seconds` or a signal; prints the summary.
 ///
 /// # Errors
 /// [`BridgeError`].
-pub fn command(args: &BridgeArgs) -> Result<forward::BridgeSummary, BridgeError> {
+pub fn command(args: &BridgeArgs) -> Result<BridgeSummary, BridgeError> {
     iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
     let rates = args
         .rates
@@ -297,6 +328,10 @@ pub fn command(args: &BridgeArgs) -> Result<forward::BridgeSummary, BridgeError>
         .map(|r| parse_rate(r))
         .collect::<Result<Vec<_>, _>>()?;
     let routes = plan(&args.export, &args.import, &rates)?;
+    let (security, warnings) = security::Security::from_args(&args.security)?;
+    for w in warnings {
+        eprintln!("sge bridge: warning: {w}");
+    }
     let prefix = sge_ipc::Prefix::resolve(args.prefix.as_deref())?;
     let stop = sge_ipc::Stop::install_handlers().map_err(|source| BridgeError::Io {
         path: "signal handlers".into(),
@@ -310,6 +345,7 @@ pub fn command(args: &BridgeArgs) -> Result<forward::BridgeSummary, BridgeError>
         key_prefix: args.key_prefix.clone(),
         scout: args.scout,
         queue: args.queue,
+        security,
     };
     let mut bridge = Bridge::start(&opts, stop.clone())?;
     eprintln!("{}", bridge.banner());

@@ -86,6 +86,7 @@ fn a_bridge_needs_topics_and_a_peer() {
         key_prefix: None,
         scout: false,
         queue: 4,
+        security: Default::default(),
     };
     let err = Bridge::start(&opts, Stop::new()).unwrap_err();
     assert!(err.to_string().contains("--listen"), "{err}");
@@ -126,6 +127,7 @@ fn start_importer(t: &TestPrefix, endpoint: &str) -> Bridge {
             key_prefix: None,
             scout: false,
             queue: 8,
+            security: Default::default(),
         },
         Stop::new(),
     )
@@ -276,6 +278,58 @@ fn foreign_samples_on_the_key_are_refused_counted_and_not_published() {
     assert!(
         last.contains("refused a sample on sge/belief/state"),
         "{last}"
+    );
+    let _ = z.close().wait();
+}
+
+/// zenoh's access control on an importer: a peer's put on a wildcard over
+/// the imported key (which zenoh would deliver to its subscriber) is
+/// refused at the transport and counted; the imported key itself crosses.
+#[test]
+fn a_peer_cannot_publish_past_the_imported_keys() {
+    let t = TestPrefix::new();
+    let endpoint = format!("tcp/127.0.0.1:{}", free_tcp_port());
+    let bridge = start_importer(&t, &endpoint);
+    let node = sge_ipc::node("sge-bridge-test-acl", t.config()).unwrap();
+    let sub = Subscriber::create(&node, &topic::BELIEF_STATE).unwrap();
+    let z = zenoh_peer(&endpoint);
+    let publisher = z.declare_publisher(services::BELIEF_STATE).wait().unwrap();
+    let good = envelope::attachment(services::topic(services::BELIEF_STATE).unwrap());
+    let (_, seq) = until_the_route_is_up(&publisher, &good, &sub, &bridge);
+    let before = bridge.refusals();
+    assert!(before.counted, "{before:?}");
+    // Well-formed belief samples, on keys that include the imported one.
+    let wild = ["sge/belief/*", "sge/**", "**"];
+    for (i, key) in wild.iter().enumerate() {
+        z.put(*key, belief_bytes(500 + i as u64, 1))
+            .attachment(good.as_str())
+            .wait()
+            .unwrap();
+    }
+    // Then a good one on the key: one session's messages keep their order.
+    publisher
+        .put(belief_bytes(999, 77))
+        .attachment(good.as_str())
+        .wait()
+        .unwrap();
+    let after = receive_until(&sub, 999);
+    let published: Vec<u64> = after.iter().map(|(h, _)| h.sequence).collect();
+    assert!(
+        published.iter().all(|&s| s < seq || s == 999),
+        "a sample put on a wildcard was published: {published:?}"
+    );
+    let denied = bridge.refusals().acl_denied - before.acl_denied;
+    assert!(
+        denied >= wild.len() as u64,
+        "{denied} denied: {:?}",
+        bridge.refusals()
+    );
+    let summary = bridge.finish().unwrap();
+    assert_eq!(summary.topics[0].rejected, 0, "{:?}", summary.topics[0]);
+    assert!(
+        summary.refusals.acl_denied >= wild.len() as u64,
+        "{:?}",
+        summary.refusals
     );
     let _ = z.close().wait();
 }

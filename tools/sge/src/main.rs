@@ -138,7 +138,16 @@ fn dispatch(command: Command) -> anyhow::Result<Exit> {
         ),
         Command::Replay(a) => sge_observe::replay::command(&a).map(|_| Done)?,
         Command::Foxglove(a) => sge_observe::live::command(&a).map(|_| Done)?,
-        Command::Bridge(a) => sge_bridge::command(&a).map(|_| Done)?,
+        Command::Bridge(a) => match sge_bridge::command(&a) {
+            Ok(_) => Done,
+            // An unauthenticated endpoint off loopback, or security options
+            // that do not fit together: the command line is wrong.
+            Err(e) if e.is_usage() => {
+                eprintln!("sge: error: {e}");
+                Exit::Usage
+            }
+            Err(e) => return Err(e.into()),
+        },
         Command::BridgeBench(a) => sge_bridge::bench::command(&a).map(|()| Done)?,
         Command::Top(a) => sge_observe::top::command(&a).map(|_| Done)?,
         Command::Vicon(a) => sge_diag::vicon::command(&a).map(|()| Done)?,
