@@ -7,7 +7,9 @@
 //! `tcp/127.0.0.1:PORT` (`--address`); B imports them, connecting. With
 //! `--netns NS_A NS_B` each bridge runs in its own network namespace
 //! (`ip netns exec`), so zenoh's TCP crosses a veth pair between them; the
-//! shared memory and the clock stay the host's. The benchmark
+//! shared memory and the clock stay the host's. With `--tls DIR` the
+//! bridges speak mutual TLS (`tls/` endpoint, the certificates of
+//! `tools/bridge/scripts/make-certs.sh DIR a b`). The benchmark
 //! publishes on A and subscribes on A (the iceoryx2 hop, event wake-up) and
 //! on B (through both bridges and zenoh TCP), both waking on the topic's
 //! event. The sample header crosses unchanged, so each receiver's latency
@@ -28,6 +30,7 @@
 //!     port: None,
 //!     address: [127, 0, 0, 1].into(),
 //!     netns: Vec::new(),
+//!     tls: None,
 //! };
 //! let report = sge_bridge::bench::run(&args).unwrap();
 //! assert_eq!(report.latency.len(), 2);
@@ -76,6 +79,9 @@ pub struct BridgeBenchArgs {
     /// root): zenoh TCP over a veth pair instead of loopback.
     #[arg(long, num_args = 2, value_names = ["EXPORT_NS", "IMPORT_NS"])]
     pub netns: Vec<String>,
+    /// Mutual TLS between the bridges (tls/ endpoint), with the certificates in DIR: ca.pem, a.pem/a.key (exporter), b.pem/b.key (importer), as `make-certs.sh DIR a b` writes them.
+    #[arg(long, value_name = "DIR")]
+    pub tls: Option<PathBuf>,
 }
 
 /// Latency of one topic at a steady rate.
@@ -354,11 +360,36 @@ fn free_tcp_port() -> Result<u16> {
     Ok(l.local_addr()?.port())
 }
 
-/// The zenoh endpoint of `address` and `port` (`tcp/IP:PORT`).
-fn endpoint(address: std::net::IpAddr, port: u16) -> String {
-    match address {
-        std::net::IpAddr::V4(ip) => format!("tcp/{ip}:{port}"),
-        std::net::IpAddr::V6(ip) => format!("tcp/[{ip}]:{port}"),
+/// The zenoh endpoint of `address` and `port` (`tcp/IP:PORT`, `tls/…`
+/// with `--tls`).
+fn endpoint(args: &BridgeBenchArgs, port: u16) -> String {
+    let proto = if args.tls.is_some() { "tls" } else { "tcp" };
+    match args.address {
+        std::net::IpAddr::V4(ip) => format!("{proto}/{ip}:{port}"),
+        std::net::IpAddr::V6(ip) => format!("{proto}/[{ip}]:{port}"),
+    }
+}
+
+/// The security options of bridge `side` (`a` exports, `b` imports):
+/// mutual TLS with `--tls`; else, off loopback (the veth pair between the
+/// benchmark's own network namespaces), `--insecure`, since the
+/// measurement of plain TCP is the point; else none.
+fn security_args(args: &BridgeBenchArgs, side: &str) -> Vec<String> {
+    match &args.tls {
+        Some(dir) => {
+            let f = |name: &str| dir.join(name).display().to_string();
+            vec![
+                "--tls-cert".into(),
+                f(&format!("{side}.pem")),
+                "--tls-key".into(),
+                f(&format!("{side}.key")),
+                "--tls-ca".into(),
+                f("ca.pem"),
+                "--tls-client-auth".into(),
+            ]
+        }
+        None if !args.address.is_loopback() => vec!["--insecure".into()],
+        None => Vec::new(),
     }
 }
 
@@ -374,10 +405,11 @@ fn namespaces(netns: &[String]) -> Result<(Option<&str>, Option<&str>)> {
 }
 
 /// The link between the bridges, as the report names it.
-fn link_name(address: std::net::IpAddr, ns_a: Option<&str>, ns_b: Option<&str>) -> String {
+fn link_name(args: &BridgeBenchArgs, ns_a: Option<&str>, ns_b: Option<&str>) -> String {
+    let (address, proto) = (args.address, if args.tls.is_some() { "TLS" } else { "TCP" });
     match (ns_a, ns_b) {
-        (Some(a), Some(b)) => format!("zenoh TCP {address} (netns {a} → {b})"),
-        _ => format!("zenoh TCP {address} (loopback)"),
+        (Some(a), Some(b)) => format!("zenoh {proto} {address} (netns {a} → {b})"),
+        _ => format!("zenoh {proto} {address} (loopback)"),
     }
 }
 
@@ -550,9 +582,9 @@ pub fn run(args: &BridgeBenchArgs) -> Result<BridgeBenchReport> {
         Some(p) => p,
         None => free_tcp_port()?,
     };
-    let endpoint = endpoint(args.address, port);
+    let endpoint = endpoint(args, port);
     let (ns_a, ns_b) = namespaces(&args.netns)?;
-    let link = link_name(args.address, ns_a, ns_b);
+    let link = link_name(args, ns_a, ns_b);
     let topics = format!("{},{}", services::MOCAP_FRAME, services::CAMERA_FRAME);
     let node = sge_ipc::node(
         &format!("sge-bridge-bench-{pid}"),
@@ -565,27 +597,24 @@ pub fn run(args: &BridgeBenchArgs) -> Result<BridgeBenchReport> {
         640 * 480 * 3,
         8,
     )?);
-    // Off loopback (the veth pair between the benchmark's own network
-    // namespaces) the bridges would refuse plain TCP without
-    // authentication: the measurement is of the transport, so --insecure.
-    let insecure: &[&str] = if args.address.is_loopback() {
-        &[]
-    } else {
-        &["--insecure"]
-    };
-    let s = |v: &[&str]| {
-        v.iter()
-            .chain(insecure)
-            .map(|x| x.to_string())
-            .collect::<Vec<_>>()
+    let s = |v: &[&str], side: &str| {
+        let mut v: Vec<String> = v.iter().map(|x| x.to_string()).collect();
+        v.extend(security_args(args, side));
+        v
     };
     let a = BridgeProc::spawn(
-        &s(&["--prefix", &pa, "--export", &topics, "--listen", &endpoint]),
+        &s(
+            &["--prefix", &pa, "--export", &topics, "--listen", &endpoint],
+            "a",
+        ),
         dir.join("a.json"),
         ns_a,
     )?;
     let b = BridgeProc::spawn(
-        &s(&["--prefix", &pb, "--import", &topics, "--connect", &endpoint]),
+        &s(
+            &["--prefix", &pb, "--import", &topics, "--connect", &endpoint],
+            "b",
+        ),
         dir.join("b.json"),
         ns_b,
     )?;

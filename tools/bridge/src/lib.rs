@@ -357,6 +357,8 @@ pub fn command(args: &BridgeArgs) -> Result<BridgeSummary, BridgeError> {
         .map(|s| t0 + Duration::from_secs_f64(s.max(0.0)));
     while stop.count() == 0 && end.is_none_or(|e| std::time::Instant::now() < e) {
         bridge.check_threads()?;
+        // Samples the peers for `peers_max`.
+        bridge.peers();
         std::thread::sleep(Duration::from_millis(50));
         if let (Some(n), Some(e)) = (next_stats, every) {
             if std::time::Instant::now() >= n {

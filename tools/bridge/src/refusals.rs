@@ -13,7 +13,7 @@
 //! | `tls` | `zenoh_link_tls::unicast`, WARN, the TLS accept loop's error (a handshake that failed: no, or an untrusted, certificate; not TLS at all) |
 //! | `by_peer` | `zenoh::net::runtime::orchestrator`, DEBUG, `Unable to connect to configured peer …` whose reason is the peer's answer (a close message, a certificate, a TLS alert, user/password) |
 //! | `unreachable` | the same event for any other reason (nobody listens there yet) |
-//! | `acl_denied` | `zenoh::net::routing::interceptor::access_control`, TRACE, `… is unauthorized to …` |
+//! | `acl_denied` | `zenoh::net::routing::interceptor::access_control`, TRACE, `… is unauthorized to Put (ingress) …` or `Delete (ingress)`: a peer's data refused (not the decisions zenoh precomputes for a key, see [`classify`]) |
 //!
 //! The texts are zenoh 1.10's (`Cargo.lock`); the system test
 //! `tests/tests/bridge_security.rs` fails if an upgrade changes them. The
@@ -115,10 +115,40 @@ pub fn classify(target: &str, level: Level, message: &str) -> Option<Refusal> {
             Refusal::Unreachable
         });
     }
-    if target.starts_with(ACL) && message.contains(" is unauthorized to ") {
-        return Some(Refusal::AclDenied);
+    if target.starts_with(ACL) {
+        return acl_line(message);
     }
     None
+}
+
+std::thread_local! {
+    /// This thread is inside zenoh's `compute_keyexpr_cache` of the
+    /// ingress access control.
+    static PRECOMPUTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// One event of zenoh's access control: `Some(AclDenied)` for a peer's
+/// put or delete refused. zenoh logs one line per decision, and also
+/// precomputes every kind of decision for a key the peer declares
+/// ("caching permissions for `K`", then Query, Reply, Put, Delete, …,
+/// Declare Liveliness Subscriber, on the same thread): those lines are
+/// no message of the peer, and are skipped. Egress decisions are ours.
+fn acl_line(message: &str) -> Option<Refusal> {
+    if message.starts_with("ACL (ingress): caching permissions for") {
+        PRECOMPUTING.set(true);
+        return None;
+    }
+    let cached = message.starts_with("Using cached result:");
+    if !cached && PRECOMPUTING.get() {
+        if message.contains("Declare Liveliness Subscriber (ingress)") {
+            PRECOMPUTING.set(false);
+        }
+        return None;
+    }
+    let data = ["Put (ingress)", "Delete (ingress)"]
+        .iter()
+        .any(|m| message.contains(&format!(" is unauthorized to {m} ")));
+    data.then_some(Refusal::AclDenied)
 }
 
 struct Counts {
@@ -219,6 +249,18 @@ impl Visit for Message {
     }
 }
 
+/// zenoh's message without its source location (` at /…/file.rs:N.`)
+/// and the link's debug dump (` on: TransportLinkUnicast { … }`).
+fn tidy(message: &str) -> String {
+    let mut m = message;
+    for cut in [" at /", " on: TransportLinkUnicast"] {
+        if let Some(i) = m.find(cut) {
+            m = &m[..i];
+        }
+    }
+    m.to_string()
+}
+
 /// Cuts `s` to at most `max` bytes, on a character boundary.
 fn keep(s: &mut String, max: usize) {
     if s.len() > max {
@@ -238,7 +280,7 @@ impl<S: Subscriber> Layer<S> for Counter {
         let mut m = Message::default();
         event.record(&mut m);
         if let Some(kind) = classify(meta.target(), *meta.level(), &m.0) {
-            count(kind, m.0);
+            count(kind, tidy(&m.0));
         }
     }
 }
@@ -302,13 +344,53 @@ mod tests {
                 Some(Refusal::Unreachable),
             ),
             (ORCHESTRATOR, d, "Successfully connected to configured peer tcp/127.0.0.1:1", None),
-            (ACL, Level::TRACE, "ab12 on Interface(lo) is unauthorized to Put on sge/belief/*", Some(Refusal::AclDenied)),
-            (ACL, Level::TRACE, "Using cached result: ab12 is unauthorized to Put on sge/**", Some(Refusal::AclDenied)),
-            (ACL, Level::TRACE, "Using cached result: ab12 is authorized to Put on sge/belief/state", None),
+            (ACL, Level::TRACE, "ab12 on Interface(lo) is unauthorized to Put (ingress) on sge/belief/*", Some(Refusal::AclDenied)),
+            (ACL, Level::TRACE, "ab12 on Interface(lo) is unauthorized to Query (ingress) on sge/belief/*", None),
+            (ACL, Level::TRACE, "Using cached result: ab12 is unauthorized to Put (ingress) on sge/**", Some(Refusal::AclDenied)),
+            (ACL, Level::TRACE, "Using cached result: ab12 is authorized to Put (ingress) on sge/belief/state", None),
+            (ACL, Level::TRACE, "ab12 on Interface(lo) is unauthorized to Declare Liveliness Subscriber (egress) on sge/belief/state", None),
             ("zenoh::api::session", d, "UsrPwd extension - Recv OpenSyn. Invalid password.", None),
         ] {
             assert_eq!(classify(target, level, message), want, "{target}: {message}");
         }
+    }
+
+    #[test]
+    fn access_controls_precomputed_decisions_are_no_peers_messages() {
+        let line = |m: &str| classify(ACL, Level::TRACE, m);
+        let pre = |action: &str| {
+            format!(
+                "ab12 on Interface(lo) is unauthorized to {action} (ingress) on sge/belief/state"
+            )
+        };
+        assert_eq!(
+            line("ACL (ingress): caching permissions for `sge/belief/state` ..."),
+            None
+        );
+        for action in [
+            "Query",
+            "Reply",
+            "Put",
+            "Delete",
+            "Declare/Undeclare Subscriber",
+            "Liveliness Query",
+        ] {
+            assert_eq!(line(&pre(action)), None, "{action}");
+        }
+        assert_eq!(line("ab12 on Interface(lo) is authorized to Declare Liveliness Subscriber (ingress) on sge/belief/state"), None);
+        // Then the peer's own messages count again.
+        assert_eq!(
+            line("Using cached result: ab12 is unauthorized to Put (ingress) on sge/belief/state"),
+            Some(Refusal::AclDenied)
+        );
+        assert_eq!(line(&pre("Delete")), Some(Refusal::AclDenied));
+        // Egress decisions are ours.
+        let egress = "ACL (egress): caching permissions for `x` ...";
+        assert_eq!(line(egress), None);
+        assert_eq!(
+            line("ab12 on Interface(lo) is unauthorized to Put (egress) on x"),
+            None
+        );
     }
 
     #[test]
@@ -339,6 +421,18 @@ mod tests {
             ..base.clone()
         };
         assert_eq!(quiet.since(&base).last, None);
+    }
+
+    #[test]
+    fn messages_lose_zenohs_source_locations_and_link_dumps() {
+        assert_eq!(
+            tidy("UsrPwd extension - Recv OpenSyn. Invalid password. at /root/.cargo/x/usrpwd.rs:424."),
+            "UsrPwd extension - Recv OpenSyn. Invalid password."
+        );
+        assert_eq!(
+            tidy("Unable to connect to configured peer tls/localhost:1! Received a close message (reason GENERIC) in response to an OpenSyn on: TransportLinkUnicast { link: x } at /root/y.rs:1."),
+            "Unable to connect to configured peer tls/localhost:1! Received a close message (reason GENERIC) in response to an OpenSyn"
+        );
     }
 
     #[test]

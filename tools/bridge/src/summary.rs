@@ -53,8 +53,8 @@ pub struct BridgeSummary {
     pub topics: Vec<TopicCounts>,
     /// zenoh peers connected at the end.
     pub peers: usize,
-    /// The most peers connected at once while it ran (seen at each stats
-    /// line and at the end).
+    /// The most peers connected at once while it ran (`sge bridge` looks
+    /// every 50 ms; [`crate::Bridge::peers`] each time it is called).
     pub peers_max: usize,
     /// Sessions refused while it ran, both ways ([`crate::refusals`]).
     pub refusals: Snapshot,

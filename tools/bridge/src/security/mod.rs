@@ -490,6 +490,20 @@ pub fn access_control(imports: &[String], exports: &[String]) -> serde_json::Val
         }));
         ids.push(id);
     }
+    // zenoh declares liveliness subscribers on a publisher's and a
+    // subscriber's keys itself (matching); no liveliness token is ever
+    // declared on them, so they tell a peer nothing.
+    let all: Vec<&String> = imports.iter().chain(exports).collect();
+    if !all.is_empty() {
+        rules.push(serde_json::json!({
+            "id": "bridged-liveliness",
+            "key_exprs": all,
+            "messages": ["declare_liveliness_subscriber"],
+            "flows": ["ingress", "egress"],
+            "permission": "allow",
+        }));
+        ids.push("bridged-liveliness");
+    }
     serde_json::json!({
         "enabled": true,
         "default_permission": "deny",

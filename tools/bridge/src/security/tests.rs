@@ -277,11 +277,11 @@ fn zenoh_takes_the_access_control_and_the_settings() {
     let mut c = zenoh::Config::default();
     c.insert_json5("access_control", &acl.to_string()).unwrap();
     let rules = acl["rules"].as_array().unwrap();
-    assert_eq!(rules.len(), 4);
+    assert_eq!(rules.len(), 5);
     assert_eq!(acl["default_permission"], "deny");
     // One direction only: its two rules.
     let only = access_control(&["sge/speech/text".into()], &[]);
-    assert_eq!(only["rules"].as_array().unwrap().len(), 2);
+    assert_eq!(only["rules"].as_array().unwrap().len(), 3);
     c.insert_json5("access_control", &only.to_string()).unwrap();
     let s = Security {
         login: Some(("robot".into(), "pw".into())),
