@@ -172,7 +172,7 @@ fn s(v: &[&str]) -> Vec<String> {
     v.iter().map(|x| x.to_string()).collect()
 }
 
-fn belief<'a>(summary: &'a serde_json::Value) -> &'a serde_json::Value {
+fn belief(summary: &serde_json::Value) -> &serde_json::Value {
     summary["topics"]
         .as_array()
         .and_then(|t| t.iter().find(|x| x["topic"] == "sge/belief/state"))
