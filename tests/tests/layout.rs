@@ -646,6 +646,7 @@ fn a_module_name_means_one_thing() {
         ("report", "a Markdown/SVG report (bench, experiment, study)"),
         ("session", "one learning session (in process, a study's)"),
         ("stats", "statistics of measurements"),
+        ("summary", "what a command did, at its end (run, bridge)"),
         ("bench", "a benchmark command"),
         ("checkpoint", "the task checkpoint"),
         ("record", "recording samples (Vicon packets, MCAP)"),

@@ -18,7 +18,6 @@
 //!   is not loopback (or `--scout`) without authentication is refused
 //!   unless `--insecure`; loopback needs nothing. Refused sessions are
 //!   counted ([`refusals`]) in the stats and the summary.
-//!
 //! - **Direction is explicit.** `--export` topics go local → zenoh,
 //!   `--import` topics zenoh → local; a topic in both lists is refused
 //!   (it would loop), so a bridge never re-exports what it imported. The
@@ -296,7 +295,7 @@ pub struct BridgeArgs {
     /// Put every key under this zenoh prefix (NS/sge/...): several robots on one zenoh network.
     #[arg(long)]
     pub key_prefix: Option<String>,
-    /// Find peers by zenoh's multicast scouting too (off by default: only --listen/--connect).
+    /// Find peers by zenoh's multicast scouting and gossip too (needs authentication; off by default: only --listen/--connect).
     #[arg(long)]
     pub scout: bool,
     /// Samples each bounded queue (export → zenoh, zenoh → import) holds before it drops.

@@ -466,9 +466,10 @@ impl Security {
 /// zenoh's access control for a bridge: deny everything but, per peer,
 /// puts in on the import keys and out on the export keys, and the
 /// subscriptions that route them (ours out on the import keys, the peers'
-/// in on the export keys). A peer cannot publish into a key we did not
-/// import (nor a wildcard over it), subscribe to one we do not export,
-/// query, or declare queryables or liveliness tokens.
+/// in on the export keys), and zenoh's own liveliness subscriptions on
+/// those keys (no token is declared there). A peer cannot publish into a
+/// key we did not import (nor a wildcard over it), subscribe to one we do
+/// not export, query, or declare queryables or liveliness tokens.
 pub fn access_control(imports: &[String], exports: &[String]) -> serde_json::Value {
     let mut rules = Vec::new();
     let mut ids = Vec::new();
