@@ -2,7 +2,8 @@
 //!
 //! - [`Prefix`] and [`node`]: the domain of a process (`--prefix`, else env
 //!   `SGE_IOX2_PREFIX`, else `sge_`) as an iceoryx2 [`Config`](iceoryx2::config::Config)
-//!   with `global.prefix` set, and a named node in it.
+//!   with `global.prefix` set, and a named node in it; the config is built
+//!   in code ([`base_config`]: no "No config file was loaded" warning).
 //! - [`topic`]: the QoS table; one [`Topic<T>`](topic::Topic) constant per
 //!   fixed-size topic (service name, payload type, every limit), and the two
 //!   [`FrameTopic`](topic::FrameTopic)s of camera frames.
@@ -81,6 +82,7 @@
 // Only the clock calls into libc (clock_gettime); it allows itself.
 #![deny(unsafe_code)]
 
+pub mod base_config;
 pub mod cleanup;
 pub mod clock;
 pub mod frame;

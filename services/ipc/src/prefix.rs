@@ -117,11 +117,13 @@ impl Prefix {
         &self.0
     }
 
-    /// The iceoryx2 global configuration (`Config::global_config()`, i.e.
-    /// the defaults or `config/iceoryx2.toml`) with `global.prefix` set to
+    /// The base config of this process
+    /// ([`base_config`](crate::base_config::base_config): the first
+    /// iceoryx2 config file that exists, else the defaults, built without
+    /// asking iceoryx2 for its global config) with `global.prefix` set to
     /// this prefix.
     pub fn config(&self) -> Config {
-        let mut cfg = Config::global_config().clone();
+        let mut cfg = crate::base_config::base_config().clone();
         // Validated in `new`; the fallback keeps this infallible.
         if let Ok(name) = FileName::new(self.0.as_bytes()) {
             cfg.global.prefix = name;
