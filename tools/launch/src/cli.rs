@@ -69,6 +69,13 @@ pub struct RunArgs {
     /// sge-run-<prefix><pid> folder in the temp folder).
     #[arg(long)]
     pub run_dir: Option<PathBuf>,
+    /// Keep this many run folders of each prefix in the temp folder; older
+    /// finished ones (and lock files no run holds) are removed at the start.
+    #[arg(long, default_value_t = crate::runs::DEFAULT_KEEP_RUNS, value_name = "N")]
+    pub keep_runs: usize,
+    /// Keep every run folder: no housekeeping.
+    #[arg(long)]
+    pub keep_logs: bool,
     /// Where the service binaries are (default: next to this executable).
     #[arg(long)]
     pub bin_dir: Option<PathBuf>,
@@ -160,6 +167,7 @@ impl RunArgs {
             build: !self.no_build,
             progress: !self.quiet,
             grace: Duration::from_millis(self.grace_ms),
+            keep_runs: (!self.keep_logs).then_some(self.keep_runs),
             ..RunOptions::new(graph, self.condition)
         })
     }

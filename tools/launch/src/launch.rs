@@ -48,6 +48,10 @@ pub struct RunOptions {
     pub progress: bool,
     /// How long processes get between SIGTERM and SIGKILL.
     pub grace: Duration,
+    /// Housekeeping at the start: keep this many run folders of each
+    /// prefix in the temp folder ([`crate::runs::housekeep`]); `None`
+    /// keeps all (`sge run --keep-logs`).
+    pub keep_runs: Option<usize>,
 }
 
 impl RunOptions {
@@ -66,6 +70,7 @@ impl RunOptions {
             build: true,
             progress: true,
             grace: Duration::from_secs(3),
+            keep_runs: Some(crate::runs::DEFAULT_KEEP_RUNS),
         }
     }
 }
@@ -185,6 +190,7 @@ pub fn run_attached(
     let mut cleanup = claim_prefix(opts, &cfg, &selected, &mut reporter)?;
     // 2. Binaries, run folder, substitutions.
     let mut plan = plan_launches(opts, &selected)?;
+    housekeep(opts, &mut reporter);
     // 3. Our own node first, then every process.
     let mut monitor = monitor::Monitor::new(&cfg, plan.run_id)?;
     // Recorders and live views: right after the monitor created the
@@ -262,6 +268,27 @@ pub fn run_attached(
 }
 
 /// Refuses a `--seconds` that is not a positive, finite number.
+/// Keeps the newest `keep_runs` run folders of each prefix and removes
+/// stale lock files; what is removed or cannot be is told as an event.
+fn housekeep(opts: &RunOptions, reporter: &mut Reporter) {
+    let Some(keep) = opts.keep_runs else { return };
+    match crate::runs::housekeep(&std::env::temp_dir(), keep) {
+        Ok(h) => {
+            if !h.folders_removed.is_empty() || !h.locks_removed.is_empty() {
+                reporter.event(&format!(
+                    "housekeeping: removed {} old run folder(s) and {} stale lock file(s) (keeping {keep} per prefix; --keep-logs keeps all)",
+                    h.folders_removed.len(),
+                    h.locks_removed.len()
+                ));
+            }
+            for f in h.failures {
+                reporter.event(&format!("housekeeping: {f}"));
+            }
+        }
+        Err(e) => reporter.event(&format!("housekeeping: cannot list the temp folder: {e}")),
+    }
+}
+
 fn check_seconds(seconds: Option<f64>) -> Result<(), RunError> {
     if let Some(s) = seconds {
         if !(s > 0.0 && s.is_finite()) {
@@ -512,6 +539,8 @@ struct LaunchPlan {
     vicon_port: u16,
     /// This run's identity, given to every process as `SGE_RUN_ID`.
     run_id: u32,
+    /// `run.lock` of the run folder, held while the run goes on.
+    _run_lock: crate::runs::RunDirLock,
 }
 
 /// Step 2: finds (or builds) the binaries, makes the run folder, picks the
@@ -530,6 +559,8 @@ fn plan_launches(
         None => std::env::temp_dir().join(format!("sge-run-{}{}", opts.prefix, std::process::id())),
     };
     std::fs::create_dir_all(&run_dir).map_err(prepare("creating the run folder"))?;
+    let run_lock = crate::runs::RunDirLock::acquire(&run_dir, opts.run_dir.is_some())
+        .map_err(prepare("locking the run folder"))?;
     let checkpoint = opts
         .checkpoint
         .clone()
@@ -570,6 +601,7 @@ fn plan_launches(
         checkpoint,
         vicon_port,
         run_id: sge_ipc::new_run_id(),
+        _run_lock: run_lock,
     })
 }
 

@@ -3,7 +3,8 @@
 //! The supervisor of the runtime, and everything `sge run` needs to start,
 //! supervise and stop a process graph: the graph file model ([`graph`]) and
 //! its check ([`check`]), the binaries ([`locate`]), the prefix's lock
-//! ([`lock`]), the process table with restarts and the group guard
+//! ([`lock`]), the run folders and their housekeeping ([`runs`]), `sge
+//! logs` ([`logs`]), the process table with restarts and the group guard
 //! ([`supervise`]), the supervisor's own node ([`monitor`]) with the
 //! progress line ([`progress`]), sensor liveness ([`liveness`]), the
 //! summary ([`summary`]), and on a robot the doctor, the real-time settings
@@ -77,9 +78,11 @@ mod launch;
 pub mod liveness;
 pub mod locate;
 pub mod lock;
+pub mod logs;
 pub mod monitor;
 pub mod progress;
 mod reporter;
+pub mod runs;
 pub mod summary;
 pub mod supervise;
 

@@ -77,6 +77,8 @@ enum Command {
     Hz(sge_observe::hz::HzArgs),
     /// A live terminal view of a running graph.
     Top(sge_observe::top::TopArgs),
+    /// A run's process logs: list them, print one (`NAME`), follow it (`--follow`).
+    Logs(sge_launch::logs::LogsArgs),
     /// Record a running graph into an MCAP file.
     Record(sge_observe::record::RecordArgs),
     /// Publish an MCAP recording into a live graph, or re-run its learner.
@@ -120,6 +122,7 @@ fn dispatch(command: Command) -> anyhow::Result<Exit> {
             let mut set = c.attach.attachments();
             checked(sge_launch::cli::command(&c.run, &mut set.all())?, Failed)
         }
+        Command::Logs(a) => sge_launch::logs::command(&a).map(|()| Done)?,
         Command::Graph(a) => checked(sge_launch::cli::graph_command(&a)?, Failed),
         Command::Doctor(a) => checked(sge_launch::deploy::doctor::command(&a)?, Failed),
         Command::InstallService(a) => sge_launch::deploy::install::command(&a).map(|()| Done)?,

@@ -110,9 +110,8 @@ pub fn unit_text(spec: &UnitSpec) -> String {
         "# Written by `sge install-service` (docs/deploy.md).\n\
          [Unit]\n\
          Description=SGE robot runtime ({n}: sge run --graph {graph})\n\
-         After=network-online.target\n\
-         Wants=network-online.target\n\
-         # Stop restarting after 5 failures in 5 minutes (see `journalctl -u {n}`).\n\
+         {network}\
+         # Stop restarting after 5 failures in 5 minutes (see `journalctl {journal}-u {n}`).\n\
          StartLimitIntervalSec=300\n\
          StartLimitBurst=5\n\
          \n\
@@ -136,6 +135,16 @@ pub fn unit_text(spec: &UnitSpec) -> String {
          LimitNOFILE=65536\n",
         graph = quote(&spec.graph),
         cond = quote(&spec.condition),
+        // A user manager has no network-online.target: the ordering would
+        // do nothing there.
+        network = match spec.scope {
+            Scope::System => "After=network-online.target\nWants=network-online.target\n",
+            Scope::User => "",
+        },
+        journal = match spec.scope {
+            Scope::System => "",
+            Scope::User => "--user ",
+        },
     );
     if spec.scope == Scope::System {
         if let Some(user) = &spec.user {
@@ -156,6 +165,38 @@ pub fn unit_text(spec: &UnitSpec) -> String {
         }
     );
     u
+}
+
+/// The warnings of a user unit for `graph`: each process that asks for
+/// `SCHED_FIFO` or `mlockall`, which a user manager cannot grant (no
+/// `AmbientCapabilities`, `LimitRTPRIO`, `LimitMEMLOCK` there). Empty for
+/// a system unit, or a graph without real-time settings.
+pub fn realtime_warnings(scope: Scope, graph: &crate::graph::Graph) -> Vec<String> {
+    if scope == Scope::System {
+        return Vec::new();
+    }
+    graph
+        .processes
+        .iter()
+        .filter_map(|p| {
+            let mut asks = Vec::new();
+            if let Some(prio) = p.realtime.sched_fifo_priority {
+                asks.push(format!("SCHED_FIFO priority {prio}"));
+            }
+            if p.realtime.mlockall {
+                asks.push("mlockall".to_string());
+            }
+            (!asks.is_empty()).then(|| {
+                format!(
+                    "warning: process {} asks for {}, which a user unit cannot grant \
+                     (sge run refuses to start without it): use --system, or raise the \
+                     user's limits (docs/deploy.md)",
+                    p.name,
+                    asks.join(" and ")
+                )
+            })
+        })
+        .collect()
 }
 
 /// Why `sge install-service` failed.
@@ -319,16 +360,22 @@ pub fn command(args: &InstallArgs) -> Result<(), InstallError> {
         None => std::env::current_exe().map_err(exe_error(std::path::Path::new("sge")))?,
     };
     let sge = std::fs::canonicalize(&sge).map_err(exe_error(&sge))?;
-    let graph = if args.graph == "robot" || args.graph == "default" {
-        args.graph.clone()
+    let (graph, loaded) = if args.graph == "robot" || args.graph == "default" {
+        (
+            args.graph.clone(),
+            super::load_graph(Path::new(&args.graph))?,
+        )
     } else {
         let p = std::fs::canonicalize(&args.graph).map_err(|source| InstallError::GraphFile {
             path: args.graph.clone(),
             source,
         })?;
-        super::load_graph(&p)?;
-        p.display().to_string()
+        let loaded = super::load_graph(&p)?;
+        (p.display().to_string(), loaded)
     };
+    for w in realtime_warnings(scope, &loaded) {
+        eprintln!("sge install-service: {w}");
+    }
     if args.condition != "self" && args.condition != "guide" {
         return Err(InstallError::Condition(args.condition.clone()));
     }
@@ -418,6 +465,46 @@ mod tests {
         assert!(!u.contains("User=") && !u.contains("LimitRTPRIO"), "{u}");
         assert!(u.contains("WantedBy=default.target"));
         assert!(u.contains("StandardOutput=journal"));
+    }
+
+    #[test]
+    fn the_user_unit_has_no_network_target_and_tells_journalctl_user() {
+        let u = unit_text(&spec(Scope::User));
+        assert!(!u.contains("network-online.target"), "{u}");
+        assert!(u.contains("`journalctl --user -u sge-robot`"), "{u}");
+        let s = unit_text(&spec(Scope::System));
+        assert!(s.contains("After=network-online.target\nWants=network-online.target\n"));
+        assert!(s.contains("`journalctl -u sge-robot`"), "{s}");
+    }
+
+    #[test]
+    fn a_user_unit_warns_about_realtime_it_cannot_grant() {
+        let g = crate::graph::Graph::parse(
+            r#"
+            [[process]]
+            name = "motor"
+            binary = "/bin/true"
+            sched_fifo_priority = 50
+            mlockall = true
+            [[process]]
+            name = "plain"
+            binary = "/bin/true"
+            "#,
+        )
+        .unwrap();
+        let w = realtime_warnings(Scope::User, &g);
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(
+            w[0].contains("process motor asks for SCHED_FIFO priority 50 and mlockall"),
+            "{}",
+            w[0]
+        );
+        assert!(w[0].contains("--system"), "{}", w[0]);
+        assert!(realtime_warnings(Scope::System, &g).is_empty());
+        let plain =
+            crate::graph::Graph::parse("[[process]]\nname = \"plain\"\nbinary = \"/bin/true\"\n")
+                .unwrap();
+        assert!(realtime_warnings(Scope::User, &plain).is_empty());
     }
 
     #[test]
