@@ -8,7 +8,9 @@
 //! assert!(parse_seeds("5..3").is_err());
 //! ```
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 use sge_sim::calibration::calibration_table;
 use sge_sim::comparisons::{comparisons, Table};
@@ -19,6 +21,7 @@ use sge_sim::sweep::{run_sweep, summarize_sweep, SweepSummary};
 use sge_sim_teacher::TeacherStyle;
 
 use crate::inputs::{load_box, teacher_style, InputError};
+use crate::progress::{Progress, SharedLines};
 
 /// The options of `sge experiment`.
 #[derive(Debug, Clone, clap::Args)]
@@ -96,6 +99,27 @@ pub enum ExperimentCommandError {
     /// `--report` could not be written.
     #[error(transparent)]
     Report(#[from] crate::report::ReportWriteError),
+    /// The results could not be printed (stdout closed).
+    #[error("cannot print the results: {0}")]
+    Print(#[from] std::io::Error),
+}
+
+/// Where `sge experiment` writes: the results (stdout) and the progress.
+pub struct Console<'a> {
+    /// The results: the table of passes, the files written, the wall time.
+    pub out: &'a mut dyn Write,
+    /// The progress of each phase: `None` for stderr (a bar on a terminal,
+    /// else a line per finished session), or lines into this writer.
+    pub progress: Option<SharedLines>,
+}
+
+impl Console<'_> {
+    fn progress(&self, total: usize, what: &str) -> Progress {
+        match &self.progress {
+            None => Progress::stderr(total as u64, what),
+            Some(lines) => Progress::lines(total as u64, what, Box::new(lines.clone())),
+        }
+    }
 }
 
 impl ExperimentArgs {
@@ -176,17 +200,6 @@ pub fn parse_seeds(text: &str) -> Result<Vec<u64>, String> {
     Ok((a..=b).collect())
 }
 
-fn bar(len: u64, what: &str) -> indicatif::ProgressBar {
-    let bar = indicatif::ProgressBar::new(len);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(&format!(
-            "{{elapsed_precise}} [{{bar:40}}] {{pos}}/{{len}} sessions ({what})"
-        ))
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    bar
-}
-
 /// Sessions whose post-evaluation is the same with and without
 /// generalization, over `ex`'s sessions in both conditions.
 fn generalization_effect(ex: &ExperimentSpec) -> Result<Table, ExperimentError> {
@@ -236,7 +249,7 @@ fn generalization_effect(ex: &ExperimentSpec) -> Result<Table, ExperimentError> 
 }
 
 /// Runs the experiment for every seed of `seeds`, prints the table of
-/// passes, writes the JSON and the report.
+/// passes, writes the JSON and the report (on stdout, progress on stderr).
 pub fn run(
     ex: &ExperimentSpec,
     seeds: &[u64],
@@ -244,45 +257,92 @@ pub fn run(
     report: Option<&Path>,
     calibration: bool,
 ) -> Result<(), ExperimentCommandError> {
+    let mut stdout = std::io::stdout().lock();
+    let mut console = Console {
+        out: &mut stdout,
+        progress: None,
+    };
+    run_with(ex, seeds, json, report, calibration, &mut console)
+}
+
+/// [`run`] writing to `console`. The last line is the wall time of the
+/// whole command: the sessions, and with `--report` the calibration sweep,
+/// the generalization check and the comparisons, which take most of it.
+pub fn run_with(
+    ex: &ExperimentSpec,
+    seeds: &[u64],
+    json: Option<&Path>,
+    report: Option<&Path>,
+    calibration: bool,
+    console: &mut Console<'_>,
+) -> Result<(), ExperimentCommandError> {
     if ex.sessions == 0 {
         return Err(ExperimentCommandError::NoSessions);
     }
     if seeds.is_empty() {
         return Err(ExperimentCommandError::Seeds("no seeds to run".into()));
     }
-    let t0 = std::time::Instant::now();
-    let b = bar((seeds.len() * 2 * ex.sessions) as u64, "experiment");
-    let runs = run_sweep(ex, seeds, &|| b.inc(1))?;
-    b.finish_and_clear();
-    let elapsed = t0.elapsed().as_secs_f64();
+    let t0 = Instant::now();
+    let p = console.progress(seeds.len() * 2 * ex.sessions, "experiment");
+    let runs = run_sweep(ex, seeds, &|| p.tick())?;
+    p.finish();
+    let sessions_s = t0.elapsed().as_secs_f64();
     let summary = summarize_sweep(ex, &runs);
-    print_passes(ex, seeds, &summary, elapsed);
+    print_passes(console.out, ex, seeds, &summary, sessions_s)?;
     let mut calib = None;
     if report.is_some() && calibration {
-        calib = Some(calibration_sweep(ex, seeds)?);
+        calib = Some(calibration_sweep(console, ex, seeds)?);
     }
     if let Some(p) = json {
-        write_json(p, ex, seeds, &runs, &summary, calib.as_ref(), elapsed)?;
+        let elapsed = t0.elapsed().as_secs_f64();
+        write_json(
+            console.out,
+            p,
+            ex,
+            seeds,
+            &runs,
+            &summary,
+            calib.as_ref(),
+            elapsed,
+        )?;
     }
     if let Some(dir) = report {
-        write_sweep_report(dir, ex, seeds, &runs, &summary, calib, t0)?;
+        write_sweep_report(console.out, dir, ex, seeds, &runs, &summary, calib, t0)?;
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    if report.is_some() {
+        writeln!(
+            console.out,
+            "done in {wall:.1} s wall time ({sessions_s:.1} s the sessions, {:.1} s the report)",
+            wall - sessions_s
+        )?;
+    } else {
+        writeln!(console.out, "done in {wall:.1} s wall time")?;
     }
     Ok(())
 }
 
 /// Prints the sweep's size and, per measure, the pooled means, the effect
 /// sizes and the seeds passing.
-fn print_passes(ex: &ExperimentSpec, seeds: &[u64], summary: &SweepSummary, elapsed: f64) {
-    println!(
-        "{} seed(s) × {} SELF and {} GUIDE sessions of {} min in {elapsed:.1} s",
+fn print_passes(
+    out: &mut dyn Write,
+    ex: &ExperimentSpec,
+    seeds: &[u64],
+    summary: &SweepSummary,
+    elapsed: f64,
+) -> std::io::Result<()> {
+    writeln!(
+        out,
+        "{} seed(s) × {} SELF and {} GUIDE sessions of {} min, run in {elapsed:.1} s",
         seeds.len(),
         ex.sessions,
         ex.sessions,
         ex.minutes
-    );
+    )?;
     for r in &summary.pooled {
         let c = &r.check;
-        println!(
+        writeln!(
+            out,
             "{:<30} SELF {:>6.2}  GUIDE {:>6.2}  d {:>5}  paper d {:>5}  seeds passing {}/{}{}",
             r.def.name,
             c.self_.mean,
@@ -292,26 +352,34 @@ fn print_passes(ex: &ExperimentSpec, seeds: &[u64], summary: &SweepSummary, elap
             r.seeds_passing,
             seeds.len(),
             if r.def.scored { "" } else { "  (not scored)" }
-        );
+        )?;
     }
-    println!("all six pass on {}/{} seeds", summary.all_pass, seeds.len());
+    writeln!(
+        out,
+        "all six pass on {}/{} seeds",
+        summary.all_pass,
+        seeds.len()
+    )
 }
 
 /// The calibration sweep's table, with its progress bar.
-fn calibration_sweep(ex: &ExperimentSpec, seeds: &[u64]) -> Result<Table, ExperimentError> {
+fn calibration_sweep(
+    console: &Console<'_>,
+    ex: &ExperimentSpec,
+    seeds: &[u64],
+) -> Result<Table, ExperimentError> {
     let n = sge_sim::calibration::variants(ex).len();
-    let b = bar(
-        (n * seeds.len() * 2 * ex.sessions) as u64,
-        "calibration sweep",
-    );
-    let table = calibration_table(ex, seeds, &|| b.inc(1))?;
-    b.finish_and_clear();
+    let p = console.progress(n * seeds.len() * 2 * ex.sessions, "calibration sweep");
+    let table = calibration_table(ex, seeds, &|| p.tick())?;
+    p.finish();
     Ok(table)
 }
 
 /// Writes the results as JSON to `p`: one seed's results, or the sweep's
 /// summary.
+#[allow(clippy::too_many_arguments)] // the pieces of one result, each used once
 fn write_json(
+    out: &mut dyn Write,
     p: &Path,
     ex: &ExperimentSpec,
     seeds: &[u64],
@@ -331,20 +399,22 @@ fn write_json(
         path: p.to_path_buf(),
         source,
     })?;
-    println!("results written to {}", p.display());
+    writeln!(out, "results written to {}", p.display())?;
     Ok(())
 }
 
 /// Writes the report into `dir`: the sweep's tables, the generalization
 /// effect, the calibration sweep and the comparisons of the first seed.
+#[allow(clippy::too_many_arguments)] // the pieces of one result, each used once
 fn write_sweep_report(
+    out: &mut dyn Write,
     dir: &Path,
     ex: &ExperimentSpec,
     seeds: &[u64],
     runs: &[(u64, ExperimentOutcome)],
     summary: &SweepSummary,
     calib: Option<Table>,
-    t0: std::time::Instant,
+    t0: Instant,
 ) -> Result<(), ExperimentCommandError> {
     let first = ExperimentSpec {
         seed: seeds[0],
@@ -385,7 +455,59 @@ fn write_sweep_report(
         crate::results::sweep_report_data(ex, runs, tables, notes)
     };
     for f in crate::report::write_report(dir, &data)? {
-        println!("report: {}", f.display());
+        writeln!(out, "report: {}", f.display())?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_wall_time_is_the_whole_commands_and_progress_goes_line_by_line() {
+        let ex = ExperimentSpec {
+            sessions: 1,
+            minutes: 1.0,
+            ..ExperimentSpec::default()
+        };
+        let dir = std::env::temp_dir().join(format!("sge-exp-wall-{}", std::process::id()));
+        let lines = SharedLines::default();
+        let mut out = Vec::new();
+        let t0 = Instant::now();
+        {
+            let mut console = Console {
+                out: &mut out,
+                progress: Some(lines.clone()),
+            };
+            run_with(&ex, &[1], None, Some(&dir), true, &mut console).unwrap();
+        }
+        let measured = t0.elapsed().as_secs_f64();
+        let _ = std::fs::remove_dir_all(&dir);
+        let text = String::from_utf8(out).unwrap();
+        let last = text.lines().last().unwrap();
+        let wall: f64 = last
+            .strip_prefix("done in ")
+            .and_then(|r| r.split(' ').next())
+            .and_then(|n| n.parse().ok())
+            .unwrap_or_else(|| panic!("no wall time in {last:?}\n{text}"));
+        // One decimal printed: within 0.1 s of what the test measured.
+        assert!(
+            wall <= measured + 0.05 && wall >= measured - 0.15,
+            "printed {wall} s, measured {measured:.2} s\n{text}"
+        );
+        let progress = lines.text();
+        assert!(
+            progress.contains("experiment: session 1/2 done"),
+            "{progress}"
+        );
+        assert!(
+            progress.contains("experiment: session 2/2 done"),
+            "{progress}"
+        );
+        assert!(
+            progress.contains("calibration sweep: session 1/"),
+            "{progress}"
+        );
+    }
 }

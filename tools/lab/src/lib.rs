@@ -8,6 +8,7 @@
 //!   [`results`] and the Markdown/SVG [`report`];
 //! - [`study`]: `sge study`, the experiment with people (a recorded graph,
 //!   the console, the session log) and `sge study report`;
+//! - [`progress`]: a bar on a terminal, a line per finished session off one;
 //! - [`inputs`]: the box, learner-configuration and teacher-style inputs
 //!   these commands share.
 //!
@@ -23,6 +24,7 @@
 
 pub mod experiment;
 pub mod inputs;
+pub mod progress;
 pub mod report;
 pub mod results;
 pub mod session;

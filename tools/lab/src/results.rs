@@ -278,6 +278,7 @@ pub fn report_data(
         ],
         tables,
         notes,
+        subjects: crate::report::Subjects::Simulated,
     }
 }
 

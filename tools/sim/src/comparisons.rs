@@ -32,10 +32,15 @@ pub struct Table {
     pub note: Option<String>,
 }
 
-/// `mean (sd)` of the values, two decimals each.
+/// `mean (sd)` of the values, two decimals each; `no value` for none and
+/// `2.00 (one value, no sd)` for one (no NaN, no made-up sd).
 pub fn mean_sd(v: &[f64]) -> String {
     let s = summarize(v);
-    format!("{:.2} ({:.2})", s.mean, s.sd)
+    match s.n {
+        0 => "no value".into(),
+        1 => format!("{:.2} (one value, no sd)", s.mean),
+        _ => format!("{:.2} ({:.2})", s.mean, s.sd),
+    }
 }
 
 /// A row of a comparison table for one condition's sessions: the measures
@@ -47,7 +52,7 @@ pub fn condition_row(name: &str, r: &[SessionResult], _goals: &[String]) -> Vec<
             .iter()
             .filter_map(|s| s.measures.get(i).copied().flatten())
             .collect();
-        if v.len() == r.len() {
+        if v.len() == r.len() || v.is_empty() {
             mean_sd(&v)
         } else {
             format!("{} n={}", mean_sd(&v), v.len())
@@ -300,5 +305,7 @@ mod tests {
     #[test]
     fn mean_sd_has_two_decimals() {
         assert_eq!(mean_sd(&[1.0, 3.0]), "2.00 (1.41)");
+        assert_eq!(mean_sd(&[]), "no value");
+        assert_eq!(mean_sd(&[2.0]), "2.00 (one value, no sd)");
     }
 }

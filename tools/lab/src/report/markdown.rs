@@ -3,27 +3,47 @@
 
 use std::fmt::Write as _;
 
-use sge_sim::stats::Summary;
-
 use super::{
-    fmt_df, fmt_num, fmt_p, fmt_paper, one_line, MeasureRow, ReportData, CURVES_FILE, MEASURES_FILE,
+    fmt_df, fmt_num, fmt_p, fmt_paper, mean_sd_cell, minutes_phrase, one_line, run_phrase,
+    MeasureRow, ReportData, Subjects, CURVES_FILE, MEASURES_FILE,
 };
 
-/// Renders the Markdown report.
+/// Renders the Markdown report of `report.md`, which links the charts
+/// written beside it.
 pub fn render_markdown(data: &ReportData) -> String {
+    render(data, true)
+}
+
+/// Renders the Markdown report for the terminal: no chart is written
+/// there, so it links none and says how to get them.
+pub fn render_markdown_text(data: &ReportData) -> String {
+    render(data, false)
+}
+
+fn render(data: &ReportData, charts: bool) -> String {
     let mut md = String::new();
     // `write!` into a String cannot fail.
     let _ = writeln!(md, "# {}\n", one_line(&data.title));
-    let _ = writeln!(
-        md,
-        "**Run:** {} sessions per condition, seed {}, {} minutes per session, \
-         teacher `{}`, box `{}`.\n",
-        data.sessions,
-        data.seed,
-        fmt_paper(data.minutes),
-        one_line(&data.teacher).replace('`', "'"),
-        one_line(&data.box_name).replace('`', "'"),
-    );
+    let teacher = one_line(&data.teacher).replace('`', "'");
+    let box_name = one_line(&data.box_name).replace('`', "'");
+    match data.subjects {
+        Subjects::Simulated => {
+            let _ = writeln!(
+                md,
+                "**Run:** {} per condition, seed {}, {} per session, teacher `{teacher}`, box `{box_name}`.\n",
+                super::plural(data.sessions, "session"),
+                data.seed,
+                minutes_phrase(data.minutes),
+            );
+        }
+        Subjects::People { .. } => {
+            let _ = writeln!(
+                md,
+                "**Study:** {} per session, teacher `{teacher}`, box `{box_name}`.\n",
+                run_phrase(data, ""),
+            );
+        }
+    }
 
     let _ = writeln!(md, "## Table 2: SELF vs GUIDE\n");
     if data.measures.is_empty() {
@@ -45,7 +65,7 @@ pub fn render_markdown(data: &ReportData) -> String {
         let rows: Vec<Vec<String>> = data
             .measures
             .iter()
-            .map(|m| measure_cells(m, data.sessions))
+            .map(|m| measure_cells(m, data.expected_n()))
             .collect();
         push_table(&mut md, &header.map(String::from), &rows);
         let _ = writeln!(
@@ -61,14 +81,21 @@ pub fn render_markdown(data: &ReportData) -> String {
     }
 
     let _ = writeln!(md, "## Charts\n");
-    let _ = writeln!(
-        md,
-        "![Measures: SELF and GUIDE means with ±1 sd, paper values as diamonds]({MEASURES_FILE})\n"
-    );
-    let _ = writeln!(
-        md,
-        "![Learning curves: tasks and goal encounters over session time]({CURVES_FILE})\n"
-    );
+    if charts {
+        let _ = writeln!(
+            md,
+            "![Measures: SELF and GUIDE means with ±1 sd, paper values as diamonds]({MEASURES_FILE})\n"
+        );
+        let _ = writeln!(
+            md,
+            "![Learning curves: tasks and goal encounters over session time]({CURVES_FILE})\n"
+        );
+    } else {
+        let _ = writeln!(
+            md,
+            "_The charts ({MEASURES_FILE}, {CURVES_FILE}) are written with `--report DIR`._\n"
+        );
+    }
 
     for table in &data.tables {
         let _ = writeln!(md, "### {}\n", one_line(&table.title));
@@ -93,15 +120,8 @@ pub fn render_markdown(data: &ReportData) -> String {
 }
 
 /// The cells of one measure's row in the main table.
-fn measure_cells(m: &MeasureRow, sessions: usize) -> Vec<String> {
+fn measure_cells(m: &MeasureRow, (self_n, guide_n): (usize, usize)) -> Vec<String> {
     let s = m.stats();
-    let cell = |sum: &Summary| {
-        let mut c = format!("{} ({})", fmt_num(sum.mean), fmt_num(sum.sd));
-        if sum.n != sessions {
-            let _ = write!(c, " n={}", sum.n);
-        }
-        c
-    };
     let (t, df) = match &s.test {
         Some(w) => (fmt_num(w.t), fmt_df(w.df)),
         None => ("n/a".to_string(), "n/a".to_string()),
@@ -118,8 +138,8 @@ fn measure_cells(m: &MeasureRow, sessions: usize) -> Vec<String> {
     };
     vec![
         m.display_title().to_string(),
-        cell(&s.self_),
-        cell(&s.guide),
+        mean_sd_cell(&s.self_, self_n),
+        mean_sd_cell(&s.guide, guide_n),
         t,
         df,
         p,

@@ -40,6 +40,7 @@
 //!     goal_curves: vec![],
 //!     tables: vec![],
 //!     notes: vec![],
+//!     subjects: Default::default(),
 //! };
 //! let stats = data.measures[0].stats();
 //! assert!(stats.direction_ok);
@@ -63,7 +64,7 @@ mod svg;
 #[cfg(test)]
 mod tests;
 
-pub use markdown::render_markdown;
+pub use markdown::{render_markdown, render_markdown_text};
 
 /// One measure of Table 2: its per-session values in both conditions and
 /// the paper's means.
@@ -136,6 +137,22 @@ impl MeasureRow {
         }
     }
 
+    /// What the measure counts, for the y axis of its chart panel: the
+    /// measures of Table 2 count actions, tasks or suite states (from the
+    /// machine name; `value` for a name of none of those shapes).
+    pub fn unit(&self) -> &'static str {
+        let n = self.name.as_str();
+        if n.starts_with("actions_") {
+            "actions"
+        } else if n.starts_with("task") {
+            "tasks"
+        } else if n.contains("states") {
+            "suite states"
+        } else {
+            "value"
+        }
+    }
+
     /// The title, or the machine name when the title is empty.
     fn display_title(&self) -> &str {
         if self.title.trim().is_empty() {
@@ -158,6 +175,21 @@ pub struct Curve {
     /// Standard deviation over sessions at each time (missing entries
     /// count as 0).
     pub sd: Vec<f64>,
+}
+
+/// Whose sessions a report shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum Subjects {
+    /// Simulated sessions of `sge experiment`: `sessions` per condition.
+    #[default]
+    Simulated,
+    /// Human participants of `sge study`, one session each.
+    People {
+        /// Participants in the SELF condition.
+        self_n: usize,
+        /// Participants in the GUIDE condition.
+        guide_n: usize,
+    },
 }
 
 /// Everything the report shows.
@@ -185,6 +217,74 @@ pub struct ReportData {
     pub tables: Vec<Table>,
     /// Free paragraphs appended at the end.
     pub notes: Vec<String>,
+    /// Whose sessions these are (default: simulated).
+    #[serde(default)]
+    pub subjects: Subjects,
+}
+
+impl ReportData {
+    /// The number of sessions expected per condition: `sessions` for a
+    /// simulated experiment, the participants of each condition for a study.
+    fn expected_n(&self) -> (usize, usize) {
+        match self.subjects {
+            Subjects::Simulated => (self.sessions, self.sessions),
+            Subjects::People { self_n, guide_n } => (self_n, guide_n),
+        }
+    }
+}
+
+/// `n` and the noun, singular for 1: `1 session`, `30 sessions`.
+pub fn plural(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
+}
+
+/// Minutes as published, singular for exactly 1: `1 minute`, `25 minutes`.
+fn minutes_phrase(m: f64) -> String {
+    if m == 1.0 {
+        "1 minute".into()
+    } else {
+        format!("{} minutes", fmt_paper(m))
+    }
+}
+
+/// Who and how long, for the chart's title and the report's first line:
+/// `10 sessions per condition, 25 min` or `1 participant (1 SELF, 0
+/// GUIDE), up to 1 min`; `unit` is `min` (chart) or empty for words.
+fn run_phrase(data: &ReportData, unit: &str) -> String {
+    let minutes = if unit.is_empty() {
+        minutes_phrase(data.minutes)
+    } else {
+        format!("{} {unit}", fmt_paper(data.minutes))
+    };
+    match data.subjects {
+        Subjects::Simulated => format!(
+            "{} per condition, {minutes}",
+            plural(data.sessions, "session")
+        ),
+        Subjects::People { self_n, guide_n } => format!(
+            "{} ({self_n} SELF, {guide_n} GUIDE), up to {minutes}",
+            plural(self_n + guide_n, "participant")
+        ),
+    }
+}
+
+/// A condition's `mean (sd)` cell: no NaN and no made-up sd. No value:
+/// `no value`; one value: `2.00 (one value, no sd)`; else `2.00 (0.50)`;
+/// ` n=k` added when k values are not the `expected` count.
+fn mean_sd_cell(sum: &Summary, expected: usize) -> String {
+    let mut c = match sum.n {
+        0 => return "no value".to_string(),
+        1 => format!("{} (one value, no sd)", fmt_num(sum.mean)),
+        _ => format!("{} ({})", fmt_num(sum.mean), fmt_num(sum.sd)),
+    };
+    if sum.n != expected {
+        c.push_str(&format!(" n={}", sum.n));
+    }
+    c
 }
 
 /// Writing the report failed.

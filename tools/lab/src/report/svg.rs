@@ -13,7 +13,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::{fmt_df, fmt_num, fmt_p, fmt_paper, one_line, Curve, MeasureRow, ReportData};
+use super::{fmt_df, fmt_num, fmt_p, one_line, Curve, MeasureRow, ReportData};
 
 /// Colour of the SELF condition (and of the first curve).
 const SELF_COLOR: RGBColor = RGBColor(31, 119, 180);
@@ -106,9 +106,21 @@ where
     X::CoordDescType: ValueFormatter<f64>,
 {
     let [top, bottom, left, right] = p.margins;
+    let (w, _) = area.dim_in_pixel();
+    let (lines, size) = fit_title(&p.caption, w, p.caption_size);
+    let line_h = (size * 5).div_ceil(4);
+    let strip = top + line_h * lines.len() as u32 + 4;
+    let style = (FONT, size)
+        .into_font()
+        .color(&BLACK)
+        .pos(Pos::new(HPos::Center, VPos::Top));
+    for (i, line) in lines.into_iter().enumerate() {
+        let y = (top + line_h * i as u32) as i32;
+        area.draw(&Text::new(line, ((w / 2) as i32, y), style.clone()))
+            .map_err(msg)?;
+    }
     let mut chart = ChartBuilder::on(area)
-        .caption(&p.caption, (FONT, p.caption_size))
-        .margin_top(top)
+        .margin_top(strip)
         .margin_bottom(bottom)
         .margin_left(left)
         .margin_right(right)
@@ -155,6 +167,66 @@ pub(super) fn padded_range(values: impl IntoIterator<Item = f64>, floor: f64) ->
     let span = hi - lo;
     let lo = if lo < floor { lo - 0.05 * span } else { lo };
     (lo, hi + 0.12 * span)
+}
+
+/// The average advance of a sans-serif character, in font sizes: a
+/// generous estimate (DejaVu Sans, the usual fallback, averages about 0.55
+/// over English text), so a line of [`max_title_chars`] characters fits.
+const CHAR_WIDTH: f64 = 0.6;
+
+/// How many characters of a title in `font_size` fit in `width` pixels,
+/// with 8 pixels to spare on each side.
+pub(super) fn max_title_chars(width: u32, font_size: u32) -> usize {
+    let usable = f64::from(width.saturating_sub(16));
+    ((usable / (CHAR_WIDTH * f64::from(font_size))).floor() as usize).max(8)
+}
+
+/// The smallest font size a one-line caption is shrunk to.
+const MIN_ONE_LINE: u32 = 13;
+
+/// A caption's lines and font size in `width` pixels: one line at the
+/// largest size from `size` down to [`MIN_ONE_LINE`] at which it fits,
+/// else lines of [`wrap_title`] at `min(size, 14)`. Never cut.
+pub(super) fn fit_title(s: &str, width: u32, size: u32) -> (Vec<String>, u32) {
+    let s = one_line(s);
+    let len = s.chars().count();
+    for sz in (MIN_ONE_LINE.min(size)..=size).rev() {
+        if len <= max_title_chars(width, sz) {
+            return (vec![s], sz);
+        }
+    }
+    let sz = size.min(14);
+    (wrap_title(&s, max_title_chars(width, sz)), sz)
+}
+
+/// Breaks a title into lines of at most `max` characters at spaces (a word
+/// longer than `max` is split), so that the whole title is shown.
+pub(super) fn wrap_title(s: &str, max: usize) -> Vec<String> {
+    let max = max.max(1);
+    let mut lines: Vec<String> = Vec::new();
+    let mut line = String::new();
+    for word in one_line(s).split_whitespace() {
+        let mut word: Vec<char> = word.chars().collect();
+        while word.len() > max {
+            if !line.is_empty() {
+                lines.push(std::mem::take(&mut line));
+            }
+            lines.push(word.drain(..max).collect());
+        }
+        let word: String = word.into_iter().collect();
+        let needed = line.chars().count() + usize::from(!line.is_empty()) + word.chars().count();
+        if needed > max && !line.is_empty() {
+            lines.push(std::mem::take(&mut line));
+        }
+        if !line.is_empty() {
+            line.push(' ');
+        }
+        line.push_str(&word);
+    }
+    if !line.is_empty() || lines.is_empty() {
+        lines.push(line);
+    }
+    lines
 }
 
 /// Shortens a title to at most `max` characters with an ellipsis.
@@ -220,11 +292,7 @@ fn draw_measures_header<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     data: &ReportData,
 ) -> Result<(), String> {
-    let title = format!(
-        "SELF vs GUIDE ({} sessions per condition, {} min)",
-        data.sessions,
-        fmt_paper(data.minutes)
-    );
+    let title = format!("SELF vs GUIDE ({})", super::run_phrase(data, "min"));
     let (w, _) = area.dim_in_pixel();
     let center = (w / 2) as i32;
     let title_style = (FONT, 22)
@@ -322,13 +390,13 @@ fn draw_measure_panel<DB: DrawingBackend>(
         None => "t-test n/a (fewer than 2 sessions)".to_string(),
     };
     let style = Panel {
-        caption: clip_title(m.display_title(), 44),
+        caption: m.display_title().to_owned(),
         caption_size: 17,
         margins: [6, 4, 8, 16],
         x_label_area: 48,
-        y_label_area: 52,
+        y_label_area: 64,
         x_desc: desc,
-        y_desc: None,
+        y_desc: Some(m.unit()),
         x_numeric: false,
         y_labels: Some(6),
         axis_desc_size: 13,
@@ -355,7 +423,10 @@ fn draw_measure_panel<DB: DrawingBackend>(
                 .map_err(msg)?;
             if sum.sd.is_finite() && sum.sd > 0.0 {
                 let top = sum.mean + sum.sd;
-                let bottom = (sum.mean - sum.sd).max(y_lo);
+                // The measures are counts: a whisker of a non-negative
+                // mean stops at 0, never below.
+                let floor = if sum.mean >= 0.0 { 0.0 } else { y_lo };
+                let bottom = (sum.mean - sum.sd).max(floor).max(y_lo);
                 let whisker = BLACK.stroke_width(2);
                 chart
                     .draw_series(std::iter::once(PathElement::new(
@@ -464,7 +535,7 @@ pub(super) fn render_curves_svg(data: &ReportData) -> Result<String, String> {
 }
 
 /// One sample of a curve: (minute, mean, sd).
-type CurvePoint = (f64, f64, f64);
+pub(super) type CurvePoint = (f64, f64, f64);
 
 /// The finite points of a curve; a missing or non-finite sd counts as 0.
 fn curve_points(c: &Curve) -> Vec<CurvePoint> {
@@ -482,6 +553,28 @@ fn curve_points(c: &Curve) -> Vec<CurvePoint> {
             (*t, *m, sd.abs())
         })
         .collect()
+}
+
+/// The ±1 sd band of a curve as a polygon (upper edge forward, lower edge
+/// back). The curves are counts (tasks, encounters), so the lower edge is
+/// clamped at 0: a count is never negative.
+pub(super) fn sd_band(pts: &[CurvePoint]) -> Vec<(f64, f64)> {
+    pts.iter()
+        .map(|(t, m, s)| (*t, m + s))
+        .chain(pts.iter().rev().map(|(t, m, s)| (*t, (m - s).max(0.0))))
+        .collect()
+}
+
+/// The y range of a panel of count curves: from 0 (bands clamped there)
+/// to the top of the highest band, padded.
+fn curve_y_range(points: &[(&Curve, Vec<CurvePoint>)]) -> (f64, f64) {
+    let (lo, hi) = padded_range(
+        points
+            .iter()
+            .flat_map(|(_, p)| sd_band(p).into_iter().map(|(_, y)| y)),
+        0.0,
+    );
+    (lo.max(0.0), hi)
 }
 
 /// One panel of curves with ±1 sd bands.
@@ -510,12 +603,7 @@ fn draw_curve_panel<DB: DrawingBackend>(
     } else {
         x_min + 1.0
     };
-    let (y_lo, y_hi) = padded_range(
-        points
-            .iter()
-            .flat_map(|(_, p)| p.iter().flat_map(|(_, m, s)| [m - s, m + s])),
-        0.0,
-    );
+    let (y_lo, y_hi) = curve_y_range(&points);
 
     let style = Panel {
         caption: title.to_owned(),
@@ -539,10 +627,9 @@ fn draw_curve_panel<DB: DrawingBackend>(
         }
         let color = color_of(&curve.label);
         if pts.iter().any(|(_, _, s)| *s > 0.0) {
-            let band: Vec<(f64, f64)> = pts
-                .iter()
-                .map(|(t, m, s)| (*t, (m + s).min(y_hi)))
-                .chain(pts.iter().rev().map(|(t, m, s)| (*t, (m - s).max(y_lo))))
+            let band: Vec<(f64, f64)> = sd_band(pts)
+                .into_iter()
+                .map(|(t, y)| (t, y.clamp(y_lo, y_hi)))
                 .collect();
             chart
                 .draw_series(std::iter::once(Polygon::new(

@@ -125,6 +125,7 @@ fn data() -> ReportData {
             note: Some("Styles differ in rates only.".into()),
         }],
         notes: vec!["Simulated time, not wall time.".into()],
+        subjects: Default::default(),
     }
 }
 
@@ -250,6 +251,7 @@ fn empty_report_does_not_panic() {
             note: None,
         }],
         notes: vec![],
+        subjects: Default::default(),
     };
     let files = write_report(&tmp.0, &data).unwrap();
     let md = std::fs::read_to_string(&files[0]).unwrap();
@@ -356,4 +358,88 @@ fn tick_and_cell_formatting() {
     assert_eq!(fmt_paper(0.833), "0.833");
     assert_eq!(fmt_paper(1.0), "1");
     assert_eq!(clip_title("abcdef", 4), "abc…");
+}
+
+/// Every text element of an SVG, unescaped enough for plain titles.
+fn svg_texts(svg: &str) -> Vec<String> {
+    svg.split("<text")
+        .skip(1)
+        .filter_map(|t| {
+            let body = t.split_once('>')?.1;
+            Some(body.split_once("</text>")?.0.trim().to_string())
+        })
+        .collect()
+}
+
+#[test]
+fn measure_titles_are_shown_whole_and_fit_their_panels() {
+    use super::svg::{fit_title, max_title_chars};
+    let goals = ["blue".to_string(), "open".to_string()];
+    let mut data = data();
+    data.measures = sge_sim::experiment::measure_defs(&goals)
+        .into_iter()
+        .map(|d| MeasureRow {
+            name: d.name,
+            title: d.title,
+            self_values: vec![2.0, 3.0, 4.0],
+            guide_values: vec![1.0, 2.0],
+            paper_self: 3.0,
+            paper_guide: 1.5,
+            expect_self_greater: true,
+            paper_d: None,
+        })
+        .collect();
+    let tmp = TempDir::new("titles");
+    let files = write_report(&tmp.0, &data).unwrap();
+    let svg = std::fs::read_to_string(&files[1]).unwrap();
+    let texts = svg_texts(&svg);
+    assert!(!svg.contains('…'), "a title was cut");
+    // Three panels across 1200 px, titles at 17 px or smaller.
+    for m in &data.measures {
+        let (lines, size) = fit_title(&m.title, 400, 17);
+        assert!((13..=17).contains(&size), "{size}");
+        assert_eq!(lines.join(" "), m.title);
+        let max = max_title_chars(400, size);
+        for l in &lines {
+            assert!(l.chars().count() <= max, "{l:?} longer than {max}");
+            assert!(texts.iter().any(|t| t == l), "{l:?} not drawn: {texts:?}");
+        }
+    }
+    // The y axes say what is counted.
+    for unit in ["actions", "tasks", "suite states"] {
+        assert!(texts.iter().any(|t| t == unit), "no y label {unit:?}");
+    }
+}
+
+#[test]
+fn wrapping_keeps_every_word() {
+    use super::svg::wrap_title;
+    assert_eq!(wrap_title("a bb ccc", 4), ["a bb", "ccc"]);
+    assert_eq!(wrap_title("abcdefgh", 3), ["abc", "def", "gh"]);
+    assert_eq!(wrap_title("", 5), [""]);
+}
+
+#[test]
+fn sd_bands_of_counts_stop_at_zero() {
+    use super::svg::sd_band;
+    let pts = [(0.0, 0.5, 2.0), (1.0, 1.0, 3.0)];
+    let band = sd_band(&pts);
+    assert!(band.iter().all(|(_, y)| *y >= 0.0), "{band:?}");
+    assert_eq!(band[0], (0.0, 2.5));
+    let mut data = data();
+    data.task_curves = vec![Curve {
+        label: "SELF".into(),
+        minutes: vec![1.0, 2.0, 3.0],
+        mean: vec![0.2, 0.5, 1.0],
+        sd: vec![1.0, 2.0, 2.5],
+    }];
+    let tmp = TempDir::new("clamp");
+    let files = write_report(&tmp.0, &data).unwrap();
+    let svg = std::fs::read_to_string(&files[2]).unwrap();
+    // No negative tick on any axis: the range starts at 0.
+    let negative: Vec<String> = svg_texts(&svg)
+        .into_iter()
+        .filter(|t| t.starts_with('-') && t.len() > 1)
+        .collect();
+    assert!(negative.is_empty(), "{negative:?}");
 }
