@@ -32,7 +32,7 @@ def belief_json(state: sge_types.BeliefState, problems: list) -> dict:
                 percepts[sge_client.fixed_str(p.name)] = sge_client.fixed_str(p.value)
             except UnicodeDecodeError as e:
                 problems.append(f"belief {b.belief_id}: {e}")
-        beliefs.append({"id": b.belief_id, "stale": b.stale == 1, "percepts": percepts})
+        beliefs.append({"belief_id": b.belief_id, "stale": b.stale == 1, "percepts": percepts})
     return {"state_id": state.state_id, "belief_count": state.belief_count, "beliefs": beliefs}
 
 

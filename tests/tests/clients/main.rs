@@ -437,6 +437,13 @@ fn check_belief_states(prefix: &str) {
                 .all(|b| !b["percepts"].as_object().unwrap().is_empty()),
             "{s}"
         );
+        // The same key as `sge echo --json` (sge-observe's decoder).
+        assert!(
+            beliefs
+                .iter()
+                .all(|b| b["belief_id"].is_u64() && b.get("id").is_none()),
+            "{s}"
+        );
         assert_ne!(s["state_id"], 0);
         assert!(s["header"]["published_at_ns"].as_u64().unwrap() > 0);
     }
