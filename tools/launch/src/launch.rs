@@ -190,7 +190,6 @@ pub fn run_attached(
     let mut cleanup = claim_prefix(opts, &cfg, &selected, &mut reporter)?;
     // 2. Binaries, run folder, substitutions.
     let mut plan = plan_launches(opts, &selected)?;
-    housekeep(opts, &mut reporter);
     // 3. Our own node first, then every process.
     let mut monitor = monitor::Monitor::new(&cfg, plan.run_id)?;
     // Recorders and live views: right after the monitor created the
@@ -214,6 +213,9 @@ pub fn run_attached(
             return Err(e);
         }
     };
+    // Once the graph runs: the temp folder's old run folders and stale
+    // lock files (never delaying the start).
+    housekeep(opts, &mut reporter);
 
     // 4. Supervise.
     let mut progress = Progress::default();

@@ -172,6 +172,9 @@ pub fn print_logs(
     if !plain_name(name) {
         return Err(LogsError::BadName(name.clone()));
     }
+    if args.follow && !names.contains(name) && wait_for_log(&dir, name, stop) {
+        return print_logs(args, root, stop, out);
+    }
     if !names.contains(name) {
         return Err(LogsError::NoLog {
             name: name.clone(),
@@ -193,6 +196,20 @@ pub fn print_logs(
         follow(&mut file, text.len() as u64, &dir, stop, out, &what)?;
     }
     Ok(())
+}
+
+/// With `--follow` on a run that has not yet started the process: waits
+/// (every 100 ms) until `NAME.log` appears; `false` if the run ends or
+/// `stop` comes first.
+fn wait_for_log(dir: &Path, name: &str, stop: &Stop) -> bool {
+    let path = dir.join(format!("{name}.log"));
+    while dir_running(dir) && !stop.should_stop() {
+        if path.exists() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    path.exists()
 }
 
 /// The last `n` lines of `text` (a last line without a newline counts).
@@ -257,7 +274,13 @@ pub fn command(args: &LogsArgs) -> Result<(), LogsError> {
         Stop::new()
     };
     let mut out = std::io::stdout().lock();
-    print_logs(args, &std::env::temp_dir(), &stop, &mut out)
+    match print_logs(args, &std::env::temp_dir(), &stop, &mut out) {
+        // `sge logs core | head`: the reader has what it wanted.
+        Err(LogsError::Io { source, .. }) if source.kind() == std::io::ErrorKind::BrokenPipe => {
+            Ok(())
+        }
+        r => r,
+    }
 }
 
 #[cfg(test)]
@@ -330,6 +353,26 @@ mod tests {
             run(&other, &root.0).unwrap_err(),
             LogsError::NoRun { .. }
         ));
+    }
+
+    #[test]
+    fn follow_waits_for_a_log_the_running_run_has_not_made_yet() {
+        let root = Root::new("later");
+        let dir = root.0.join("sge-run-lg_4200004");
+        std::fs::create_dir_all(&dir).unwrap();
+        let lock = RunDirLock::acquire(&dir, false).unwrap();
+        let mut a = args(Some("core"));
+        a.follow = true;
+        let log = dir.join("core.log");
+        let writer = std::thread::spawn(move || {
+            std::fs::write(&log, "late\n").unwrap();
+            drop(lock); // the run ends
+        });
+        // Whether the thread wrote before or after the first look: the
+        // log is printed, and follow ends with the run.
+        let out = run(&a, &root.0).unwrap();
+        writer.join().unwrap();
+        assert_eq!(out, "late\n");
     }
 
     #[test]
