@@ -252,6 +252,7 @@ impl Core {
         self.counters.schedule = *self.schedule.counters();
         self.publish_events(now_ns);
         self.publish_belief_state(now_ns);
+        self.serve_late_subscribers(now_ns);
         if self.trace {
             self.publish_trace(now_ns);
         }

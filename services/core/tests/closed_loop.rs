@@ -360,3 +360,39 @@ fn spin_mode_runs_the_same_loop() -> TestResult {
     assert!(!rig.beats.is_empty());
     Ok(())
 }
+
+/// Issue 23: a subscriber of `sge/belief/state` that joins late (`sge echo`)
+/// gets the current belief state at the core's next step, not when the
+/// state next changes.
+#[test]
+fn a_late_belief_subscriber_gets_the_current_state_at_the_next_step() -> TestResult {
+    let t = TestPrefix::new();
+    let node = sge_ipc::node("sge-core-test-late", t.config())?;
+    let inputs = sge_core::Inputs::create(&node)?;
+    let mut core = sge_core::Core::new(&node, options(None))?;
+    let early = Subscriber::create(&node, &topic::BELIEF_STATE)?;
+    core.step(&inputs, sge_ipc::now_ns());
+    let published = core.counters().belief_states;
+    assert_eq!(
+        early.drain(|_, _| {})?,
+        1,
+        "the first step publishes the state"
+    );
+    let late = Subscriber::create(&node, &topic::BELIEF_STATE)?;
+    core.step(&inputs, sge_ipc::now_ns());
+    assert_eq!(
+        core.counters().belief_states,
+        published,
+        "the state did not change: nothing new was sent"
+    );
+    let mut seqs = Vec::new();
+    late.drain(|h, _| seqs.push(h.sequence))?;
+    assert_eq!(seqs, vec![0], "the late subscriber got the current state");
+    assert_eq!(
+        early.drain(|_, _| {})?,
+        0,
+        "the early one got nothing twice"
+    );
+    assert_eq!(core.counters().publish_errors, 0);
+    Ok(())
+}

@@ -61,6 +61,7 @@ use iceoryx2::port::listener::{Listener, ListenerCreateError};
 use iceoryx2::port::notifier::{Notifier, NotifierCreateError, NotifierNotifyError};
 use iceoryx2::port::publisher::PublisherCreateError;
 use iceoryx2::port::subscriber::SubscriberCreateError;
+use iceoryx2::port::update_connections::{ConnectionFailure, UpdateConnections};
 use iceoryx2::port::{LoanError, ReceiveError, SendError};
 use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
@@ -174,6 +175,11 @@ pub enum PublishError {
         /// The iceoryx2 error.
         source: NotifierNotifyError,
     },
+    /// [`Publisher::serve_late_subscribers`]: a connection to a new
+    /// subscriber failed, so it did not get the history (it gets the next
+    /// sample).
+    #[error("cannot connect to a new subscriber to hand it the history: {0:?}")]
+    Connect(ConnectionFailure),
 }
 
 /// Opens (or creates) the publish-subscribe service of `topic` with every
@@ -391,8 +397,12 @@ pub struct Publisher<T: Debug + ZeroCopySend + 'static> {
     source_id: u32,
     /// This process's run identity ([`crate::run_id`]), in every header.
     run_id: u32,
+    /// The topic's history size (0: nothing to hand a late subscriber).
+    history_size: usize,
+    /// The subscriber count [`Self::serve_late_subscribers`] last saw.
+    subscribers_seen: usize,
     // Kept alive for the ports (declared last: dropped after them).
-    _service: PubSubService<T>,
+    service: PubSubService<T>,
     _event: EventService,
 }
 
@@ -425,7 +435,9 @@ impl<T: Debug + ZeroCopySend + 'static> Publisher<T> {
             sequence: 0,
             source_id,
             run_id: crate::run_id(),
-            _service: service,
+            history_size: topic.qos.history_size,
+            subscribers_seen: 0,
+            service,
             _event: event,
         })
     }
@@ -433,6 +445,45 @@ impl<T: Debug + ZeroCopySend + 'static> Publisher<T> {
     /// The service name.
     pub fn name(&self) -> &'static str {
         self.name
+    }
+
+    /// Hands a subscriber that joined since the last call the topic's
+    /// history now (a state topic's current value, like a ROS 2
+    /// transient-local subscription), rather than at the next send:
+    /// iceoryx2 delivers a publisher's history only when the publisher
+    /// updates its connections, which `send` does. Call it from the
+    /// publisher's loop, at least as often as a late subscriber should wait
+    /// (the core calls it every step); when a subscriber came, the topic's
+    /// event is notified so that a sleeping subscriber wakes and reads it.
+    /// Connecting costs a check of a counter in shared memory when no
+    /// subscriber came or went. Without history (`history_size` 0) it does
+    /// nothing. Returns whether the subscribers changed (and were woken).
+    ///
+    /// # Errors
+    /// [`PublishError::Connect`] (the subscriber gets the next sample), or
+    /// [`PublishError::Notify`] (it got the history but was not woken).
+    pub fn serve_late_subscribers(&mut self) -> Result<bool, PublishError> {
+        if self.history_size == 0 {
+            return Ok(false);
+        }
+        // Counted before connecting: a subscriber that comes in between is
+        // connected now and woken at the next call.
+        let subscribers = self.service.dynamic_config().number_of_subscribers();
+        self.publisher
+            .update_connections()
+            .map_err(PublishError::Connect)?;
+        let changed = subscribers != self.subscribers_seen;
+        self.subscribers_seen = subscribers;
+        if !changed || subscribers == 0 {
+            return Ok(false);
+        }
+        self.notifier
+            .notify()
+            .map_err(|source| PublishError::Notify {
+                sequence: self.sequence.saturating_sub(1),
+                source,
+            })?;
+        Ok(true)
     }
 
     /// The sequence number the next sample will carry (= samples sent).
@@ -655,136 +706,4 @@ impl<T: Debug + ZeroCopySend + 'static, M: WakeMode> Subscriber<T, M> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::{topic, TestPrefix};
-    use sge_types::{BeliefState, Heartbeat};
-
-    #[test]
-    fn headers_are_stamped_and_sequences_count_up() {
-        let t = TestPrefix::new();
-        let node = crate::node("sge-ipc-pubsub-test", t.config()).unwrap();
-        let mut p = Publisher::create(&node, &topic::CORE_HEARTBEAT, 3).unwrap();
-        let s = Subscriber::create(&node, &topic::CORE_HEARTBEAT).unwrap();
-        let before = crate::now_ns();
-        for i in 0..3u64 {
-            assert_eq!(p.send_copy(Heartbeat::new(i, i), 42).unwrap(), i);
-        }
-        assert_eq!(p.next_sequence(), 3);
-        let mut seen = Vec::new();
-        let n = s
-            .drain(|h, b| {
-                assert_eq!(h.born_at_ns, 42);
-                assert!(h.published_at_ns >= before);
-                assert_eq!(h.source_id, 3);
-                seen.push((h.sequence, b.sequence));
-            })
-            .unwrap();
-        assert_eq!(n, 3);
-        assert_eq!(seen, vec![(0, 0), (1, 1), (2, 2)]);
-    }
-
-    #[test]
-    fn send_with_writes_in_place() {
-        let t = TestPrefix::new();
-        let node = crate::node("sge-ipc-inplace-test", t.config()).unwrap();
-        let mut p = Publisher::create(&node, &topic::BELIEF_STATE, 0).unwrap();
-        let s = Subscriber::create(&node, &topic::BELIEF_STATE).unwrap();
-        p.send_with(5, |b: &mut BeliefState| b.state_id = 99)
-            .unwrap();
-        let sample = s.receive().unwrap().unwrap();
-        assert_eq!(sample.state_id, 99);
-        assert_eq!(sample.user_header().born_at_ns, 5);
-    }
-
-    #[test]
-    fn publisher_notifies_the_listener() {
-        let t = TestPrefix::new();
-        let node = crate::node("sge-ipc-notify-test", t.config()).unwrap();
-        let mut p = Publisher::create(&node, &topic::FACE_CUE, 0).unwrap();
-        let s = Subscriber::create(&node, &topic::FACE_CUE).unwrap();
-        assert_eq!(s.clear_events(), 0);
-        p.send_copy(sge_types::FaceCue::EMPTY, 1).unwrap();
-        assert!(s.clear_events() >= 1);
-    }
-
-    #[test]
-    fn polling_subscribers_have_no_listener_and_are_not_notified() {
-        let t = TestPrefix::new();
-        let node = crate::node("sge-ipc-poll-test", t.config()).unwrap();
-        let mut p = Publisher::create(&node, &topic::FACE_CUE, 0).unwrap();
-        let polled = Subscriber::create_polling(&node, &topic::FACE_CUE).unwrap();
-        let chosen = Subscriber::create_with(&node, &topic::FACE_CUE, false).unwrap();
-        assert!(!polled.has_listener() && !chosen.has_listener());
-        assert!(chosen.listener().is_none());
-        // No listener on the event service: notify reaches nobody.
-        assert_eq!(p.notifier.notify().unwrap(), 0);
-        p.send_copy(sge_types::FaceCue::EMPTY, 1).unwrap();
-        assert_eq!(polled.clear_events(), 0);
-        assert_eq!(polled.drain(|_, _| {}).unwrap(), 1);
-        assert_eq!(chosen.drain(|_, _| {}).unwrap(), 1);
-        // A subscriber that waits makes the publisher notify again.
-        let waiting = Subscriber::create_with(&node, &topic::FACE_CUE, true).unwrap();
-        assert!(waiting.has_listener() && waiting.listener().is_some());
-        assert_eq!(p.notifier.notify().unwrap(), 1);
-        assert_eq!(waiting.clear_events(), 1);
-    }
-
-    #[test]
-    fn history_reaches_a_late_subscriber_only_on_state_topics() {
-        let t = TestPrefix::new();
-        let node = crate::node("sge-ipc-history-test", t.config()).unwrap();
-        let mut state = Publisher::create(&node, &topic::SIM_SOUND, 0).unwrap();
-        let mut command = Publisher::create(&node, &topic::MOTOR_COMMAND, 0).unwrap();
-        state
-            .send_copy(sge_types::SoundLevel::new(-20.0, true, 1), 1)
-            .unwrap();
-        command
-            .send_copy(sge_types::MotorCommand::EMPTY, 1)
-            .unwrap();
-        let s_state = Subscriber::create(&node, &topic::SIM_SOUND).unwrap();
-        let s_cmd = Subscriber::create(&node, &topic::MOTOR_COMMAND).unwrap();
-        // Connections are established on the next publisher operation.
-        state
-            .send_copy(sge_types::SoundLevel::new(-90.0, false, 2), 2)
-            .unwrap();
-        command
-            .send_copy(sge_types::MotorCommand::EMPTY, 2)
-            .unwrap();
-        let mut levels = Vec::new();
-        s_state.drain(|_, l| levels.push(l.is_playing())).unwrap();
-        assert_eq!(levels, vec![true, false]);
-        let n = s_cmd.drain(|_, _| {}).unwrap();
-        assert_eq!(n, 1);
-    }
-
-    #[test]
-    fn a_topic_created_by_a_foreign_client_with_default_limits_is_named_with_the_limit() {
-        // Defect 6: a client with iceoryx2's default limits created the
-        // topic first; the error must name the topic, the limit that differs
-        // (ours and theirs) and that another client created it.
-        let t = TestPrefix::new();
-        let node = crate::node("sge-ipc-foreign-test", t.config()).unwrap();
-        let foreign = node
-            .service_builder(&service_name(topic::MOCAP_FRAME.name).unwrap())
-            .publish_subscribe::<sge_types::MocapFrame>()
-            .user_header::<SampleHeader>()
-            .open_or_create()
-            .unwrap();
-        let e = open_pubsub(&node, &topic::MOCAP_FRAME).unwrap_err();
-        let msg = e.to_string();
-        assert!(msg.contains("sge/mocap/frame"), "{msg}");
-        assert!(msg.contains("another client created"), "{msg}");
-        let theirs = foreign.static_config().subscriber_max_buffer_size();
-        let ours = topic::MOCAP_FRAME.qos.subscriber_max_buffer_size;
-        assert_ne!(theirs, ours, "the test needs a limit that differs");
-        assert!(
-            msg.contains(&format!(
-                "subscriber_max_buffer_size {theirs} (sge needs {ours})"
-            )),
-            "{msg}"
-        );
-        drop(foreign);
-        assert!(open_pubsub(&node, &topic::MOCAP_FRAME).is_ok());
-    }
-}
+mod tests;

@@ -35,9 +35,20 @@ use sge_types::SampleHeader;
 use super::{watch, Observer, ObserverError, TapError, WatchEnd};
 
 /// Rate, jitter and gap statistics of one topic.
+///
+/// The rate is samples over the window's wall time: from
+/// [`RateStats::since`]'s start (the observer's attach time, a window's
+/// start) to the report's `now`; a [`RateStats::default`] window starts at
+/// its first sample's publish time (that sample opens the window and is not
+/// counted in the rate). Never 1 / the mean interval, which a burst of a few
+/// samples microseconds apart turns into tens of kHz.
 #[derive(Debug, Clone, Default)]
 pub struct RateStats {
     samples: u64,
+    /// The window's start (`None`: the first sample's publish time).
+    window_start_ns: Option<u64>,
+    /// Samples published at or after the window's start.
+    in_window: u64,
     first_pub_ns: Option<u64>,
     last_pub_ns: Option<u64>,
     // Intervals between consecutive samples of the same source, ns.
@@ -57,11 +68,16 @@ pub struct RateStats {
 pub struct RateReport {
     /// Samples seen.
     pub samples: u64,
-    /// Received: (samples − 1) / (last − first publish time), Hz; 0 with
-    /// fewer than 2 samples.
+    /// No sample was published in the window: the rate is 0 and the
+    /// interval and age figures are `null` in JSON (`NaN` in Rust), not
+    /// numbers.
+    pub no_new_samples: bool,
+    /// Received: samples published in the window / the window's wall time
+    /// (window start to now), Hz; 0 without samples.
     pub rate_hz: f64,
     /// Published: 1 / the mean interval between sequence numbers (lost
-    /// samples included), Hz.
+    /// samples included), Hz; within a burst this is the burst's rate, not
+    /// the topic's (read `rate_hz`).
     pub publish_rate_hz: f64,
     /// Mean interval, ms.
     pub interval_ms_mean: f64,
@@ -90,10 +106,27 @@ pub struct RateReport {
 }
 
 impl RateStats {
+    /// Statistics over a window that starts at `start_ns`
+    /// (`CLOCK_MONOTONIC`, as [`sge_ipc::now_ns`]): samples published before
+    /// it (a state topic's history) are counted in `samples` but not in the
+    /// rate.
+    pub fn since(start_ns: u64) -> Self {
+        Self {
+            window_start_ns: Some(start_ns),
+            ..Self::default()
+        }
+    }
+
     /// Counts a sample with this header, received at `recv_ns`
     /// (`CLOCK_MONOTONIC`).
     pub fn push(&mut self, h: &SampleHeader, recv_ns: u64) {
         self.samples += 1;
+        if self
+            .window_start_ns
+            .is_none_or(|start| h.published_at_ns >= start)
+        {
+            self.in_window += 1;
+        }
         self.first_pub_ns.get_or_insert(h.published_at_ns);
         if let Some(&(seq, pub_ns)) = self.last_seq.get(&h.source_id) {
             if h.sequence > seq.saturating_add(1) {
@@ -130,6 +163,27 @@ impl RateStats {
         self.samples
     }
 
+    /// Samples in the window / the window's wall time up to `now_ns`, Hz
+    /// (see [`RateStats`]); 0 before the window has any length.
+    pub fn rate_hz(&self, now_ns: u64) -> f64 {
+        let (start, counted) = match (self.window_start_ns, self.first_pub_ns) {
+            (Some(start), _) => (start, self.in_window),
+            // The first sample opens the window.
+            (None, Some(first)) => (first, self.in_window.saturating_sub(1)),
+            (None, None) => return 0.0,
+        };
+        let span = now_ns.saturating_sub(start);
+        if span == 0 {
+            return 0.0;
+        }
+        counted as f64 / span as f64 * 1e9
+    }
+
+    /// Samples published in the window.
+    pub fn in_window(&self) -> u64 {
+        self.in_window
+    }
+
     /// The statistics so far, the age relative to `now_ns`.
     pub fn report(&self, now_ns: u64) -> RateReport {
         let n = self.intervals.len() as f64;
@@ -147,15 +201,7 @@ impl RateStats {
         } else {
             0.0
         };
-        let span = match (self.first_pub_ns, self.last_pub_ns) {
-            (Some(a), Some(b)) if b > a => (b - a) as f64,
-            _ => 0.0,
-        };
-        let rate_hz = if self.samples >= 2 && span > 0.0 {
-            (self.samples - 1) as f64 / span * 1e9
-        } else {
-            0.0
-        };
+        let rate_hz = self.rate_hz(now_ns);
         let per = |x: f64| {
             if self.samples > 0 {
                 x / self.samples as f64
@@ -165,6 +211,7 @@ impl RateStats {
         };
         RateReport {
             samples: self.samples,
+            no_new_samples: self.in_window == 0,
             rate_hz,
             publish_rate_hz: if mean > 0.0 { 1e9 / mean } else { 0.0 },
             interval_ms_mean: mean / 1e6,
@@ -186,15 +233,34 @@ impl RateStats {
 }
 
 impl RateReport {
-    /// One line for a terminal.
+    /// One line for a terminal; "no new samples" (with the age of the last
+    /// one, if any) when none came in the window, never `NaN`.
     pub fn line(&self) -> String {
+        if self.no_new_samples {
+            return if self.age_ms.is_finite() {
+                format!(
+                    "no new samples (last one {:.1} ms old)  n {}",
+                    self.age_ms, self.samples
+                )
+            } else {
+                format!("no new samples  n {}", self.samples)
+            };
+        }
+        // One sample has no interval: a dash, not NaN.
+        let ms = |v: f64| {
+            if v.is_finite() {
+                format!("{v:7.3}")
+            } else {
+                format!("{:>7}", "-")
+            }
+        };
         format!(
-            "rate {:8.2} Hz  jitter {:6.3} ms  min {:7.3} max {:7.3} ms  gaps {} (lost {})  \
+            "rate {:8.2} Hz  jitter {:6.3} ms  min {} max {} ms  gaps {} (lost {})  \
              age {:8.1} ms  n {}",
             self.rate_hz,
             self.jitter_ms,
-            self.interval_ms_min,
-            self.interval_ms_max,
+            ms(self.interval_ms_min),
+            ms(self.interval_ms_max),
             self.gaps,
             self.lost,
             self.age_ms,
@@ -267,7 +333,11 @@ pub fn command(args: &HzArgs) -> Result<HzSummary, WatchError> {
     )?;
     let tap = obs.tap(&args.topic)?;
     let deadline = args.seconds.map(|s| t0 + Duration::from_secs_f64(s));
-    let mut stats = RateStats::default();
+    // The rate is over the wall time from here (a state topic's history,
+    // published before, is counted but not in the rate); each text line
+    // is over the last second.
+    let mut stats = RateStats::since(sge_ipc::now_ns());
+    let mut second = stats.clone();
     let mut attach_ms = None;
     let mut next_line = Instant::now() + Duration::from_secs(1);
     let mut failed = None;
@@ -279,6 +349,7 @@ pub fn command(args: &HzArgs) -> Result<HzSummary, WatchError> {
                 attach_ms = Some(t0.elapsed().as_secs_f64() * 1e3);
             }
             stats.push(&s.header, now);
+            second.push(&s.header, now);
         });
         if let Err(e) = r {
             failed = Some(e);
@@ -286,7 +357,9 @@ pub fn command(args: &HzArgs) -> Result<HzSummary, WatchError> {
         }
         if !args.json && Instant::now() >= next_line {
             next_line += Duration::from_secs(1);
-            println!("{}", stats.report(sge_ipc::now_ns()).line());
+            let now = sge_ipc::now_ns();
+            println!("{}", second.report(now).line());
+            second = RateStats::since(now);
         }
         true
     })?;
@@ -342,7 +415,10 @@ mod tests {
         assert!((r.interval_ms_max - 12.0).abs() < 1e-9);
         assert!(r.jitter_ms > 0.0);
         assert!((r.age_ms - 10.0).abs() < 1e-9);
-        assert!((r.rate_hz - 100.0).abs() < 1e-6, "{}", r.rate_hz);
+        // Over the window's wall time: the first sample (0 ms) opens it,
+        // three more came by now (40 ms). (Before issue 23 this was 100 Hz:
+        // (n − 1) / (last − first), which a burst turns into kHz.)
+        assert!((r.rate_hz - 75.0).abs() < 1e-6, "{}", r.rate_hz);
         // Another source interleaved with an older time.
         s.push(&SampleHeader::new(5, t(1), t(1), 8), t(31));
         s.push(&SampleHeader::new(6, t(0), t(0), 8), t(31));
@@ -355,5 +431,78 @@ mod tests {
         assert_eq!(r.rate_hz, 0.0);
         assert!(r.age_ms.is_nan());
         assert_eq!(r.samples, 0);
+        // Issue 23: said so, never NaN, in text and JSON.
+        assert!(r.no_new_samples);
+        assert_eq!(r.line(), "no new samples  n 0");
+        let v = serde_json::to_value(&r).unwrap();
+        assert_eq!(v["no_new_samples"], true);
+        assert!(
+            v["age_ms"].is_null() && v["interval_ms_min"].is_null(),
+            "{v}"
+        );
+        assert!(!serde_json::to_string(&r).unwrap().contains("NaN"));
+    }
+
+    const MS: u64 = 1_000_000;
+
+    /// A topic publishing a burst of 4 samples 20 µs apart every 500 ms.
+    fn bursty(stats: &mut RateStats, from_ms: u64, to_ms: u64) {
+        let mut seq = 0;
+        for burst in (from_ms..to_ms).step_by(500) {
+            for k in 0..4 {
+                let t = burst * MS + k * 20_000;
+                stats.push(&SampleHeader::new(seq, t, t, 1), t + 10_000);
+                seq += 1;
+            }
+        }
+    }
+
+    /// Issue 23: `sge hz sge/learner/event` said 26,905 Hz for a topic of
+    /// a few samples a second.
+    #[test]
+    fn a_bursty_topic_has_its_rate_over_the_window_not_within_a_burst() {
+        let mut s = RateStats::since(0);
+        bursty(&mut s, 100, 4_100);
+        let r = s.report(4_100 * MS);
+        assert_eq!(r.samples, 32);
+        // 32 samples in 4.1 s.
+        assert!((r.rate_hz - 32.0 / 4.1).abs() < 1e-9, "{}", r.rate_hz);
+        assert!(!r.no_new_samples);
+        // A window that saw one burst: 4 samples in 2 s, where
+        // (n − 1) / (last − first) said 3 / 60 µs = 50 kHz.
+        let mut one = RateStats::since(0);
+        bursty(&mut one, 1_000, 1_001);
+        let r = one.report(2_000 * MS);
+        assert!((r.rate_hz - 2.0).abs() < 1e-9, "{}", r.rate_hz);
+        // Without an explicit start the first sample opens the window.
+        let mut d = RateStats::default();
+        bursty(&mut d, 0, 1_000);
+        assert!((d.report(1_000 * MS).rate_hz - 7.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn history_before_the_window_is_counted_but_not_in_the_rate() {
+        let mut s = RateStats::since(10_000 * MS);
+        // A state topic's history: published 4.7 s before the attach.
+        s.push(
+            &SampleHeader::new(9, 5_300 * MS, 5_300 * MS, 1),
+            10_001 * MS,
+        );
+        let r = s.report(11_000 * MS);
+        assert_eq!((r.samples, r.rate_hz), (1, 0.0));
+        assert!(r.no_new_samples);
+        assert!(
+            r.line()
+                .starts_with("no new samples (last one 5700.0 ms old)"),
+            "{}",
+            r.line()
+        );
+        s.push(
+            &SampleHeader::new(10, 10_500 * MS, 10_500 * MS, 1),
+            10_501 * MS,
+        );
+        let r = s.report(12_000 * MS);
+        assert!((r.rate_hz - 0.5).abs() < 1e-9, "{}", r.rate_hz);
+        assert!(!r.line().contains("NaN"), "{}", r.line());
     }
 }

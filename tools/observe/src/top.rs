@@ -336,11 +336,42 @@ pub fn ticks_per_s() -> f64 {
     }
 }
 
+/// A topic's rate in `sge top`: samples over wall time, across the
+/// current window and the one before it (2 to 4 s), so that a new window
+/// is not a rate of a fraction of a second, and a burst of samples
+/// microseconds apart is counted as the few samples it is (issue 23).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SlidingRate {
+    /// The previous window: samples and length, ns.
+    prev: Option<(u64, u64)>,
+}
+
+impl SlidingRate {
+    /// The rate, Hz, of `in_window` samples over the current window that
+    /// started at `start_ns`, up to `now_ns`, and the previous window.
+    pub fn rate_hz(&self, in_window: u64, start_ns: u64, now_ns: u64) -> f64 {
+        let (n0, len0) = self.prev.unwrap_or((0, 0));
+        let len = len0 + now_ns.saturating_sub(start_ns);
+        if len == 0 {
+            return 0.0;
+        }
+        (n0 + in_window) as f64 / len as f64 * 1e9
+    }
+
+    /// The current window (`in_window` samples from `start_ns` to
+    /// `now_ns`) becomes the previous one.
+    pub fn roll(&mut self, in_window: u64, start_ns: u64, now_ns: u64) {
+        self.prev = Some((in_window, now_ns.saturating_sub(start_ns)));
+    }
+}
+
 /// One topic `sge top` subscribed to.
 struct Tapped {
     tap: Box<dyn Tap>,
     /// Over the current window.
     stats: RateStats,
+    /// The rate across this window and the previous one.
+    rate: SlidingRate,
     total: u64,
     invalid: u64,
     /// When the tap was opened: older samples (a state topic's history)
@@ -358,6 +389,8 @@ pub struct Collector {
     state: TopState,
     t0: Instant,
     window_start: Instant,
+    /// `window_start` on the samples' clock ([`sge_ipc::now_ns`]).
+    window_start_ns: u64,
 }
 
 impl std::fmt::Debug for Collector {
@@ -390,6 +423,7 @@ impl Collector {
             cpu: HashMap::new(),
             t0: now,
             window_start: now,
+            window_start_ns: sge_ipc::now_ns(),
         };
         c.open_missing();
         Ok(c)
@@ -402,7 +436,9 @@ impl Collector {
             match self.obs.tap(service) {
                 Ok(tap) => self.taps.push(Tapped {
                     tap,
-                    stats: RateStats::default(),
+                    // A tap opened within a window counts from its opening.
+                    stats: RateStats::since(sge_ipc::now_ns()),
+                    rate: SlidingRate::default(),
                     total: 0,
                     invalid: 0,
                     opened_ns: sge_ipc::now_ns(),
@@ -463,9 +499,10 @@ impl Collector {
             .iter()
             .map(|t| {
                 let r = t.stats.report(now_ns);
+                let start = self.window_start_ns.max(t.opened_ns);
                 TopicRow {
                     service: t.tap.info().service.to_string(),
-                    rate_hz: r.rate_hz,
+                    rate_hz: t.rate.rate_hz(t.stats.in_window(), start, now_ns),
                     pipeline_ms: if r.samples > 0 {
                         r.pipeline_ms_mean
                     } else {
@@ -506,10 +543,13 @@ impl Collector {
         self.state.topics = topics;
         // Windows of 2 s for the rates.
         if self.window_start.elapsed() >= Duration::from_secs(2) {
-            self.window_start = Instant::now();
             for t in &mut self.taps {
-                t.stats = RateStats::default();
+                let start = self.window_start_ns.max(t.opened_ns);
+                t.rate.roll(t.stats.in_window(), start, now_ns);
+                t.stats = RateStats::since(now_ns);
             }
+            self.window_start = Instant::now();
+            self.window_start_ns = now_ns;
         }
         self.refresh_processes();
         &self.state
@@ -663,110 +703,4 @@ fn interactive(c: &mut Collector) -> std::io::Result<()> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use ratatui::backend::TestBackend;
-    use ratatui::Terminal;
-
-    fn state() -> TopState {
-        TopState {
-            prefix: "sge_t_".into(),
-            elapsed_s: 3.0,
-            processes: vec![
-                ProcessRow {
-                    name: "sge-core".into(),
-                    pid: 1234,
-                    cpu_pct: 12.5,
-                    rss_mb: 20.0,
-                    restarts: 2,
-                },
-                ProcessRow {
-                    name: "sge-vicon".into(),
-                    pid: 1235,
-                    cpu_pct: 1.0,
-                    rss_mb: 8.0,
-                    restarts: 0,
-                },
-            ],
-            topics: vec![
-                TopicRow {
-                    service: "sge/mocap/frame".into(),
-                    rate_hz: 99.9,
-                    pipeline_ms: 0.1,
-                    transport_us: 45.0,
-                    age_ms: 3.0,
-                    gaps: 1,
-                    total: 300,
-                    note: String::new(),
-                },
-                TopicRow {
-                    service: "sge/speech/text".into(),
-                    note: "not published (yet)".into(),
-                    ..TopicRow::default()
-                },
-            ],
-            learner: LearnerView {
-                novelty: 0.5,
-                mastery: 0.5,
-                behavior: "Mastery".into(),
-                last_action: "Press-Button".into(),
-                last_cue: "Concentration".into(),
-                task_count: 3,
-                events: 17,
-            },
-            notes: vec!["sge/face/cue: 1 samples with bad values".into()],
-        }
-    }
-
-    #[test]
-    fn a_frame_shows_processes_topics_and_the_learner() {
-        let mut t = Terminal::new(TestBackend::new(110, 24)).unwrap();
-        t.draw(|f| render(f, &state())).unwrap();
-        let text = screen_text(t.backend());
-        let line = |needle: &str| {
-            text.lines()
-                .find(|l| l.contains(needle))
-                .unwrap_or_else(|| panic!("no line with {needle:?} in\n{text}"))
-                .to_string()
-        };
-        let core = line("sge-core");
-        assert!(core.contains("1234") && core.contains("12.5") && core.contains("20.0"));
-        assert!(
-            core.trim_end_matches('│').trim_end().ends_with('2'),
-            "{core}"
-        );
-        let mocap = line("sge/mocap/frame");
-        for v in ["99.9", "0.1", "45", "3.0", "300"] {
-            assert!(mocap.contains(v), "{v} in {mocap}");
-        }
-        assert!(line("sge/speech/text").contains("not published (yet)"));
-        let l = line("novelty");
-        assert!(l.contains("0.500") && l.contains("Mastery") && l.contains("tasks 3"));
-        assert!(line("last action").contains("Press-Button"));
-        assert!(line("last action").contains("Concentration"));
-        assert!(line("bad values").starts_with("│! "));
-        assert!(text.lines().next().unwrap().contains("prefix sge_t_"));
-    }
-
-    #[test]
-    fn learner_events_update_the_panel() {
-        let mut l = LearnerView::default();
-        let mut e = LearnerEvent::EMPTY;
-        e.kind = LearnerEventKind::BehaviorSelected.as_u8();
-        e.behavior = sge_types::LearnerBehavior::Novelty.as_u8();
-        e.novelty = 0.9;
-        e.task_count = 4;
-        learner_event(&mut l, &e);
-        assert_eq!(l.behavior, "Novelty");
-        assert_eq!(l.task_count, 4);
-        assert!((l.novelty - 0.9).abs() < 1e-6);
-        assert_eq!(l.events, 1);
-    }
-
-    #[test]
-    fn proc_figures_of_this_process_are_read() {
-        let (_, rss) = proc_sample(std::process::id()).unwrap();
-        assert!(rss > 1.0, "{rss}");
-        assert!(proc_sample(u32::MAX).is_none());
-    }
-}
+mod tests;

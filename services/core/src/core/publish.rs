@@ -189,6 +189,15 @@ impl Core {
         }
     }
 
+    /// A subscriber of `sge/belief/state` that joined since the last step
+    /// (`sge echo`, a console) gets the current belief state now, not when
+    /// the state next changes, which can be seconds away (issue 23).
+    pub(super) fn serve_late_subscribers(&mut self, now_ns: u64) {
+        if let Err(e) = self.outputs.belief.serve_late_subscribers() {
+            self.publish_failed("sge/belief/state", &e, now_ns);
+        }
+    }
+
     pub(super) fn beat(&mut self, now_ns: u64) {
         let beat = Heartbeat::new(now_ns, self.heartbeat_seq);
         match self.outputs.heartbeat.send_copy(beat, now_ns) {
