@@ -21,6 +21,7 @@ use sge_tests::graph::Graph;
 use sge_tests::{build, procs, read_json};
 
 mod foxglove_client;
+mod verbs;
 
 const SECONDS: u64 = 20;
 
@@ -425,6 +426,64 @@ fn the_recording_has_every_topic_with_a_schema_and_the_runs_counts() {
     assert_eq!(
         first.data.len(),
         size_of::<sge_types::SampleHeader>() + size_of::<sge_types::MocapFrame>()
+    );
+}
+
+/// `sge info FILE.mcap --json` says what the `mcap` crate reads of the
+/// recording: channels and their counts, duration, schemas, size; a file
+/// that is not MCAP is a clear error.
+#[test]
+fn info_describes_the_recording() {
+    let o = observed();
+    let buf = std::fs::read(&o.mcap).unwrap();
+    let summary = mcap::Summary::read(&buf).unwrap().expect("a summary");
+    let stats = summary.stats.as_ref().expect("statistics");
+    let out = sge(&["info", &arg(&o.mcap), "--json"]);
+    assert!(out.status.success(), "{}", text(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["bytes"], buf.len() as u64, "{v}");
+    assert_eq!(v["messages"], stats.message_count, "{v}");
+    assert_eq!(v["start_ns"], stats.message_start_time, "{v}");
+    let channels = v["channels"].as_array().expect("channels");
+    assert_eq!(channels.len(), summary.channels.len());
+    for c in channels {
+        let id = c["id"].as_u64().unwrap() as u16;
+        let n = stats.channel_message_counts.get(&id).copied().unwrap_or(0);
+        assert_eq!(c["messages"], n, "{c}");
+        assert_eq!(c["topic"], summary.channels[&id].topic.as_str(), "{c}");
+    }
+    let duration = v["duration_s"].as_f64().unwrap();
+    assert!(
+        (SECONDS as f64 * 0.5..=SECONDS as f64 + 5.0).contains(&duration),
+        "{v}"
+    );
+    assert!(
+        v["schemas"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|s| s == "foxglove.RawImage"),
+        "{v}"
+    );
+    assert_eq!(
+        v["metadata"]["sge"]["format"], "docs/introspection.md",
+        "{v}"
+    );
+    let text_out = sge(&["info", &arg(&o.mcap)]);
+    let t = String::from_utf8_lossy(&text_out.stdout);
+    assert!(
+        t.contains("sge/mocap/frame") && t.contains("duration:"),
+        "{t}"
+    );
+    // Not MCAP.
+    let bad = o.mcap.with_extension("txt");
+    std::fs::write(&bad, "not a recording").unwrap();
+    let e = sge(&["info", &arg(&bad)]);
+    assert_eq!(e.status.code(), Some(1), "{}", text(&e));
+    assert!(
+        String::from_utf8_lossy(&e.stderr).contains("is not a readable MCAP file"),
+        "{}",
+        text(&e)
     );
 }
 

@@ -46,11 +46,14 @@ pub mod echo;
 pub mod hz;
 pub mod learner_replay;
 pub mod live;
+pub mod mcap_info;
 pub mod mcap_schema;
+pub mod publish;
 pub mod record;
 pub mod replay;
 pub mod tap;
 pub mod top;
+pub mod topic;
 
 use std::time::{Duration, Instant};
 

@@ -81,6 +81,13 @@ enum Command {
     Record(sge_observe::record::RecordArgs),
     /// Publish an MCAP recording into a live graph, or re-run its learner.
     Replay(sge_observe::replay::ReplayArgs),
+    /// The live topics of a graph: `sge topic list`, `sge topic info TOPIC`.
+    Topic(sge_observe::topic::TopicCli),
+    /// Publish samples on a topic, built from JSON.
+    #[command(name = "pub")]
+    Pub(sge_observe::publish::PubArgs),
+    /// What an MCAP recording holds: channels, message counts, duration, schemas.
+    Info(sge_observe::mcap_info::InfoArgs),
     /// Serve a running graph to Foxglove over WebSocket.
     Foxglove(sge_observe::live::FoxgloveArgs),
     /// Forward topics to and from another machine over zenoh.
@@ -131,6 +138,17 @@ fn dispatch(command: Command) -> anyhow::Result<Exit> {
         Command::Console(a) => sge_console::command(&a).map(|()| Done)?,
         Command::Echo(a) => sge_observe::echo::command(&a).map(|_| Done)?,
         Command::Hz(a) => sge_observe::hz::command(&a).map(|_| Done)?,
+        Command::Topic(a) => sge_observe::topic::command(&a).map(|()| Done)?,
+        Command::Pub(a) => match sge_observe::publish::command(&a) {
+            Ok(_) => Done,
+            // A bad sample or option is the command line's fault.
+            Err(e) if e.is_usage() => {
+                eprintln!("sge: error: {e}");
+                Exit::Usage
+            }
+            Err(e) => return Err(e.into()),
+        },
+        Command::Info(a) => sge_observe::mcap_info::command(&a).map(|_| Done)?,
         Command::Record(a) => sge_observe::record::command(&a).map(|_| Done)?,
         Command::Replay(a) if a.learner.learner => checked(
             sge_observe::learner_replay::command(&a.file, &a.learner)?,
