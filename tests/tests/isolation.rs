@@ -85,10 +85,7 @@ fn two_default_graphs_at_once_each_see_only_their_own_world() {
     start(&mut a);
     start(&mut b);
     // Each graph's console, on its default address: a free port each.
-    let consoles: Vec<String> = [&mut a, &mut b]
-        .into_iter()
-        .map(console_url)
-        .collect();
+    let consoles: Vec<String> = [&mut a, &mut b].into_iter().map(console_url).collect();
     assert_ne!(consoles[0], consoles[1], "both consoles on one port");
     let mut ports = Vec::new();
     let mut urls = Vec::new();
