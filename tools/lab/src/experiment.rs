@@ -21,7 +21,7 @@ use sge_sim::sweep::{run_sweep, summarize_sweep, SweepSummary};
 use sge_sim_teacher::TeacherStyle;
 
 use crate::inputs::{load_box, teacher_style, InputError};
-use crate::progress::{Progress, SharedLines};
+use crate::ticker::{Progress, SharedLines};
 
 /// The options of `sge experiment`.
 #[derive(Debug, Clone, clap::Args)]

@@ -8,7 +8,7 @@
 //!   [`results`] and the Markdown/SVG [`report`];
 //! - [`study`]: `sge study`, the experiment with people (a recorded graph,
 //!   the console, the session log) and `sge study report`;
-//! - [`progress`]: a bar on a terminal, a line per finished session off one;
+//! - [`ticker`]: a bar on a terminal, a line per finished session off one;
 //! - [`inputs`]: the box, learner-configuration and teacher-style inputs
 //!   these commands share.
 //!
@@ -24,8 +24,8 @@
 
 pub mod experiment;
 pub mod inputs;
-pub mod progress;
 pub mod report;
 pub mod results;
 pub mod session;
 pub mod study;
+pub mod ticker;

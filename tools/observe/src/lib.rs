@@ -48,7 +48,7 @@ pub mod learner_replay;
 pub mod live;
 pub mod mcap_info;
 pub mod mcap_schema;
-pub mod publish;
+pub mod pub_json;
 pub mod record;
 pub mod replay;
 pub mod tap;

@@ -87,7 +87,7 @@ enum Command {
     Topic(sge_observe::topic::TopicCli),
     /// Publish samples on a topic, built from JSON.
     #[command(name = "pub")]
-    Pub(sge_observe::publish::PubArgs),
+    Pub(sge_observe::pub_json::PubArgs),
     /// What an MCAP recording holds: channels, message counts, duration, schemas.
     Info(sge_observe::mcap_info::InfoArgs),
     /// Serve a running graph to Foxglove over WebSocket.
@@ -142,7 +142,7 @@ fn dispatch(command: Command) -> anyhow::Result<Exit> {
         Command::Echo(a) => sge_observe::echo::command(&a).map(|_| Done)?,
         Command::Hz(a) => sge_observe::hz::command(&a).map(|_| Done)?,
         Command::Topic(a) => sge_observe::topic::command(&a).map(|()| Done)?,
-        Command::Pub(a) => match sge_observe::publish::command(&a) {
+        Command::Pub(a) => match sge_observe::pub_json::command(&a) {
             Ok(_) => Done,
             // A bad sample or option is the command line's fault.
             Err(e) if e.is_usage() => {

@@ -20,7 +20,7 @@
 //! # Examples
 //!
 //! ```
-//! use sge_observe::publish::{from_json, PubError};
+//! use sge_observe::pub_json::{from_json, PubError};
 //! use sge_types::TextLine;
 //!
 //! let line: TextLine = from_json(r#"{"text": "this is a button"}"#, 7).unwrap();

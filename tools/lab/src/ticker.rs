@@ -4,7 +4,7 @@
 //!
 //! # Examples
 //! ```
-//! use sge_lab::progress::{Progress, SharedLines};
+//! use sge_lab::ticker::{Progress, SharedLines};
 //!
 //! let lines = SharedLines::default();
 //! let p = Progress::lines(2, "experiment", Box::new(lines.clone()));
