@@ -365,9 +365,18 @@ fn session_graph(args: &SessionArgs, teacher: StudyTeacher) -> Result<Graph, Stu
 fn console_address(args: &SessionArgs, teacher: StudyTeacher, guided: bool) -> Option<String> {
     match (teacher, &args.listen) {
         (_, Some(a)) => Some(a.clone()),
-        (StudyTeacher::None, None) if guided => Some("127.0.0.1:8080".to_string()),
+        (StudyTeacher::None, None) if guided => Some(free_loopback_address()),
         _ => None,
     }
+}
+
+/// A free port on loopback (the kernel's pick, released at once): two
+/// studies on one machine never share a console port. The printed URL
+/// names it.
+fn free_loopback_address() -> String {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map_or_else(|_| "127.0.0.1:0".to_string(), |a| a.to_string())
 }
 
 /// Step 2's run options: the graph for `seconds`, on `prefix`, its
