@@ -180,8 +180,23 @@ fn a_sigkilled_core_is_restarted_and_restores_every_task() {
     let second_core = wait_for_restarted_core(&g, run, first_core, &run_dir);
     check_checkpoint_restored(&g, &before, &run_dir);
 
-    // Let the restarted core work a little, then stop the run.
-    std::thread::sleep(Duration::from_secs(3));
+    // Let the restarted core work (100 steps of its own: the first core is
+    // dead, so every step seen from now is the new one's), then stop the run.
+    let node = g.node("sge-test-core-restart");
+    let steps = sge_ipc::Subscriber::create_polling(&node, &sge_ipc::topic::CORE_STEP)
+        .expect("subscribe to the core's steps");
+    let mut seen = 0usize;
+    let worked = procs::wait_until(Duration::from_secs(20), || {
+        seen += steps.drain(|_, _| {}).unwrap_or(0);
+        seen >= 100
+    });
+    assert!(
+        worked,
+        "the restarted core made {seen} steps\n{}",
+        logs(&g, &run_dir)
+    );
+    drop(steps);
+    drop(node);
     g.signal("run", libc::SIGTERM);
     let status = g
         .wait("run", Duration::from_secs(15))

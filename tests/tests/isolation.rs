@@ -8,7 +8,7 @@
 use std::time::Duration;
 
 use sge_tests::graph::Graph;
-use sge_tests::{build, read_json, tail_logs};
+use sge_tests::{build, procs, read_json, tail_logs};
 
 /// Starts a 12 s SELF run of the default graph in `g`.
 fn start(g: &mut Graph) {
@@ -58,23 +58,20 @@ fn console_url(g: &mut Graph) -> String {
         &sge,
         &["console", "--prefix", &prefix, "--seconds", "8"],
     );
-    let deadline = std::time::Instant::now() + Duration::from_secs(60);
-    loop {
-        let log = g.log("console");
-        if let Some(url) = log
+    let mut url = None;
+    let printed = procs::wait_until(Duration::from_secs(60), || {
+        url = g
+            .log("console")
             .split_whitespace()
             .find(|w| w.starts_with("http://127.0.0.1:"))
-        {
-            let url = url.split("?token=").next().unwrap_or(url).to_string();
-            assert!(!url.ends_with(":0/"), "{log}");
-            return url;
-        }
-        assert!(
-            std::time::Instant::now() < deadline,
-            "no console URL:\n{log}"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
+            .map(|w| w.split("?token=").next().unwrap_or(w).to_string());
+        url.is_some()
+    });
+    let log = g.log("console");
+    assert!(printed, "no console URL:\n{log}");
+    let url = url.unwrap_or_default();
+    assert!(!url.ends_with(":0/"), "{log}");
+    url
 }
 
 #[test]

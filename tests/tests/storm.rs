@@ -4,22 +4,17 @@
 //! runs the fast default graph (1 s actions) with a `sge mock topic` that
 //! starts once the graph is up. Wall time: about 20 s each.
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use sge_tests::graph::Graph;
-use sge_tests::{build, read_json, spawn_guide_run, tail_logs};
+use sge_tests::{build, procs, read_json, spawn_guide_run, tail_logs};
 
 /// Waits until the run's console says its processes started.
 fn wait_started(g: &Graph) {
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while !g.log("run").contains("processes started") {
-        assert!(
-            Instant::now() < deadline,
-            "the graph did not start:\n{}",
-            g.log("run")
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    let started = procs::wait_until(Duration::from_secs(60), || {
+        g.log("run").contains("processes started")
+    });
+    assert!(started, "the graph did not start:\n{}", g.log("run"));
 }
 
 /// Starts `sge mock topic TOPIC --behavior BEHAVIOR` on the graph's prefix.
